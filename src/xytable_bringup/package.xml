@@ -13,6 +13,7 @@
   <exec_depend>xytable_analysis</exec_depend>
   <exec_depend>xytable_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>xytable_common</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -1,0 +1,168 @@
+"""ROS 2 node recording every topic of the rig into one rosbag2 bag (MCAP storage, version 9).
+
+``ros2 run xytable_bag recorder_node --ros-args -p bag_path:=runs/x``
+
+Messages are taken from raw subscriptions (CDR bytes, never deserialised) and written with
+``rosbags.rosbag2.Writer``: metadata.yaml version 9, ros2msg schemas, cdr encoding, offered
+QoS profiles and RIHS01 type hashes, as ``ros2 bag record`` writes them. Log times are the
+sample clock (the node runs with ``use_sim_time`` in lockstep, where the emulator publishes
+/clock; in real time the system clock, which the emulator's sample stamps also use).
+
+Crash resilience: the MCAP writer keeps its current chunk in memory. The recorder closes the
+chunk and flushes the file every ``flush_period_s`` (wall), so a killed recorder loses at most
+that much; ``./xytable repair BAG`` rebuilds the index and metadata.yaml from what is on disk.
+The run's description (scenario, parameters, seed, version) is written to
+``xytable_run.yaml`` in the bag directory at start and into metadata.yaml's custom_data at
+the end, so it survives a crash too.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+import yaml
+from xytable_common import contract
+from xytable_common.node_utils import ConfigError, declare, log_info, run_node
+from diagnostic_msgs.msg import DiagnosticArray
+from rosgraph_msgs.msg import Clock
+from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample, PlantTruth,
+                              ReferenceChunk)
+
+from xytable_bag.typestore import RIG_TOPICS, rig_typestore
+
+RUN_INFO_FILE = 'xytable_run.yaml'
+MSG_CLASSES = {
+    'rosgraph_msgs/msg/Clock': Clock, 'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray,
+    'xytable_msgs/msg/EncoderSample': EncoderSample,
+    'xytable_msgs/msg/AmplifierSetpoint': AmplifierSetpoint,
+    'xytable_msgs/msg/PlantTruth': PlantTruth, 'xytable_msgs/msg/ReferenceChunk': ReferenceChunk,
+    'xytable_msgs/msg/ControllerState': ControllerState,
+}
+_ZERO = QosTime(0, 0)
+
+
+def _rosbags_qos(profile) -> Qos:
+    """rclpy QoSProfile -> rosbags Qos (for the bag's offered_qos_profiles)."""
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               _ZERO, _ZERO, QosLiveliness.AUTOMATIC, _ZERO, False)
+
+
+def topic_qos(topic: str):
+    """The QoS the rig's publishers offer on a topic (the contract)."""
+    if topic == '/trajectory/reference':
+        return contract.REFERENCE_QOS
+    if topic == '/diagnostics':
+        return contract.DIAGNOSTICS_QOS
+    if topic == '/clock':
+        return contract.CLOCK_QOS
+    return contract.STREAM_QOS
+
+
+class RecorderNode(Node):
+    """Writes every rig topic to a rosbag2 MCAP bag with bounded loss on a crash."""
+
+    def __init__(self) -> None:
+        super().__init__('xytable_recorder')
+        self.done = False
+        self.exit_code = 0
+        self._path = declare(self, 'bag_path', '', 'bag directory to create (must not exist)')
+        self._flush_period = declare(self, 'flush_period_s', 0.25,
+                                     'close the MCAP chunk and flush this often (wall) [s]',
+                                     0.01, 60.0)
+        self._linger = declare(self, 'linger_s', 0.5,
+                               'keep recording this long after the hardware finished [s]',
+                               0.0, 60.0)
+        info_file = declare(self, 'run_info_file', '', 'YAML describing the run ("" = none)')
+        topics = declare(self, 'topics', list(RIG_TOPICS), 'topics to record')
+        if not self._path:
+            raise ConfigError('xytable_recorder: parameter bag_path is empty; set it to a new '
+                              'directory, e.g. -p bag_path:=runs/my_run')
+        if os.path.exists(self._path):
+            raise ConfigError(f'xytable_recorder: bag_path {self._path} exists already; '
+                              'choose a new directory (bags are never overwritten)')
+        unknown = [t for t in topics if t not in RIG_TOPICS]
+        if unknown:
+            raise ConfigError(f'xytable_recorder: unknown topics {unknown}; known: {list(RIG_TOPICS)}')
+        self._run_info = {}
+        if info_file:
+            try:
+                with open(info_file, encoding='utf-8') as fh:
+                    self._run_info = yaml.safe_load(fh) or {}
+            except (OSError, yaml.YAMLError) as exc:
+                raise ConfigError(f'xytable_recorder: run_info_file {info_file}: {exc}') from None
+        store = rig_typestore()
+        self._writer = Writer(self._path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer.open()
+        with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
+            yaml.safe_dump(self._run_info, fh, sort_keys=False)
+        self._finished_at = None
+        self._conns = {}
+        self.counts = {}
+        for topic in topics:
+            msgtype = RIG_TOPICS[topic]
+            qos = topic_qos(topic)
+            self._conns[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=store, offered_qos_profiles=[_rosbags_qos(qos)])
+            self.counts[topic] = 0
+            self.create_subscription(MSG_CLASSES[msgtype], topic, self._make_cb(topic), qos,
+                                     raw=True)
+        self._last_flush = time.monotonic()
+        from rclpy.clock import Clock as RclClock, ClockType
+        self.create_timer(0.05, self._on_timer, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f'recording {len(topics)} topics to {self._path}')
+
+    def _make_cb(self, topic: str):
+        conn = self._conns[topic]
+        write = self._writer.write
+        clock = self.get_clock()
+        counts = self.counts
+        is_encoder = topic == '/' + contract.ENCODER_TOPIC
+
+        def cb(data: bytes) -> None:
+            write(conn, clock.now().nanoseconds, data)
+            counts[topic] += 1
+            if is_encoder and self._finished_at is None:
+                # one subscription per topic: the end of the run is read from the same bytes
+                if deserialize_message(data, EncoderSample).status == EncoderSample.STATUS_FINISHED:
+                    self._finished_at = time.monotonic()
+        return cb
+
+    def _on_timer(self) -> None:
+        now = time.monotonic()
+        if now - self._last_flush >= self._flush_period:
+            self._flush()
+            self._last_flush = now
+        if self._finished_at is not None and now - self._finished_at >= self._linger:
+            self.done = True
+
+    def _flush(self) -> None:
+        # rosbags' McapWriter (pinned 0.11.9) keeps one chunk in memory and writes it at 1 MiB;
+        # closing it here bounds what a crash can lose to one flush period.
+        storage = self._writer.storage
+        if storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
+
+    def safe_stop(self) -> None:
+        """Close the bag: write the summary, metadata.yaml and the run's custom data."""
+        for key, value in self._run_info.items():
+            self._writer.set_custom_data(str(key), value if isinstance(value, str)
+                                         else json.dumps(value))
+        self._writer.close()
+        total = sum(self.counts.values())
+        log_info(self, f'bag {self._path} closed: {total} messages')
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run xytable_bag recorder_node``."""
+    return run_node(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,92 @@
+"""Closed loop of the pure cores (plant, trajectory, controller) without ROS.
+
+Same timing contract as the node graph: the setpoint computed from encoder sample k is
+applied over [t_(k+1), t_(k+2)). Used by the closed-loop core tests and the benchmark; the ROS
+graph (``./xytable run``) is the product.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+import math
+import time
+
+import numpy as np
+from xytable_control.controller import XYTableController
+from xytable_control.settings import (controller_config_from_params, default_controller_params,
+                                      default_trajectory_params, trajectory_params_from_params)
+from xytable_control.trajectory import PHASE_PATH, reference_at, start_position, total_samples
+from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.table2 import table2_axes
+
+
+@dataclass
+class HeadlessResult:
+    """Per-sample arrays of a headless run (SI)."""
+
+    cycle: np.ndarray          # reference cycle per sample (0 outside the path)
+    phase: np.ndarray
+    error_meas_m: np.ndarray   # (N, 2) q_d(t_k) - encoder position
+    error_true_m: np.ndarray   # (N, 2) q_d(t_k) - true position
+    theta: np.ndarray          # (N, 18)
+    da: np.ndarray             # (N, 2)
+    prediction_error_m: np.ndarray  # (N, 2) Kalman prediction of t_k - true position at t_k
+    wall_s: float
+
+    def cycle_stats(self, truth: bool = True) -> list[dict]:
+        """Max and RMS error per path cycle and axis [mm]."""
+        err = self.error_true_m if truth else self.error_meas_m
+        out = []
+        for c in sorted(set(int(v) for v in self.cycle[self.phase == PHASE_PATH])):
+            sel = (self.cycle == c) & (self.phase == PHASE_PATH)
+            e = err[sel] * 1e3
+            out.append({'cycle': c, 'x_max_mm': float(np.abs(e[:, 0]).max()),
+                        'x_rms_mm': float(np.sqrt(np.mean(e[:, 0] ** 2))),
+                        'y_max_mm': float(np.abs(e[:, 1]).max()),
+                        'y_rms_mm': float(np.sqrt(np.mean(e[:, 1] ** 2)))})
+        return out
+
+
+def run_headless(controller_overrides: dict | None = None, trajectory_overrides: dict | None = None,
+                 seed: int = 1, ripple: bool = True, sample_rate_hz: float = 200.0) -> HeadlessResult:
+    """Run the cores in closed loop; overrides use the nodes' dotted parameter names."""
+    cp = default_controller_params()
+    cp.update(controller_overrides or {})
+    cp['sample_rate_hz'] = sample_rate_hz
+    tp_flat = default_trajectory_params()
+    tp_flat.update(trajectory_overrides or {})
+    cfg = controller_config_from_params(cp)
+    traj = trajectory_params_from_params(tp_flat)
+    dt = 1.0 / sample_rate_hz
+    ax, ay = table2_axes()
+    plant = XYTablePlant(RigParams(ax, ay, dt, ripple_enabled=ripple), seed, start_position(traj))
+    ctrl = XYTableController(cfg)
+    n = total_samples(traj, dt)
+    refs = [reference_at(traj, k * dt) for k in range(n + 1)]
+    cyc = np.zeros(n, dtype=int)
+    ph = np.zeros(n, dtype=int)
+    em = np.zeros((n, 2))
+    et = np.zeros((n, 2))
+    pe = np.zeros((n, 2))
+    th = np.zeros((n, 18))
+    das = np.zeros((n, 2), dtype=int)
+    setpoint_now = (0, 0)       # applied over [t_k, t_(k+1))
+    pred = start_position(traj)
+    t0 = time.perf_counter()
+    for k in range(n):
+        counts = plant.encoder_counts()
+        r, r1 = refs[k], refs[k + 1]
+        out = ctrl.update(counts, r1.position, r1.velocity, r1.acceleration)
+        true = plant.position_m
+        cyc[k], ph[k] = r.cycle, r.phase
+        em[k] = (r.position[0] - out.position_measured_m[0], r.position[1] - out.position_measured_m[1])
+        et[k] = (r.position[0] - true[0], r.position[1] - true[1])
+        pe[k] = (pred[0] - true[0], pred[1] - true[1])
+        pred = out.position_estimate_m
+        th[k] = ctrl.theta
+        das[k] = out.da
+        plant.step(*setpoint_now)
+        setpoint_now = out.da
+    return HeadlessResult(cyc, ph, em, et, th, das, pe, time.perf_counter() - t0)
+
+
+_ = (math, replace)

@@ -1,0 +1,401 @@
+"""``./xytable run``: one experiment through the real node graph, recorded to a bag.
+
+Starts recorder, trajectory, controller (and the emulator last) as separate processes with
+parameter files, waits until the graph is connected, runs, shuts everything down, and prints
+the per-cycle tracking error and the bag's path.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import datetime
+import os
+import shutil
+import signal
+import sys
+import tempfile
+import time
+
+import yaml
+from xytable_control.settings import (CONTROLLER_NODE, CONTROLLER_SPECS,
+                                      controller_config_from_params, default_controller_params,
+                                      default_trajectory_params, TRAJECTORY_NODE,
+                                      TRAJECTORY_SPECS, trajectory_params_from_params)
+from xytable_control.trajectory import start_position, total_samples
+
+from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
+from xytable_bringup.scenarios import DEFAULT_SCENARIO, scenario_overrides
+
+VERSION = '0.1.0'
+SIM_NODE = 'xytable_hw_sim'
+RECORDER_NODE = 'xytable_recorder'
+NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
+                'controller': CONTROLLER_NODE, CONTROLLER_NODE: CONTROLLER_NODE,
+                'trajectory': TRAJECTORY_NODE, TRAJECTORY_NODE: TRAJECTORY_NODE,
+                'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE}
+EXIT_CONFIG = 2
+EXIT_FAULT = 3
+
+
+class RunError(Exception):
+    """The run could not be done; the message names the cause and the fix."""
+
+    def __init__(self, message: str, code: int = EXIT_FAULT) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+@dataclass
+class RunSpec:
+    """What the user asked for."""
+
+    scenario: str = DEFAULT_SCENARIO
+    cycles: int = 4
+    clock_mode: str = 'lockstep'
+    sample_rate_hz: float = 200.0
+    seed: int = 1
+    bag: str | None = None
+    sets: list[str] = field(default_factory=list)
+    domain_id: int | None = None
+    ripple: bool = True
+    quiet: bool = False
+
+
+def repo_root() -> str:
+    """The repository root (XYTABLE_ROOT from ./xytable, else the working directory)."""
+    return os.environ.get('XYTABLE_ROOT', os.getcwd())
+
+
+def _sim_defaults() -> dict:
+    from xytable_hw_sim.plant import AxisParams
+    from xytable_hw_sim.table2 import table2_axes
+    from xytable_control.settings import load_param_file
+    from ament_index_python.packages import get_package_share_directory
+    path = os.path.join(get_package_share_directory('xytable_hw_sim'), 'config', 'hw_sim.yaml')
+    params = load_param_file(path, SIM_NODE)
+    params.update(table2_file='', frame_id='xytable')
+    for axis, ap in zip(('x', 'y'), table2_axes()):
+        for f in AxisParams.__dataclass_fields__:
+            params[f'plant.{axis}.{f}'] = float(getattr(ap, f))
+    return params
+
+
+def parse_sets(sets: list[str]) -> dict[str, dict]:
+    """``node.param=value`` items -> {node name: {param: value}}; ValueError on bad keys."""
+    out: dict[str, dict] = {}
+    for item in sets:
+        if '=' not in item or '.' not in item.split('=', 1)[0]:
+            raise ValueError(f'--set {item!r}: expected node.param=value, e.g. '
+                             'controller.adaptation.detune=2')
+        key, raw = item.split('=', 1)
+        node, param = key.split('.', 1)
+        if node not in NODE_ALIASES:
+            raise ValueError(f'--set {item!r}: unknown node {node!r}; known: hw_sim, controller, '
+                             'trajectory, recorder')
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            value = raw
+        out.setdefault(NODE_ALIASES[node], {})[param] = value
+    return out
+
+
+def _check_keys(node: str, given: dict, known: set[str]) -> None:
+    unknown = sorted(set(given) - known)
+    if unknown:
+        raise ValueError(f'--set {node}: unknown parameter(s) {", ".join(unknown)}; known: '
+                         f'{", ".join(sorted(known))}')
+
+
+@dataclass
+class PreparedRun:
+    """Merged, validated parameters of every node and where the run goes."""
+
+    spec: RunSpec
+    params: dict[str, dict]
+    bag: str
+    total_samples: int
+    info: dict
+
+
+def prepare(spec: RunSpec) -> PreparedRun:
+    """Merge scenario, options and --set; validate every node's configuration in-process."""
+    try:
+        overrides = scenario_overrides(spec.scenario)
+        sets = parse_sets(spec.sets)
+    except ValueError as exc:
+        raise RunError(str(exc), EXIT_CONFIG) from None
+    if spec.clock_mode not in ('lockstep', 'realtime'):
+        raise RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', EXIT_CONFIG)
+    if not 100.0 <= spec.sample_rate_hz <= 2000.0:
+        raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed 100 .. 2000 Hz', EXIT_CONFIG)
+    if not 1 <= spec.cycles <= 1000:
+        raise RunError(f'--cycles {spec.cycles}: allowed 1 .. 1000', EXIT_CONFIG)
+    lockstep = spec.clock_mode == 'lockstep'
+    ctl = default_controller_params()
+    ctl.update(overrides)
+    ctl.update(sample_rate_hz=spec.sample_rate_hz, reference_wait_s=5.0 if lockstep else 0.0)
+    trj = default_trajectory_params()
+    trj.update(sample_rate_hz=spec.sample_rate_hz, cycles=spec.cycles)
+    sim = _sim_defaults()
+    sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
+               ripple_enabled=spec.ripple, required_subscribers=3)
+    rec = {'flush_period_s': 0.25, 'linger_s': 0.5}
+    known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
+             {'frame_id', 'hardware_timeout_s'},
+             TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}
+    try:
+        for node, given in sets.items():
+            _check_keys(node, given, known[node])
+        ctl.update(sets.get(CONTROLLER_NODE, {}))
+        trj.update(sets.get(TRAJECTORY_NODE, {}))
+        sim.update(sets.get(SIM_NODE, {}))
+        rec.update(sets.get(RECORDER_NODE, {}))
+        if float(ctl['sample_rate_hz']) != float(trj['sample_rate_hz']) or \
+                float(ctl['sample_rate_hz']) != float(sim['sample_rate_hz']):
+            raise ValueError('sample_rate_hz differs between the nodes; use --sample-rate')
+        traj = trajectory_params_from_params(trj)
+        controller_config_from_params(ctl)
+        _validate_sim(sim)
+    except (ValueError, OSError, KeyError) as exc:
+        raise RunError(f'configuration refused: {exc}', EXIT_CONFIG) from None
+    dt = 1.0 / float(spec.sample_rate_hz)
+    n = total_samples(traj, dt)
+    if 'initial_position_m' not in sets.get(SIM_NODE, {}):
+        sim['initial_position_m'] = list(start_position(traj))
+    sim['max_samples'] = n
+    if lockstep:
+        for p in (ctl, trj):
+            p['use_sim_time'] = True
+        rec['use_sim_time'] = True
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    bag = spec.bag or os.path.join(repo_root(), 'runs', f'{stamp}_{spec.scenario}_s{spec.seed}')
+    if os.path.exists(bag):
+        raise RunError(f'--bag {bag} exists already; bags are never overwritten', EXIT_CONFIG)
+    params = {SIM_NODE: sim, CONTROLLER_NODE: ctl, TRAJECTORY_NODE: trj, RECORDER_NODE: rec}
+    info = {'scenario': spec.scenario, 'seed': spec.seed, 'clock_mode': spec.clock_mode,
+            'sample_rate_hz': spec.sample_rate_hz, 'cycles': spec.cycles,
+            'project_version': VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,
+            'total_samples': n, 'parameters': params}
+    return PreparedRun(spec, params, bag, n, info)
+
+
+def _validate_sim(sim: dict) -> None:
+    from xytable_hw_sim.plant import AxisParams, RigParams, XYTablePlant
+    axes = [AxisParams(**{f: float(sim[f'plant.{a}.{f}']) for f in AxisParams.__dataclass_fields__})
+            for a in ('x', 'y')]
+    rate = float(sim['sample_rate_hz'])
+    if rate <= 0:
+        raise ValueError(f'sample_rate_hz = {rate:g} is out of range; allowed: 100 .. 2000 Hz')
+    rig = RigParams(axes[0], axes[1], 1.0 / rate, int(sim['da_min']), int(sim['da_max']),
+                    bool(sim['ripple_enabled']))
+    XYTablePlant(rig, int(sim['seed']), tuple(sim['initial_position_m']))
+    if sim['clock_mode'] not in ('lockstep', 'realtime'):
+        raise ValueError(f'hw_sim.clock_mode = {sim["clock_mode"]!r}; allowed lockstep | realtime')
+
+
+def _write_params(folder: str, node: str, params: dict) -> str:
+    path = os.path.join(folder, f'{node}.yaml')
+    with open(path, 'w', encoding='utf-8') as fh:
+        yaml.safe_dump({node: {'ros__parameters': params}}, fh, sort_keys=True)
+    return path
+
+
+class _Monitor:
+    """An in-process rclpy node that watches /diagnostics and the graph for the supervisor."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from xytable_common import contract
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        from rclpy.signals import SignalHandlerOptions
+        # The supervisor handles SIGINT itself (to stop the nodes in order).
+        rclpy.init(context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('xytable_run_monitor', context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.last: dict[str, dict] = {}
+        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, self._on_diag,
+                                      contract.DIAGNOSTICS_QOS)
+
+    def _on_diag(self, msg) -> None:
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            values['_message'] = st.message
+            values['_level'] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else st.level
+            self.last[st.name] = values
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for about this long."""
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def subscribers(self, topic: str) -> int:
+        """Subscriptions on a topic in the graph."""
+        return self.node.count_subscribers(topic)
+
+    def close(self) -> None:
+        """Destroy the node and the context."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)
+
+
+def _domain(spec: RunSpec) -> int:
+    if spec.domain_id is not None:
+        return spec.domain_id
+    env = os.environ.get('ROS_DOMAIN_ID', '')
+    return int(env) if env.isdigit() else 0
+
+
+def execute(prep: PreparedRun, out=sys.stdout) -> int:
+    """Run the prepared graph; return the exit code (0 = the run completed)."""
+    spec = prep.spec
+    domain = _domain(spec)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+               ROS_AUTOMATIC_DISCOVERY_RANGE=os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
+               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    os.makedirs(os.path.dirname(os.path.abspath(prep.bag)), exist_ok=True)
+    work = tempfile.mkdtemp(prefix='xytable-run-')
+    files = {node: _write_params(work, node, p) for node, p in prep.params.items()}
+    info_path = os.path.join(work, 'run_info.yaml')
+    with open(info_path, 'w', encoding='utf-8') as fh:
+        yaml.safe_dump(prep.info, fh, sort_keys=False)
+    say = (lambda *a: None) if spec.quiet else (lambda msg: print(msg, file=out, flush=True))
+    graph = Graph()
+    interrupted = {'flag': False}
+
+    def on_signal(signum, _frame):
+        interrupted['flag'] = True
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def node(label, pkg, exe, node_name, extra=()):
+        return graph.add(NodeProcess(label, pkg, exe,
+                                     ['--params-file', files[node_name], *extra],
+                                     os.path.join(work, f'{label}.log'), env))
+    monitor = None
+    code = 0
+    message = ''
+    try:
+        monitor = _Monitor(domain)
+        say(f'[xytable] run {spec.scenario}: {spec.cycles} cycles, {spec.clock_mode}, '
+            f'{spec.sample_rate_hz:g} Hz, seed {spec.seed}, ROS domain {domain}')
+        node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE,
+             ['-p', f'bag_path:={os.path.abspath(prep.bag)}', '-p', f'run_info_file:={info_path}'])
+        node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
+        node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
+        _wait_connected(graph, monitor, interrupted, timeout_s=60.0)
+        node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
+        code, message = _supervise(graph, monitor, prep, interrupted, say)
+    except RunError as exc:
+        code, message = exc.code, str(exc)
+    finally:
+        graph.stop(order=['emulator', 'controller', 'trajectory', 'recorder'])
+        if monitor is not None:
+            monitor.close()
+        for s, h in old.items():
+            signal.signal(s, h)
+        if any(n.returncode is not None and n.returncode < 0 for n in graph.nodes):
+            clean_shared_memory(env)
+        _keep_run_files(prep.bag, work, graph)
+    if message:
+        print(f'[xytable] {message}', file=sys.stderr, flush=True)
+    return code
+
+
+def _keep_run_files(bag: str, work: str, graph: Graph) -> None:
+    """Copy parameter files and node logs into <bag>/xytable/ (or next to it)."""
+    dest = os.path.join(bag, 'xytable') if os.path.isdir(bag) else bag + '.xytable'
+    os.makedirs(dest, exist_ok=True)
+    for name in os.listdir(work):
+        shutil.copy2(os.path.join(work, name), os.path.join(dest, name))
+    shutil.rmtree(work, ignore_errors=True)
+
+
+def _check_alive(graph: Graph, labels: list[str]) -> None:
+    for label in labels:
+        n = graph.get(label)
+        if n is not None and n.returncode is not None:
+            code = EXIT_CONFIG if n.returncode == EXIT_CONFIG else EXIT_FAULT
+            raise RunError(f'{label} node stopped before the run ({n.describe_exit()}):\n'
+                           f'{n.log_tail()}', code)
+
+
+def _wait_connected(graph: Graph, monitor: _Monitor, interrupted: dict, timeout_s: float) -> None:
+    """Wait until recorder, controller and trajectory subscribe to what they need."""
+    need = {'/table/encoder': 3, '/table/truth': 1, '/controller/state': 1,
+            '/table/setpoint': 1, '/trajectory/reference': 2, '/clock': 1}
+    deadline = time.monotonic() + timeout_s
+    while True:
+        if interrupted['flag']:
+            raise RunError('interrupted before the run started', 130)
+        _check_alive(graph, ['recorder', 'trajectory', 'controller'])
+        missing = {t: n for t, n in need.items() if monitor.subscribers(t) < n}
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            raise RunError(f'graph not connected after {timeout_s:.0f} s: waiting for subscribers '
+                           f'on {missing}')
+        monitor.spin(0.05)
+
+
+def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: dict, say) -> tuple[int, str]:
+    """Follow the run to its end, a node's death or Ctrl-C."""
+    total = prep.total_samples
+    last_print = 0.0
+    t0 = time.monotonic()
+    while True:
+        monitor.spin(0.1)
+        now = time.monotonic()
+        hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
+        if now - last_print > 1.0 and hw:
+            k = int(hw.get('sample', 0))
+            say(f'[xytable] sample {k}/{total} ({100.0 * k / max(total, 1):.0f} %), '
+                f'{hw.get("_message", "")}, late {hw.get("late")}, missing {hw.get("missing")}, '
+                f'saturated {hw.get("saturated")}, {now - t0:.1f} s')
+            last_print = now
+        if interrupted['flag']:
+            return 130, 'interrupted (Ctrl-C): nodes stopped, bag closed'
+        emu = graph.get('emulator')
+        if emu.returncode is not None:
+            if emu.returncode != 0:
+                return EXIT_FAULT, (f'emulator stopped ({emu.describe_exit()}) before the end of '
+                                    f'the run; the controller stopped commanding.\n{emu.log_tail()}')
+            ok = graph.wait_all(['controller', 'trajectory', 'recorder'], timeout_s=15.0)
+            if not ok:
+                return EXIT_FAULT, 'nodes did not finish within 15 s after the emulator; stopped them'
+            bad = [n for n in graph.nodes if n.returncode not in (0, None)]
+            if bad:
+                return EXIT_FAULT, '; '.join(f'{n.label}: {n.describe_exit()}' for n in bad)
+            return 0, ''
+        for label in ('controller', 'trajectory', 'recorder'):
+            n = graph.get(label)
+            if n.returncode == 0 and hw.get('_message') == 'finished':
+                continue   # it saw the end of the run before the emulator exited
+            if n.returncode is not None:
+                # Let the emulator's watchdog trip and the recorder capture the fault.
+                timeout = float(prep.params[SIM_NODE].get('lockstep_timeout_s', 2.0))
+                monitor.spin(timeout + 1.0)
+                hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
+                return EXIT_FAULT, (f'{label} node died ({n.describe_exit()}) at sample '
+                                    f'{hw.get("sample")}; emulator: {hw.get("_message")}.\n'
+                                    f'{n.log_tail()}')
+
+
+def print_result(prep: PreparedRun, out=sys.stdout) -> None:
+    """Per-cycle table and the bag's path."""
+    from xytable_analysis.bag_io import load_run
+    from xytable_analysis.metrics import cycles_from_encoder, cycles_from_truth
+    from xytable_analysis.report import cycle_table
+    run = load_run(prep.bag)
+    print(cycle_table(cycles_from_encoder(run), 'tracking error (encoder), per cycle:'), file=out)
+    truth = cycles_from_truth(run)
+    if truth:
+        print(cycle_table(truth, 'true tracking error (emulator truth), per cycle:'), file=out)
+    print(f'bag: {prep.bag}', file=out, flush=True)

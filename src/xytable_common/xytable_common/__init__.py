@@ -1,0 +1,1 @@
+"""Helpers shared by the xytable nodes (rclpy side only; the numerical cores do not use them)."""

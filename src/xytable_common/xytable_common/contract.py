@@ -1,0 +1,29 @@
+"""Topic names and QoS profiles of the xytable hardware contract (one place for all nodes).
+
+Names are relative so that a namespace (``__ns:=/rig2``) moves a whole rig; /clock and
+/diagnostics are global by ROS convention.
+"""
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+ENCODER_TOPIC = 'table/encoder'            # xytable_msgs/EncoderSample, hardware -> controller
+SETPOINT_TOPIC = 'table/setpoint'          # xytable_msgs/AmplifierSetpoint, controller -> hardware
+TRUTH_TOPIC = 'table/truth'                # xytable_msgs/PlantTruth, emulator only (analysis)
+REFERENCE_TOPIC = 'trajectory/reference'   # xytable_msgs/ReferenceChunk, trajectory -> controller
+CONTROLLER_STATE_TOPIC = 'controller/state'  # xytable_msgs/ControllerState
+CLOCK_TOPIC = '/clock'                     # rosgraph_msgs/Clock, the sample clock in lockstep
+DIAGNOSTICS_TOPIC = '/diagnostics'         # diagnostic_msgs/DiagnosticArray
+
+# Per-sample streams: reliable, deep enough for ~1 s of lag at 1 kHz.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+# Reference chunks are published ahead of time; late joiners get what was already sent.
+REFERENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)

@@ -1,0 +1,137 @@
+"""Helpers for the xytable nodes: declared, documented, range-checked parameters; diagnostics;
+and a uniform ``main()`` that turns configuration errors into one clear line and exit code 2."""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Callable, Sequence
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+EXIT_CONFIG_ERROR = 2
+EXIT_RUNTIME_FAULT = 3
+
+
+class ConfigError(Exception):
+    """A parameter or configuration file is invalid; the message names it and the fix."""
+
+
+def declare(node: Node, name: str, default: Any, description: str,
+            low: float | None = None, high: float | None = None,
+            choices: Sequence[str] | None = None) -> Any:
+    """Declare a parameter with a description (stating its unit) and an allowed range.
+
+    Returns the value. Raises :class:`ConfigError` naming the parameter, its value and the
+    allowed range when an override is out of range, of the wrong type, or not finite.
+    """
+    desc = ParameterDescriptor(description=description)
+    if low is not None and high is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+        elif isinstance(default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                            to_value=float(high), step=0.0)]
+    allowed = _allowed_text(low, high, choices)
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except Exception as exc:  # noqa: BLE001 - rclpy raises several types for a bad override
+        raise ConfigError(f'{node.get_name()}: parameter {name!r} rejected ({_short(exc)}); '
+                          f'allowed: {allowed}; {description}') from None
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    _check(node.get_name(), name, value, low, high, choices, allowed, description)
+    return value
+
+
+def _short(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def _allowed_text(low, high, choices) -> str:
+    if choices:
+        return ' | '.join(choices)
+    if low is not None and high is not None:
+        return f'[{low}, {high}]'
+    return 'any value of the declared type'
+
+
+def _check(node_name, name, value, low, high, choices, allowed, description) -> None:
+    values = value if isinstance(value, (list, tuple)) or hasattr(value, '__len__') and not isinstance(value, str) else [value]
+    for v in values:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is not finite; '
+                              f'allowed: {allowed}; {description}')
+        if low is not None and isinstance(v, (int, float)) and not isinstance(v, bool) and v < low:
+            raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is out of range; '
+                              f'allowed: {allowed}; {description}')
+        if high is not None and isinstance(v, (int, float)) and not isinstance(v, bool) and v > high:
+            raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is out of range; '
+                              f'allowed: {allowed}; {description}')
+    if choices and value not in choices:
+        raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is not one of '
+                          f'{allowed}; {description}')
+
+
+def diagnostic_status(name: str, hardware_id: str, level: int, message: str,
+                      values: dict[str, Any]) -> DiagnosticStatus:
+    """Build a DiagnosticStatus with stringified key/values."""
+    return DiagnosticStatus(
+        level=bytes([level]) if isinstance(level, int) else level, name=name,
+        message=message, hardware_id=hardware_id,
+        values=[KeyValue(key=str(k), value=str(v)) for k, v in values.items()])
+
+
+def log_info(node: Node, message: str) -> None:
+    """Log through the node, or to stderr once the context is shut down (Ctrl-C)."""
+    try:
+        if rclpy.ok(context=node.context):
+            node.get_logger().info(message)
+            return
+    except Exception:  # noqa: BLE001 - fall through to stderr
+        pass
+    print(f'[INFO] [{node.get_name()}]: {message}', file=sys.stderr, flush=True)
+
+
+def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """Initialise rclpy, build the node and spin it until it says it is done.
+
+    The node may define ``done`` (bool attribute), ``exit_code`` (int) and ``safe_stop()``
+    (called on every way out: end of run, Ctrl-C, SIGTERM, exception). A
+    :class:`ConfigError` raised while building the node is printed as one line and gives
+    exit code 2, before anything moves.
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = make_node()
+        except ConfigError as exc:
+            print(f'[ERROR] {exc}', file=sys.stderr, flush=True)
+            return EXIT_CONFIG_ERROR
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, 'done', False):
+            executor.spin_once(timeout_sec=0.1)
+        code = int(getattr(node, 'exit_code', 0))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = int(getattr(node, 'exit_code', 0)) if node is not None else 0
+    finally:
+        if node is not None:
+            stop = getattr(node, 'safe_stop', None)
+            if stop is not None:
+                try:
+                    stop()
+                except Exception as exc:  # noqa: BLE001 - report, keep shutting down
+                    print(f'[ERROR] safe_stop failed: {exc}', file=sys.stderr, flush=True)
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code

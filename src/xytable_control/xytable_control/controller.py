@@ -1,0 +1,332 @@
+"""The paper's controller: Kalman prediction + Slotine-Li adaptive extended friction compensation.
+
+Pure core, no ROS. Per sample k the controller (``XYTableController.update``)
+
+1. scales the encoder counts to positions, q_k = off + fac * counts (calibration, SI);
+2. corrects each axis' Kalman filter with q_k and predicts q, dq at t_(k+1) with the force
+   already commanded for [t_k, t_(k+1));
+3. computes, for the reference at t_(k+1), eqs. (5)-(7) per axis::
+
+       q~ = q_d - q,  dq_r = dq_d + Lambda q~,  ddq_r = ddq_d + Lambda dq~,  s = dq~ + Lambda q~
+       f  = Y(q, dq, ddq_r) theta^ + K_v s                        (6)
+       theta^ <- theta^ + Ts Gamma^-1 Y^T s                        (7), Euler
+
+   with Lambda K_v = omega_c^2 M and K_v = 2 beta_c omega_c M (Section 3.3, M nominal), and Y
+   the regressor of Section 2.4 (+ or - parameter set chosen by the sign of the estimated
+   velocity, inertia shared);
+4. converts f to DA counts, f * K, rounds, and saturates to the converter range.
+
+Modes: ``pd`` (theta^ = 0, Gamma^-1 = 0), ``fixed`` (Gamma^-1 = 0), ``adaptive``.
+
+Adaptation gains (tuning rule). The paper starts from the Niemeyer-Slotine (1991) rule and
+detunes it; it does not print the rule. We use the quasi-static form of the error equation,
+M ds/dt + K_v s = -Y theta~: for slow parameter errors s ~ -Y theta~ / K_v, and (7) becomes
+d theta~_i/dt ~ -gamma_i E[Y_i^2] theta~_i / K_v, a first-order convergence with time constant
+T_a when gamma_i = K_v / (T_a E[Y_i^2]). E[Y_i^2] is the mean square of the regressor entry
+over the design excitation (RMS velocity and acceleration of the task; the Coulomb and
+harmonic entries have mean squares 1 and 1/2, halved for direction-dependent sets that are
+active half the time). ``convergence_time_s`` (T_a) is the one tuning knob; ``detune`` divides
+all gains; ``gains`` overrides them one by one.
+
+Robustness options (all off by default): projection of theta^ into bounds, a dead zone on
+|s|, and leakage (sigma-modification) towards the initial estimate.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Sequence
+
+from xytable_control.friction_model import (AxisNominal, class_mask, friction_index,
+                                            friction_regressor, MODEL_CLASSES, N_PARAMS,
+                                            nominal_vector)
+from xytable_control.kalman import (constant_acceleration_model, constant_velocity_model,
+                                    SteadyStateKalman)
+
+MODES = ('pd', 'fixed', 'adaptive')
+MODE_CODES = {'pd': 0, 'fixed': 1, 'adaptive': 2}
+
+
+@dataclass(frozen=True)
+class AxisCalibration:
+    """What the controller knows of the rig's scaling (data sheet values, SI)."""
+
+    encoder_offset_m: float            # position at 0 counts [m]
+    encoder_scale_m_per_count: float   # [m/count]
+    da_gain_counts_per_n: float        # amplifier gain [DA counts/N]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Everything the controller core needs; built once and validated by the node."""
+
+    sample_period_s: float
+    nominal: tuple[AxisNominal, AxisNominal]
+    calibration: tuple[AxisCalibration, AxisCalibration]
+    da_min: int = -2048
+    da_max: int = 2047
+    omega_c_rad_s: float = 4.0 * 2.0 * math.pi       # Table 1
+    beta_c: float = 0.7                             # Table 1
+    friction_model: str = 'full'
+    direction_dependent: bool = True
+    mode: str = 'adaptive'
+    initial_fraction: float = 0.0
+    initial_parameters: tuple[float, ...] | None = None   # 18 values, overrides the fraction
+    convergence_time_s: float = 1.0
+    detune: float = 1.0
+    design_velocity_rms_mps: float = 0.2 * 4.0 * math.pi / 3.5 / math.sqrt(2.0)
+    design_accel_rms_mps2: float = 0.2 * (4.0 * math.pi / 3.5) ** 2 / math.sqrt(2.0)
+    gains: tuple[float, ...] | None = None          # 18 values, overrides the rule
+    freeze_on_saturation: bool = True
+    projection: bool = False
+    projection_factor: float = 3.0                  # |theta_i| <= factor * |nominal_i| (+ margin)
+    dead_zone_mps: float = 0.0
+    leakage_per_s: float = 0.0
+    kalman_model: str = 'ca'
+    kalman_process_noise: float = 200.0             # ca: jerk [m/s^3]; cv: acceleration [m/s^2]
+    kalman_mass_kg: tuple[float, float] | None = None   # default: nominal masses
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first invalid setting and its allowed range."""
+        def bad(name, value, allowed):
+            raise ValueError(f'controller parameter {name} = {value!r} is out of range; '
+                             f'allowed: {allowed}')
+        if not 1.0 / 2000.0 - 1e-12 <= self.sample_period_s <= 1.0 / 100.0 + 1e-12:
+            bad('sample_period_s', self.sample_period_s, '[0.0005, 0.01] s (100 .. 2000 Hz)')
+        if self.friction_model not in MODEL_CLASSES:
+            bad('friction_model', self.friction_model, ' | '.join(MODEL_CLASSES))
+        if self.mode not in MODES:
+            bad('mode', self.mode, ' | '.join(MODES))
+        if self.kalman_model not in ('ca', 'cv'):
+            bad('kalman.model', self.kalman_model, 'ca | cv')
+        for name, v, lo, hi in (('omega_c_rad_s', self.omega_c_rad_s, 0.1, 1000.0),
+                                ('beta_c', self.beta_c, 0.05, 5.0),
+                                ('initial_fraction', self.initial_fraction, 0.0, 2.0),
+                                ('convergence_time_s', self.convergence_time_s, 0.01, 1e4),
+                                ('detune', self.detune, 1e-3, 1e6),
+                                ('projection_factor', self.projection_factor, 1.0, 100.0),
+                                ('dead_zone_mps', self.dead_zone_mps, 0.0, 1.0),
+                                ('leakage_per_s', self.leakage_per_s, 0.0, 100.0),
+                                ('kalman.process_noise', self.kalman_process_noise, 1e-6, 1e7)):
+            if not (lo <= v <= hi and math.isfinite(v)):
+                bad(name, v, f'[{lo}, {hi}]')
+        for axis, nom in zip('xy', self.nominal):
+            if not nom.mass_kg > 0.0:
+                bad(f'nominal.{axis}.mass_kg', nom.mass_kg, '> 0 kg')
+            for f in ('coulomb_pos_n', 'coulomb_neg_n', 'viscous_pos_nspm', 'viscous_neg_nspm',
+                      'periodic_pos_n', 'periodic_neg_n', 'periodic_freq_radpm'):
+                if not getattr(nom, f) >= 0.0:
+                    bad(f'nominal.{axis}.{f}', getattr(nom, f), '>= 0')
+        for axis, cal in zip('xy', self.calibration):
+            if not cal.encoder_scale_m_per_count > 0.0:
+                bad(f'calibration.{axis}.encoder_scale_m_per_count',
+                    cal.encoder_scale_m_per_count, '> 0 m/count')
+            if not cal.da_gain_counts_per_n > 0.0:
+                bad(f'calibration.{axis}.da_gain_counts_per_n', cal.da_gain_counts_per_n,
+                    '> 0 counts/N')
+        if not self.da_min < 0 < self.da_max:
+            bad('da_min/da_max', (self.da_min, self.da_max), 'da_min < 0 < da_max')
+        for name, vec in (('initial_parameters', self.initial_parameters), ('gains', self.gains)):
+            if vec is not None and (len(vec) != N_PARAMS or not all(math.isfinite(v) for v in vec)):
+                bad(name, vec, f'{N_PARAMS} finite values')
+        if self.gains is not None and any(g < 0 for g in self.gains):
+            bad('gains', self.gains, 'all >= 0')
+
+    @property
+    def lambda_per_s(self) -> float:
+        """Lambda = omega_c / (2 beta_c) [1/s], from Lambda K_v = omega_c^2 M, K_v = 2 beta_c omega_c M."""
+        return self.omega_c_rad_s / (2.0 * self.beta_c)
+
+    def kv(self, axis: int) -> float:
+        """K_v = 2 beta_c omega_c M of an axis [N s/m]."""
+        return 2.0 * self.beta_c * self.omega_c_rad_s * self.nominal[axis].mass_kg
+
+
+def initial_estimate(cfg: ControllerConfig) -> list[float]:
+    """theta^(t0): 0 for PD, else the file's vector or a fraction of the nominal model (masked)."""
+    if cfg.mode == 'pd':
+        return [0.0] * N_PARAMS
+    mask = class_mask(cfg.friction_model)
+    if cfg.initial_parameters is not None:
+        base = list(cfg.initial_parameters)
+        frac = 1.0
+    else:
+        base = nominal_vector(*cfg.nominal)
+        frac = cfg.initial_fraction
+    theta = [frac * v if m else 0.0 for v, m in zip(base, mask)]
+    if not cfg.direction_dependent:     # one set for both directions: use the mean
+        for axis in (0, 1):
+            ip, ineg = friction_index(axis, True), friction_index(axis, False)
+            for j in range(4):
+                mean = 0.5 * (theta[ip + j] + theta[ineg + j])
+                theta[ip + j] = theta[ineg + j] = mean
+    return theta
+
+
+def adaptation_gains(cfg: ControllerConfig) -> list[float]:
+    """Gamma^-1 diagonal (18), by the quasi-static convergence-time rule (module docstring)."""
+    if cfg.mode != 'adaptive':
+        return [0.0] * N_PARAMS
+    mask = class_mask(cfg.friction_model)
+    if cfg.gains is not None:
+        return [g if m else 0.0 for g, m in zip(cfg.gains, mask)]
+    active = 0.5 if cfg.direction_dependent else 1.0
+    ms = (active, active * cfg.design_velocity_rms_mps ** 2, 0.5 * active, 0.5 * active)
+    gains = [0.0] * N_PARAMS
+    for axis in (0, 1):
+        kv = cfg.kv(axis)
+        gains[axis] = kv / (cfg.convergence_time_s * cfg.design_accel_rms_mps2 ** 2)
+        for positive in (True, False):
+            i = friction_index(axis, positive)
+            for j in range(4):
+                gains[i + j] = kv / (cfg.convergence_time_s * ms[j]) if mask[i + j] else 0.0
+    return [g / cfg.detune for g in gains]
+
+
+def parameter_bounds(cfg: ControllerConfig) -> tuple[list[float], list[float]]:
+    """Projection bounds: +-factor*|nominal| (masses and Coulomb levels kept >= 0)."""
+    nom = nominal_vector(*cfg.nominal)
+    lo, hi = [], []
+    for i, v in enumerate(nom):
+        span = cfg.projection_factor * abs(v) + 1e-9
+        lo.append(-span)
+        hi.append(span)
+    for axis in (0, 1):
+        lo[axis] = 0.0
+        for positive in (True, False):
+            lo[friction_index(axis, positive)] = 0.0
+    return lo, hi
+
+
+@dataclass
+class StepOutput:
+    """What one controller update produced (SI, plus the DA command)."""
+
+    da: tuple[int, int]
+    force_n: tuple[float, float]
+    saturated: tuple[bool, bool]
+    position_measured_m: tuple[float, float]
+    position_estimate_m: tuple[float, float]
+    velocity_estimate_mps: tuple[float, float]
+    s_mps: tuple[float, float]
+    ok: bool = True
+
+
+@dataclass
+class XYTableController:
+    """Kalman prediction + Slotine-Li adaptive friction compensation for both axes."""
+
+    cfg: ControllerConfig
+    initial_position_m: tuple[float, float] | None = None
+    theta: list[float] = field(init=False)
+    gains: list[float] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.cfg.validate()
+        cfg = self.cfg
+        self.theta = initial_estimate(cfg)
+        self.theta0 = list(self.theta)
+        self.gains = adaptation_gains(cfg)
+        self.mask = class_mask(cfg.friction_model)
+        self.bounds = parameter_bounds(cfg)
+        self._lambda = cfg.lambda_per_s
+        self._kv = (cfg.kv(0), cfg.kv(1))
+        self._freq = (cfg.nominal[0].periodic_freq_radpm, cfg.nominal[1].periodic_freq_radpm)
+        masses = cfg.kalman_mass_kg or (cfg.nominal[0].mass_kg, cfg.nominal[1].mass_kg)
+        self.filters = []
+        for axis in (0, 1):
+            cal = cfg.calibration[axis]
+            meas = cal.encoder_scale_m_per_count / math.sqrt(12.0)   # quantization noise std
+            build = constant_acceleration_model if cfg.kalman_model == 'ca' else constant_velocity_model
+            model = build(cfg.sample_period_s, masses[axis], cfg.kalman_process_noise, meas)
+            start = 0.0 if self.initial_position_m is None else self.initial_position_m[axis]
+            self.filters.append(SteadyStateKalman(model, start))
+        self._applied_force = [0.0, 0.0]      # force commanded for [t_k, t_(k+1)) [N]
+        self._initialised = self.initial_position_m is not None
+
+    def counts_to_position(self, axis: int, counts: int) -> float:
+        """Encoder counts -> position [m] with the controller's calibration."""
+        cal = self.cfg.calibration[axis]
+        return cal.encoder_offset_m + cal.encoder_scale_m_per_count * counts
+
+    def update(self, counts: Sequence[int], ref_pos: Sequence[float], ref_vel: Sequence[float],
+               ref_acc: Sequence[float]) -> StepOutput:
+        """One sample: encoder counts at t_k, reference at t_(k+1) -> DA setpoint for k+1."""
+        cfg = self.cfg
+        lam = self._lambda
+        meas, qs, vs, ss, fs, das, sats = [], [], [], [], [], [], []
+        for axis in (0, 1):
+            z = self.counts_to_position(axis, int(counts[axis]))
+            kf = self.filters[axis]
+            if not self._initialised:
+                kf.reset(z)
+            kf.correct(z)
+            kf.predict(self._applied_force[axis])
+            q, dq = kf.position_m, kf.velocity_mps
+            e = ref_pos[axis] - q
+            de = ref_vel[axis] - dq
+            ddq_r = ref_acc[axis] + lam * de
+            s = de + lam * e
+            positive, yf = friction_regressor(q, dq, self._freq[axis])
+            im, i0 = axis, friction_index(axis, positive)
+            th = self.theta
+            f = ddq_r * th[im] + sum(yj * th[i0 + j] for j, yj in enumerate(yf)) + self._kv[axis] * s
+            da_real = f * cfg.calibration[axis].da_gain_counts_per_n
+            if not math.isfinite(da_real):
+                return self._safe_output(meas, axis)
+            da = int(math.floor(da_real + 0.5))
+            sat = da < cfg.da_min or da > cfg.da_max
+            da = min(max(da, cfg.da_min), cfg.da_max)
+            if not (sat and cfg.freeze_on_saturation):
+                self._adapt(axis, positive, ddq_r, yf, s)
+            self._applied_force[axis] = da / cfg.calibration[axis].da_gain_counts_per_n
+            meas.append(z)
+            qs.append(q)
+            vs.append(dq)
+            ss.append(s)
+            fs.append(f)
+            das.append(da)
+            sats.append(sat)
+        self._initialised = True
+        return StepOutput(tuple(das), tuple(fs), tuple(sats), tuple(meas), tuple(qs), tuple(vs),
+                          tuple(ss))
+
+    def _adapt(self, axis: int, positive: bool, ddq_r: float, yf: tuple, s: float) -> None:
+        """Euler step of eq. (7) for one axis, with the optional robustness modifications."""
+        g = self.gains
+        cfg = self.cfg
+        if cfg.mode != 'adaptive' or abs(s) < cfg.dead_zone_mps:
+            return
+        dt = cfg.sample_period_s
+        th = self.theta
+        sigma = cfg.leakage_per_s
+        idx = [axis] + [friction_index(axis, positive) + j for j in range(4)]
+        ys = [ddq_r] + list(yf)
+        for i, y in zip(idx, ys):
+            if g[i] == 0.0:
+                continue
+            th[i] += dt * (g[i] * y * s - sigma * (th[i] - self.theta0[i]))
+        if cfg.projection:
+            lo, hi = self.bounds
+            for i in idx:
+                th[i] = min(max(th[i], lo[i]), hi[i])
+        if not cfg.direction_dependent:   # the + and - sets are one set
+            ip, ineg = friction_index(axis, True), friction_index(axis, False)
+            src, dst = (ip, ineg) if positive else (ineg, ip)
+            th[dst:dst + 4] = th[src:src + 4]
+
+    def _safe_output(self, meas: list, axis: int) -> StepOutput:
+        """Non-finite result: command zero current and report it."""
+        self._applied_force = [0.0, 0.0]
+        z = tuple(meas + [math.nan] * (2 - len(meas)))
+        nan2 = (math.nan, math.nan)
+        return StepOutput((0, 0), (0.0, 0.0), (False, False), z, nan2, nan2, nan2, ok=False)
+
+    def hold(self) -> None:
+        """Bad input: the next force applied is zero (the safe output), state is kept."""
+        self._applied_force = [0.0, 0.0]
+
+    @property
+    def mode_code(self) -> int:
+        """ControllerState.MODE_* of the configured mode."""
+        return MODE_CODES[self.cfg.mode]

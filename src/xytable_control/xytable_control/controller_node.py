@@ -1,0 +1,246 @@
+"""ROS 2 node running the paper's controller (``ros2 run xytable_control controller_node``).
+
+Subscribes ``table/encoder`` (EncoderSample) and ``trajectory/reference`` (ReferenceChunk);
+publishes ``table/setpoint`` (AmplifierSetpoint, sample k + 1 for encoder sample k),
+``controller/state`` (ControllerState) and /diagnostics. The numerics are in
+:mod:`controller`; this node checks its inputs, converts and publishes.
+
+Bad input is never passed to the core: a repeated sample is answered with the setpoint
+already sent (a hardware resend); a sample index that goes backwards is ignored; one that
+jumps, a missing or non-finite reference, a sample period that differs from the configured
+one, or a non-finite result make the controller hold the safe output (0 DA counts) for that
+sample. Everything is counted on /diagnostics.
+"""
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from xytable_common import contract
+from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, log_info,
+                                       run_node)
+from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
+                              ReferenceChunk)
+
+from xytable_control import conversions
+from xytable_control.controller import XYTableController
+from xytable_control.friction_model import parameter_names
+from xytable_control.settings import (CONTROLLER_SPECS, controller_config_from_params,
+                                      default_controller_params, save_parameter_vector)
+
+
+class ControllerNode(Node):
+    """Kalman prediction + Slotine-Li adaptive friction compensation at the sample rate."""
+
+    def __init__(self) -> None:
+        super().__init__('xytable_controller')
+        self.done = False
+        self.exit_code = 0
+        defaults = default_controller_params()
+        params = {}
+        for spec in CONTROLLER_SPECS:
+            params[spec.name] = declare(self, spec.name, defaults[spec.name], spec.description,
+                                        spec.low, spec.high, spec.choices)
+        self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of published headers')
+        self._hw_timeout = declare(self, 'hardware_timeout_s', 1.0,
+                                   'no encoder sample for this long (wall) -> report [s]',
+                                   0.01, 600.0)
+        try:
+            self._cfg = controller_config_from_params(params)
+            self._core = XYTableController(self._cfg)
+        except (ValueError, OSError) as exc:
+            raise ConfigError(f'{self.get_name()}: {exc}') from None
+        self._save_file = params['save_parameters_file']
+        self._ref_wait = params['reference_wait_s']
+        self._period_ns = int(round(self._cfg.sample_period_s * 1e9))
+        self._refs: dict[int, conversions.BufferedRef | None] = {}
+        self._total_samples = None
+        self._last_k = -1
+        self._last_setpoint: AmplifierSetpoint | None = None
+        self._pending: tuple[EncoderSample, float] | None = None
+        self._last_rx = None
+        self._hw_lost = False
+        self.counts = {k: 0 for k in ('samples', 'resends', 'backwards', 'jumps',
+                                      'missing_reference', 'bad_reference', 'period_mismatch',
+                                      'non_finite', 'held', 'saturated', 'hardware_fault')}
+        qos = contract.STREAM_QOS
+        self._sp_pub = self.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC, qos)
+        self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC, qos)
+        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                               contract.DIAGNOSTICS_QOS)
+        self.create_subscription(EncoderSample, contract.ENCODER_TOPIC, self._on_encoder, qos)
+        self.create_subscription(ReferenceChunk, contract.REFERENCE_TOPIC, self._on_reference,
+                                 contract.REFERENCE_QOS)
+        from rclpy.clock import Clock as RclClock, ClockType
+        wall = RclClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.01, self._on_watch, clock=wall)
+        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        c = self._cfg
+        self.get_logger().info(
+            f'{c.mode} control, friction model {c.friction_model}'
+            f'{" (direction dependent)" if c.direction_dependent else ""}, '
+            f'initial estimate {"file" if c.initial_parameters else f"{c.initial_fraction:g} x nominal"}, '
+            f'{1.0 / c.sample_period_s:g} Hz')
+
+    # ------------------------------------------------------------------------ callbacks
+    def _on_reference(self, chunk: ReferenceChunk) -> None:
+        if chunk.sample_period_ns != self._period_ns:
+            self.counts['period_mismatch'] += 1
+            self.get_logger().error(
+                f'reference generated for {chunk.sample_period_ns} ns, controller runs at '
+                f'{self._period_ns} ns: set the same sample_rate_hz on both nodes',
+                throttle_duration_sec=5.0)
+            return
+        self._total_samples = int(chunk.total_samples)
+        for k, ref in conversions.unpack_chunk(chunk):
+            if ref is None:
+                self.counts['bad_reference'] += 1
+            if k > self._last_k:
+                self._refs[k] = ref
+        if self._pending is not None:
+            msg, _ = self._pending
+            if (int(msg.sample) + 1) in self._refs or self._final_sample(int(msg.sample)):
+                self._pending = None
+                self._on_encoder(msg)
+
+    def _final_sample(self, k: int) -> bool:
+        return self._total_samples is not None and k + 1 >= self._total_samples
+
+    def _on_encoder(self, msg: EncoderSample) -> None:
+        self._last_rx = time.monotonic()
+        if self._hw_lost:
+            self._hw_lost = False
+            self.get_logger().info('encoder samples are arriving again')
+        k = int(msg.sample)
+        if msg.status == EncoderSample.STATUS_FINISHED:
+            self.get_logger().info(f'hardware finished at sample {k}')
+            self.done = True
+            return
+        if k == self._last_k and self._last_setpoint is not None:
+            self.counts['resends'] += 1
+            self._sp_pub.publish(self._last_setpoint)
+            return
+        if k < self._last_k:
+            self.counts['backwards'] += 1
+            self.get_logger().warn(f'encoder sample {k} after {self._last_k}: ignored',
+                                   throttle_duration_sec=1.0)
+            return
+        nxt = k + 1
+        if nxt not in self._refs and not self._final_sample(k) and self._ref_wait > 0.0 \
+                and self._pending is None:
+            self._pending = (msg, time.monotonic() + self._ref_wait)   # lockstep: wait for it
+            return
+        self._step(msg)
+
+    def _step(self, msg: EncoderSample) -> None:
+        k = int(msg.sample)
+        jumped = self._last_k >= 0 and k > self._last_k + 1
+        if jumped:
+            self.counts['jumps'] += 1
+            self.get_logger().warn(f'encoder jumped from sample {self._last_k} to {k}',
+                                   throttle_duration_sec=1.0)
+        self._last_k = k
+        self.counts['samples'] += 1
+        ref_now = self._refs.pop(k, None)
+        ref_next = self._refs.get(k + 1)
+        if ref_next is None and self._final_sample(k):
+            ref_next = ref_now
+        for old in [s for s in self._refs if s < k]:
+            del self._refs[old]
+        reason = None
+        if msg.status == EncoderSample.STATUS_FAULT:
+            self.counts['hardware_fault'] += 1
+            reason = 'hardware fault latched'
+        elif msg.sample_period_ns != self._period_ns:
+            self.counts['period_mismatch'] += 1
+            reason = (f'hardware samples every {msg.sample_period_ns} ns, controller configured '
+                      f'for {self._period_ns} ns')
+        elif ref_next is None:
+            self.counts['missing_reference'] += 1
+            reason = f'no reference for sample {k + 1}'
+        elif jumped:
+            reason = 'sample index jumped'
+        out = None
+        status = ControllerState.STATUS_OK
+        if reason is None:
+            out = self._core.update((msg.x_counts, msg.y_counts), *ref_next[:3])
+            if not out.ok:
+                self.counts['non_finite'] += 1
+                reason = 'non-finite control output'
+            elif out.saturated[0] or out.saturated[1]:
+                self.counts['saturated'] += 1
+        if reason is not None:
+            self.counts['held'] += 1
+            self._core.hold()
+            status = (ControllerState.STATUS_STOPPED if msg.status == EncoderSample.STATUS_FAULT
+                      else ControllerState.STATUS_HOLD)
+            self.get_logger().warn(f'sample {k}: holding zero output ({reason})',
+                                   throttle_duration_sec=1.0)
+            da = (0, 0)
+        else:
+            da = out.da
+        sp = AmplifierSetpoint()
+        sp.header.stamp = msg.header.stamp
+        sp.header.frame_id = self._frame
+        sp.sample = k + 1
+        sp.x_da, sp.y_da = int(da[0]), int(da[1])
+        self._sp_pub.publish(sp)
+        self._last_setpoint = sp
+        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._state_pub.publish(conversions.controller_state(
+            k, t_ns, self._frame, self._core.mode_code, status, self._cfg.friction_model,
+            self._cfg.direction_dependent, out, ref_now, self._core.theta))
+
+    def _on_watch(self) -> None:
+        now = time.monotonic()
+        if self._pending is not None and now > self._pending[1]:
+            msg, _ = self._pending
+            self._pending = None
+            self.get_logger().error(f'reference for sample {msg.sample + 1} did not arrive within '
+                                    f'reference_wait_s = {self._ref_wait} s')
+            self._step(msg)
+        if self._last_rx is not None and not self._hw_lost and now - self._last_rx > self._hw_timeout:
+            self._hw_lost = True
+            self.get_logger().error(f'no encoder sample for {self._hw_timeout} s after sample '
+                                    f'{self._last_k}: hardware gone? Not commanding.')
+            self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        c = self.counts
+        if self._hw_lost:
+            level, message = DiagnosticStatus.ERROR, 'hardware silent: not commanding'
+        elif c['held'] or c['backwards'] or c['bad_reference']:
+            level, message = DiagnosticStatus.WARN, 'running; some samples held'
+        else:
+            level, message = DiagnosticStatus.OK, 'running' if self._last_k >= 0 else 'waiting'
+        values = dict(c)
+        values.update(sample=self._last_k, mode=self._cfg.mode,
+                      friction_model=self._cfg.friction_model,
+                      buffered_reference=len(self._refs))
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [diagnostic_status('xytable_controller', self._frame, level, message, values)]
+        self._diag_pub.publish(arr)
+
+    def safe_stop(self) -> None:
+        """Save the adapted parameters and report the final counters."""
+        if self._save_file:
+            save_parameter_vector(self._save_file, self._core.theta, parameter_names(), {
+                'mode': self._cfg.mode, 'friction_model': self._cfg.friction_model,
+                'direction_dependent': self._cfg.direction_dependent,
+                'last_sample': self._last_k})
+            log_info(self, f'adapted parameters saved to {self._save_file}')
+        try:
+            self._publish_diagnostics()
+        except Exception:  # noqa: BLE001 - context may already be shut down
+            pass
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run xytable_control controller_node``."""
+    return run_node(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

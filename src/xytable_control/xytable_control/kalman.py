@@ -1,0 +1,144 @@
+"""Discrete-time Kalman filter that filters encoder quantization and predicts one sample ahead.
+
+Pure core, no ROS. One filter per axis; the state is predicted with the force that the
+controller has already commanded for the coming sample (it is applied over [t_k, t_(k+1))),
+so the prediction compensates the one-sample computation delay of the rig (Section 3.2).
+
+Two models are provided:
+
+``cv`` (constant velocity)
+    x = [q, dq]; ddq = f / m + w, w white acceleration noise. Friction and any model error
+    act as an unmodelled, slowly varying acceleration that the filter can only follow through
+    its white-noise assumption: the estimate lags while the trajectory accelerates.
+``ca`` (constant acceleration disturbance)
+    x = [q, dq, a_d]; ddq = f / m + a_d, with a_d a random walk (white jerk). The disturbance
+    state absorbs friction, ripple and inertia error, so the filter follows the trajectory's
+    acceleration without lag.
+
+Choice, by measurement (headless closed loop of the cores, paper's circle, 200 Hz, seed 1,
+full adaptive compensation from 0 %, cycles 2-4; reproduce with
+``xytable_bringup.headless.run_headless({'kalman.model': ..., 'kalman.process_noise': ...})``):
+
+=====  ============  ======================  ==========================
+model  noise         RMS prediction error    max y error, cycle 2
+=====  ============  ======================  ==========================
+ca     50 m/s^3      x 5.2 um, y 21.5 um     0.82 mm
+ca     200 m/s^3     x 6.6 um, y 20.4 um     0.72 mm
+ca     1000 m/s^3    x 7.7 um, y 29.7 um     0.75 mm
+cv     1 m/s^2       x 15.9 um, y 85.0 um    2.26 mm
+cv     5 m/s^2       x 17.4 um, y 62.1 um    1.95 mm
+cv     20 m/s^2      x 26.5 um, y 68.5 um    1.85 mm
+=====  ============  ======================  ==========================
+
+``cv`` is biased by the 12.5-45 N of friction it does not know and lags the circle's
+acceleration; raising its noise trades the lag for noise and never reaches ``ca``. ``ca``
+with 200 m/s^3 is the default.
+
+The filter runs at its steady-state gain: the model is time invariant, the gain converges in
+a few dozen samples, and a constant gain keeps the per-sample cost to a few multiply-adds.
+The gain comes from iterating the Riccati difference equation to convergence
+(:func:`steady_state_gain`); the tests check it against an independent solution of the
+discrete algebraic Riccati equation.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class KalmanModel:
+    """x_(k+1) = A x_k + B f_k + w_k,  z_k = H x_k + v_k,  cov(w) = Q, cov(v) = R."""
+
+    name: str
+    A: np.ndarray
+    B: np.ndarray
+    H: np.ndarray
+    Q: np.ndarray
+    R: float
+
+
+def constant_velocity_model(dt_s: float, mass_kg: float, accel_noise_mps2: float,
+                            meas_noise_m: float) -> KalmanModel:
+    """The ``cv`` model: state [q, dq]; white acceleration noise of std accel_noise_mps2."""
+    g = np.array([0.5 * dt_s * dt_s, dt_s])
+    return KalmanModel('cv', np.array([[1.0, dt_s], [0.0, 1.0]]), g / mass_kg,
+                       np.array([1.0, 0.0]), np.outer(g, g) * accel_noise_mps2 ** 2,
+                       meas_noise_m ** 2)
+
+
+def constant_acceleration_model(dt_s: float, mass_kg: float, jerk_noise_mps3: float,
+                                meas_noise_m: float) -> KalmanModel:
+    """The ``ca`` model: state [q, dq, a_d]; a_d a random walk driven by white jerk."""
+    a = np.array([[1.0, dt_s, 0.5 * dt_s * dt_s], [0.0, 1.0, dt_s], [0.0, 0.0, 1.0]])
+    b = np.array([0.5 * dt_s * dt_s, dt_s, 0.0]) / mass_kg
+    g = np.array([dt_s ** 3 / 6.0, 0.5 * dt_s * dt_s, dt_s])
+    return KalmanModel('ca', a, b, np.array([1.0, 0.0, 0.0]), np.outer(g, g) * jerk_noise_mps3 ** 2,
+                       meas_noise_m ** 2)
+
+
+def steady_state_gain(model: KalmanModel, tol: float = 1e-13, max_iter: int = 200000,
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Iterate the Riccati recursion to the steady state.
+
+    Returns (L, P): the filter (measurement-update) gain L = P H^T (H P H^T + R)^-1 and the
+    steady-state *prediction* covariance P, which solves the DARE
+    P = A P A^T - A P H^T (H P H^T + R)^-1 H P A^T + Q.
+    """
+    a, h, q, r = model.A, model.H, model.Q, model.R
+    p = q.copy() + np.eye(a.shape[0]) * r
+    for _ in range(max_iter):
+        s = float(h @ p @ h) + r
+        k = p @ h / s
+        p_upd = p - np.outer(k, h @ p)
+        p_next = a @ p_upd @ a.T + q
+        if np.max(np.abs(p_next - p)) <= tol * max(1.0, np.max(np.abs(p))):
+            p = p_next
+            break
+        p = p_next
+    else:
+        raise RuntimeError(f'Kalman Riccati iteration for model {model.name} did not converge')
+    s = float(h @ p @ h) + r
+    return p @ h / s, p
+
+
+class SteadyStateKalman:
+    """One axis: correct with an encoder position, predict one sample with a known force."""
+
+    def __init__(self, model: KalmanModel, initial_position_m: float) -> None:
+        self.model = model
+        self.gain, self.covariance = steady_state_gain(model)
+        n = model.A.shape[0]
+        self._a = [list(map(float, row)) for row in model.A]
+        self._b = [float(v) for v in model.B]
+        self._l = [float(v) for v in self.gain]
+        self._n = n
+        self.x = [float(initial_position_m)] + [0.0] * (n - 1)   # prediction x_(k|k-1)
+        self.innovation = 0.0
+
+    def reset(self, position_m: float) -> None:
+        """Restart at rest at a measured position."""
+        self.x = [float(position_m)] + [0.0] * (self._n - 1)
+
+    def correct(self, z_m: float) -> None:
+        """Measurement update with the encoder position z_k [m] (in place)."""
+        e = z_m - self.x[0]
+        self.innovation = e
+        self.x = [xi + li * e for xi, li in zip(self.x, self._l)]
+
+    def predict(self, force_n: float) -> None:
+        """Time update over one sample with the force applied over it [N] (in place)."""
+        a, x = self._a, self.x
+        self.x = [sum(aij * xj for aij, xj in zip(row, x)) + bi * force_n
+                  for row, bi in zip(a, self._b)]
+
+    @property
+    def position_m(self) -> float:
+        """Predicted position [m]."""
+        return self.x[0]
+
+    @property
+    def velocity_mps(self) -> float:
+        """Predicted velocity [m/s]."""
+        return self.x[1]

@@ -1,0 +1,225 @@
+"""Parameter specifications of the controller and trajectory nodes and their mapping to the
+core configurations. Pure (no ROS): the nodes declare these parameters, the headless loop and
+the tests build the same configurations from the same YAML files.
+
+A parameter file is the usual ROS 2 layout ``<node>: {ros__parameters: {...}}``; nested keys
+become dotted names (``nominal.x.mass_kg``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import os
+from typing import Any, Mapping
+
+import yaml
+
+from xytable_control.controller import AxisCalibration, ControllerConfig, MODES
+from xytable_control.friction_model import AxisNominal, MODEL_CLASSES, N_PARAMS
+from xytable_control.trajectory import TrajectoryParams
+
+CONTROLLER_NODE = 'xytable_controller'
+TRAJECTORY_NODE = 'xytable_trajectory'
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One declared parameter: name, description with unit, allowed range or choices."""
+
+    name: str
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] | None = None
+
+
+def _axis_specs(prefix: str, fields: list[tuple[str, str, float, float]]) -> list[Spec]:
+    return [Spec(f'{prefix}.{a}.{f}', f'{a}: {d}', lo, hi) for a in ('x', 'y') for f, d, lo, hi in fields]
+
+
+CONTROLLER_SPECS: list[Spec] = [
+    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', 100.0, 2000.0),
+    Spec('mode', 'pd | fixed | adaptive', choices=MODES),
+    Spec('friction_model', 'friction model class', choices=MODEL_CLASSES),
+    Spec('direction_dependent', 'separate + and - friction parameters'),
+    Spec('initial_fraction', 'initial estimate as a fraction of the nominal model [-]', 0.0, 2.0),
+    Spec('initial_parameters_file', 'YAML with 18 initial parameters ("" = none)'),
+    Spec('save_parameters_file', 'write the adapted parameters here at shutdown ("" = none)'),
+    Spec('omega_c_rad_s', 'error dynamics bandwidth omega_c [rad/s]', 0.1, 1000.0),
+    Spec('beta_c', 'error dynamics damping beta_c [-]', 0.05, 5.0),
+    Spec('da_min', 'lowest DA code [counts]', -32768, -1),
+    Spec('da_max', 'highest DA code [counts]', 1, 32767),
+    Spec('reference_wait_s', 'lockstep: wait for a missing reference (wall) [s]', 0.0, 60.0),
+    Spec('adaptation.convergence_time_s', 'tuning rule convergence time T_a [s]', 0.01, 1e4),
+    Spec('adaptation.detune', 'divides all adaptation gains [-]', 1e-3, 1e6),
+    Spec('adaptation.design_velocity_rms_mps', 'RMS speed of the design task [m/s]', 1e-4, 10.0),
+    Spec('adaptation.design_accel_rms_mps2', 'RMS acceleration of the design task [m/s^2]', 1e-4, 100.0),
+    Spec('adaptation.gains', '18 comma-separated Gamma^-1 entries ("" = tuning rule)'),
+    Spec('adaptation.freeze_on_saturation', 'no adaptation while the command saturates'),
+    Spec('adaptation.projection', 'project estimates into +-projection_factor*|nominal|'),
+    Spec('adaptation.projection_factor', 'projection bound factor [-]', 1.0, 100.0),
+    Spec('adaptation.dead_zone_mps', 'adaptation dead zone on |s| [m/s]', 0.0, 1.0),
+    Spec('adaptation.leakage_per_s', 'sigma-modification leakage [1/s]', 0.0, 100.0),
+    Spec('kalman.model', 'ca | cv', choices=('ca', 'cv')),
+    Spec('kalman.process_noise', 'ca: jerk std [m/s^3]; cv: acceleration std [m/s^2]', 1e-6, 1e7),
+] + _axis_specs('calibration', [
+    ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
+    ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
+    ('da_gain_counts_per_n', 'amplifier gain [DA counts/N]', 1e-3, 1e4),
+]) + _axis_specs('nominal', [
+    ('mass_kg', 'nominal inertia [kg]', 1e-3, 1e4),
+    ('coulomb_pos_n', 'nominal a_c+ [N]', 0.0, 1e4),
+    ('coulomb_neg_n', 'nominal a_c- [N]', 0.0, 1e4),
+    ('viscous_pos_nspm', 'nominal a_v+ [N s/m]', 0.0, 1e5),
+    ('viscous_neg_nspm', 'nominal a_v- [N s/m]', 0.0, 1e5),
+    ('periodic_pos_n', 'nominal b_p+ [N]', 0.0, 1e4),
+    ('periodic_neg_n', 'nominal b_p- [N]', 0.0, 1e4),
+    ('periodic_phase_pos_rad', 'nominal phi_p+ [rad]', -1e4, 1e4),
+    ('periodic_phase_neg_rad', 'nominal phi_p- [rad]', -1e4, 1e4),
+    ('periodic_freq_radpm', 'spatial frequency w_p, known [rad/m]', 0.0, 1e5),
+])
+
+TRAJECTORY_SPECS: list[Spec] = [
+    Spec('sample_rate_hz', 'sample rate [Hz]', 100.0, 2000.0),
+    Spec('center_x_m', 'a [m]', 0.0, 2.0),
+    Spec('center_y_m', 'b [m]', 0.0, 2.0),
+    Spec('radius_m', 'R_d [m]', 1e-3, 0.5),
+    Spec('omega_rad_s', 'omega_d [rad/s]', 1e-3, 50.0),
+    Spec('psi0_rad', 'psi_0 [rad]', -2 * math.pi, 2 * math.pi),
+    Spec('cycle_s', 'cycle duration [s]', 0.01, 600.0),
+    Spec('cycles', 'number of cycles', 1, 1000),
+    Spec('run_in_s', 'run-in duration [s]', 0.05, 60.0),
+    Spec('start_hold_s', 'rest before the run-in [s]', 0.0, 60.0),
+    Spec('end_hold_s', 'rest after the run-out [s]', 0.0, 60.0),
+    Spec('chunk_samples', 'samples per ReferenceChunk', 1, 10000),
+    Spec('lookahead_s', 'published horizon ahead of the rig [s]', 0.05, 600.0),
+]
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Nested mapping -> dotted names."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def load_param_file(path: str, node_name: str) -> dict[str, Any]:
+    """Read a ROS 2 parameter file and return the node's parameters as dotted names."""
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f'parameter file {path} does not exist')
+    with open(path, encoding='utf-8') as fh:
+        try:
+            data = yaml.safe_load(fh)
+        except yaml.YAMLError as exc:
+            raise ValueError(f'parameter file {path} is not valid YAML: {exc}') from None
+    if not isinstance(data, Mapping) or node_name not in data or \
+            'ros__parameters' not in (data[node_name] or {}):
+        raise ValueError(f'parameter file {path} has no "{node_name}: ros__parameters:" section')
+    return flatten(data[node_name]['ros__parameters'])
+
+
+def package_config(name: str) -> str:
+    """Path of a YAML in this package's config/ (installed share/ or source tree)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        path = os.path.join(get_package_share_directory('xytable_control'), 'config', name)
+        if os.path.isfile(path):
+            return path
+    except Exception:  # noqa: BLE001 - no ament index: fall back to the source tree
+        pass
+    return os.path.normpath(os.path.join(os.path.dirname(__file__), '..', 'config', name))
+
+
+def default_controller_params() -> dict[str, Any]:
+    """Defaults of the controller node (its packaged controller.yaml)."""
+    return load_param_file(package_config('controller.yaml'), CONTROLLER_NODE)
+
+
+def default_trajectory_params() -> dict[str, Any]:
+    """Defaults of the trajectory node (its packaged trajectory.yaml)."""
+    return load_param_file(package_config('trajectory.yaml'), TRAJECTORY_NODE)
+
+
+def _floats(text: str, name: str) -> tuple[float, ...] | None:
+    text = (text or '').strip()
+    if not text:
+        return None
+    try:
+        values = tuple(float(v) for v in text.replace(';', ',').split(','))
+    except ValueError:
+        raise ValueError(f'{name} = {text!r}: expected {N_PARAMS} comma-separated numbers') from None
+    if len(values) != N_PARAMS:
+        raise ValueError(f'{name} has {len(values)} values; expected {N_PARAMS}')
+    return values
+
+
+def load_parameter_vector(path: str) -> tuple[float, ...]:
+    """Read an 18-parameter file written by :func:`save_parameter_vector`."""
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f'initial_parameters_file {path} does not exist')
+    with open(path, encoding='utf-8') as fh:
+        data = yaml.safe_load(fh)
+    values = data.get('parameters') if isinstance(data, Mapping) else None
+    if not isinstance(values, list) or len(values) != N_PARAMS:
+        raise ValueError(f'initial_parameters_file {path}: needs a list "parameters" of '
+                         f'{N_PARAMS} numbers')
+    return tuple(float(v) for v in values)
+
+
+def save_parameter_vector(path: str, theta: list[float], names: list[str], info: Mapping[str, Any]) -> None:
+    """Write the adapted parameters (and their names) so that a later run can start from them."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = path + '.tmp'
+    with open(tmp, 'w', encoding='utf-8') as fh:
+        yaml.safe_dump({'parameters': [float(v) for v in theta], 'names': list(names),
+                        **dict(info)}, fh, sort_keys=False)
+    os.replace(tmp, path)
+
+
+def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
+    """Dotted parameters -> validated ControllerConfig (raises ValueError naming the culprit)."""
+    def axis(prefix, cls, fields):
+        return tuple(cls(**{f: float(p[f'{prefix}.{a}.{f}']) for f in fields}) for a in ('x', 'y'))
+    nominal = axis('nominal', AxisNominal, list(AxisNominal.__dataclass_fields__))
+    calibration = axis('calibration', AxisCalibration, list(AxisCalibration.__dataclass_fields__))
+    init_file = str(p.get('initial_parameters_file', '') or '')
+    cfg = ControllerConfig(
+        sample_period_s=1.0 / float(p['sample_rate_hz']),
+        nominal=nominal, calibration=calibration,
+        da_min=int(p['da_min']), da_max=int(p['da_max']),
+        omega_c_rad_s=float(p['omega_c_rad_s']), beta_c=float(p['beta_c']),
+        friction_model=str(p['friction_model']), direction_dependent=bool(p['direction_dependent']),
+        mode=str(p['mode']), initial_fraction=float(p['initial_fraction']),
+        initial_parameters=load_parameter_vector(init_file) if init_file else None,
+        convergence_time_s=float(p['adaptation.convergence_time_s']),
+        detune=float(p['adaptation.detune']),
+        design_velocity_rms_mps=float(p['adaptation.design_velocity_rms_mps']),
+        design_accel_rms_mps2=float(p['adaptation.design_accel_rms_mps2']),
+        gains=_floats(str(p.get('adaptation.gains', '')), 'adaptation.gains'),
+        freeze_on_saturation=bool(p['adaptation.freeze_on_saturation']),
+        projection=bool(p['adaptation.projection']),
+        projection_factor=float(p['adaptation.projection_factor']),
+        dead_zone_mps=float(p['adaptation.dead_zone_mps']),
+        leakage_per_s=float(p['adaptation.leakage_per_s']),
+        kalman_model=str(p['kalman.model']),
+        kalman_process_noise=float(p['kalman.process_noise']),
+    )
+    cfg.validate()
+    return cfg
+
+
+def trajectory_params_from_params(p: Mapping[str, Any]) -> TrajectoryParams:
+    """Dotted parameters -> validated TrajectoryParams."""
+    tp = TrajectoryParams(
+        center_x_m=float(p['center_x_m']), center_y_m=float(p['center_y_m']),
+        radius_m=float(p['radius_m']), omega_rad_s=float(p['omega_rad_s']),
+        psi0_rad=float(p['psi0_rad']), cycle_s=float(p['cycle_s']), cycles=int(p['cycles']),
+        run_in_s=float(p['run_in_s']), start_hold_s=float(p['start_hold_s']),
+        end_hold_s=float(p['end_hold_s']))
+    tp.validate()
+    return tp

@@ -1,0 +1,72 @@
+"""ROS 2 node streaming the eq. (8) reference (``ros2 run xytable_control trajectory_node``).
+
+Publishes ``trajectory/reference`` (ReferenceChunk, RELIABLE + TRANSIENT_LOCAL) ahead of the
+sample clock: at start the first ``lookahead_s``, then, following ``table/encoder``, always at
+least ``lookahead_s`` ahead of the rig. The controller therefore holds the reference of the
+sample it computes without a request/reply per sample, in lockstep and in real time.
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+from xytable_common import contract
+from xytable_common.node_utils import ConfigError, declare, run_node
+from xytable_msgs.msg import EncoderSample, ReferenceChunk
+
+from xytable_control import conversions
+from xytable_control.settings import (default_trajectory_params, TRAJECTORY_SPECS,
+                                      trajectory_params_from_params)
+from xytable_control.trajectory import reference_at, total_samples
+
+
+class TrajectoryNode(Node):
+    """Streams the reference in chunks ahead of the rig."""
+
+    def __init__(self) -> None:
+        super().__init__('xytable_trajectory')
+        self.done = False
+        defaults = default_trajectory_params()
+        p = {s.name: declare(self, s.name, defaults[s.name], s.description, s.low, s.high,
+                             s.choices) for s in TRAJECTORY_SPECS}
+        try:
+            self._traj = trajectory_params_from_params(p)
+        except ValueError as exc:
+            raise ConfigError(f'{self.get_name()}: {exc}') from None
+        self._dt = 1.0 / p['sample_rate_hz']
+        self._period_ns = int(round(1e9 * self._dt))
+        self._chunk = int(p['chunk_samples'])
+        self._lookahead = int(round(p['lookahead_s'] / self._dt))
+        self._total = total_samples(self._traj, self._dt)
+        self._next = 0
+        self._pub = self.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC,
+                                          contract.REFERENCE_QOS)
+        self.create_subscription(EncoderSample, contract.ENCODER_TOPIC, self._on_encoder,
+                                 contract.STREAM_QOS)
+        self._publish_until(self._lookahead)
+        self.get_logger().info(
+            f'{self._traj.cycles} cycles of {self._traj.cycle_s:g} s, {self._total} samples at '
+            f'{1.0 / self._dt:g} Hz ({self._traj.duration_s:.2f} s with run-in and hold)')
+
+    def _publish_until(self, horizon: int) -> None:
+        while self._next < min(horizon, self._total):
+            first = self._next
+            last = min(first + self._chunk, self._total)
+            points = [reference_at(self._traj, k * self._dt) for k in range(first, last)]
+            self._pub.publish(conversions.reference_chunk(first, points, self._period_ns,
+                                                          self._total, first * self._period_ns))
+            self._next = last
+
+    def _on_encoder(self, msg: EncoderSample) -> None:
+        if msg.status == EncoderSample.STATUS_FINISHED:
+            self.done = True
+            return
+        if self._next < self._total and msg.sample + self._lookahead > self._next - self._chunk:
+            self._publish_until(int(msg.sample) + self._lookahead + self._chunk)
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run xytable_control trajectory_node``."""
+    return run_node(TrajectoryNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

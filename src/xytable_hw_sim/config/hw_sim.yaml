@@ -1,0 +1,18 @@
+# Parameters of the xytable hardware emulator (sim_node). SI units. The plant's true friction,
+# inertia and scaling parameters come from table2.yaml (converted to SI in table2.py) and can be
+# overridden here or with --set, e.g.  plant.y.coulomb_pos_n: 13.0
+xytable_hw_sim:
+  ros__parameters:
+    clock_mode: lockstep          # lockstep | realtime
+    sample_rate_hz: 200.0         # sample rate [Hz], 100 .. 2000
+    seed: 1                       # torque-ripple generator seed
+    ripple_enabled: true          # torque ripple 2 a_n (rand - 0.5) on/off
+    initial_position_m: [0.8445041867912629, 0.6050144175636353]  # [x, y] at rest [m]: start of the default trajectory's run-in
+    max_samples: 0                # stop after this many samples (0: run until shut down)
+    setpoint_timeout_s: 0.05      # realtime watchdog: no valid setpoint for this long -> fault [s]
+    lockstep_timeout_s: 2.0       # lockstep: controller silent this long (wall) -> fault [s]
+    required_subscribers: 1       # start sampling once this many nodes subscribe to table/encoder
+    start_timeout_s: 30.0         # give up waiting for subscribers after this long (wall) [s]
+    da_min: -2048                 # lowest DA code [counts] (12-bit converter)
+    da_max: 2047                  # highest DA code [counts]
+    diagnostics_period_s: 1.0     # /diagnostics period (wall clock) [s]

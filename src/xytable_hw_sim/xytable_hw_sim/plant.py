@@ -1,0 +1,297 @@
+"""The XY-table simulation model of the paper's Appendix, as a pure sampled-data plant.
+
+No ROS in here: the node (``sim_node.py``) owns a :class:`XYTablePlant` and calls
+:meth:`XYTablePlant.step` once per sample period.
+
+Model per axis (Appendix, z the position, dz its velocity, u the DA setpoint)::
+
+    W := a_c + b_p sin(w_p z + (phi+ + phi-)/2 + (phi+ - phi-)/2 sgn dz)
+    V := a_v dz
+    F := u / K + 2 a_n (rand - 0.5)
+    if dz = 0:  if |E| > W: W := W sgn E  else W := E
+                if |F| > W: W := W sgn F  else W := F
+    else:       W := W sgn dz
+    ddz := (F - W - V) / theta
+    pos := round((z - off) / fac)
+
+How the pseudo-code is read here:
+
+* ``E`` and ``F`` are the same force. The axes move in the horizontal plane, with no gravity
+  and no other external force, so the only force that can break the axis away is the applied
+  amplifier force plus the torque ripple, F. The two ``if`` lines are one stick/breakaway test
+  written twice (the first is the generic form with an external force E, the second its
+  instance E = F); applying the second after the first changes nothing once E = F.
+* At rest (dz = 0) sgn dz = 0, so the breakaway level W uses the mean phase (and the mean of
+  the + and - amplitudes, which Table 2 gives equal). If |F| exceeds it the axis breaks away in
+  the direction of F against the friction W sgn F; otherwise it sticks (static friction = F).
+* u is held over the sample (zero-order hold of the DA converter); the torque-ripple draw is
+  held over the sample; the periodic part of W is held over each (sub)interval, evaluated at
+  the subinterval's start. With these held, dz obeys a linear first-order ODE,
+      theta ddz = F - d W - a_v dz,   d = direction of motion,
+  which is integrated exactly. When the velocity reaches zero inside the sample, the
+  integration stops there, W is evaluated again at rest, and the rest of the sample is either
+  stuck or integrated in the new direction of motion. The axis may stick for part of a sample.
+* rand is uniform on [0, 1) (Python's Mersenne Twister, seeded); the paper says (0, 1); the
+  endpoint has probability 2**-53 and does not matter.
+* round() rounds half away from zero (floor(x + 0.5) for the sign), not Python's banker's round.
+
+Units are SI throughout (the Table 2 conversion lives in ``table2.py``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+import random
+
+
+@dataclass(frozen=True)
+class AxisParams:
+    """True parameters of one axis of the rig (SI units)."""
+
+    mass_kg: float                    # inertia theta [kg]
+    coulomb_pos_n: float              # a_c+ [N]
+    coulomb_neg_n: float              # a_c- [N]
+    viscous_pos_nspm: float           # a_v+ [N s/m]
+    viscous_neg_nspm: float           # a_v- [N s/m]
+    periodic_pos_n: float             # b_p+ [N]
+    periodic_neg_n: float             # b_p- [N]
+    periodic_freq_radpm: float        # w_p [rad/m]
+    periodic_phase_pos_rad: float     # phi_p+ [rad]
+    periodic_phase_neg_rad: float     # phi_p- [rad]
+    ripple_n: float                   # torque-ripple amplitude a_n [N]
+    da_gain_counts_per_n: float       # amplifier gain K [DA counts/N]
+    encoder_offset_m: float           # off [m]
+    encoder_scale_m_per_count: float  # fac [m/count]
+
+    def validate(self, axis: str) -> None:
+        """Raise ValueError naming the first parameter outside its physical range."""
+        checks = [
+            ('mass_kg', self.mass_kg > 0.0, '> 0'),
+            ('coulomb_pos_n', self.coulomb_pos_n >= 0.0, '>= 0'),
+            ('coulomb_neg_n', self.coulomb_neg_n >= 0.0, '>= 0'),
+            ('viscous_pos_nspm', self.viscous_pos_nspm >= 0.0, '>= 0'),
+            ('viscous_neg_nspm', self.viscous_neg_nspm >= 0.0, '>= 0'),
+            ('periodic_pos_n', 0.0 <= self.periodic_pos_n <= self.coulomb_pos_n,
+             'in [0, coulomb_pos_n] (friction must not change sign)'),
+            ('periodic_neg_n', 0.0 <= self.periodic_neg_n <= self.coulomb_neg_n,
+             'in [0, coulomb_neg_n] (friction must not change sign)'),
+            ('periodic_freq_radpm', self.periodic_freq_radpm >= 0.0, '>= 0'),
+            ('ripple_n', self.ripple_n >= 0.0, '>= 0'),
+            ('da_gain_counts_per_n', self.da_gain_counts_per_n > 0.0, '> 0'),
+            ('encoder_scale_m_per_count', self.encoder_scale_m_per_count > 0.0, '> 0'),
+        ]
+        for name, ok, rng in checks:
+            value = getattr(self, name)
+            if not (ok and math.isfinite(value)):
+                raise ValueError(f'plant.{axis}.{name} = {value!r} is out of range; allowed: {rng}')
+        for name in ('periodic_phase_pos_rad', 'periodic_phase_neg_rad', 'encoder_offset_m'):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f'plant.{axis}.{name} must be finite')
+
+
+@dataclass
+class AxisState:
+    """State of one axis: position z [m] and velocity dz [m/s]."""
+
+    position_m: float
+    velocity_mps: float = 0.0
+
+
+@dataclass
+class AxisStep:
+    """What happened to one axis over one sample (for the truth topic)."""
+
+    motor_force_n: float = 0.0        # u / K over the sample [N]
+    disturbance_n: float = 0.0        # 2 a_n (rand - 0.5) over the sample [N]
+    friction_n: float = 0.0           # W + V at the end of the sample [N]
+    stuck: bool = True                # at rest at the end of the sample
+    reversals: int = 0                # zero-velocity instants inside the sample
+
+
+def _sgn(v: float) -> float:
+    return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+
+
+def round_half_away(x: float) -> int:
+    """Round to the nearest integer, halves away from zero (the encoder's round())."""
+    return int(math.floor(x + 0.5)) if x >= 0.0 else -int(math.floor(-x + 0.5))
+
+
+def coulomb_periodic_level(p: AxisParams, z: float, direction: float) -> float:
+    """Return W = a_c + b_p sin(w_p z + phi) for a direction of motion (+1, -1, or 0 at rest)."""
+    if direction > 0.0:
+        a_c, b_p, phi = p.coulomb_pos_n, p.periodic_pos_n, p.periodic_phase_pos_rad
+    elif direction < 0.0:
+        a_c, b_p, phi = p.coulomb_neg_n, p.periodic_neg_n, p.periodic_phase_neg_rad
+    else:  # sgn(0) = 0: the mean of the two directions
+        a_c = 0.5 * (p.coulomb_pos_n + p.coulomb_neg_n)
+        b_p = 0.5 * (p.periodic_pos_n + p.periodic_neg_n)
+        phi = 0.5 * (p.periodic_phase_pos_rad + p.periodic_phase_neg_rad)
+    return a_c + b_p * math.sin(p.periodic_freq_radpm * z + phi)
+
+
+def _advance(m: float, a_v: float, force: float, z: float, v: float, t: float,
+             ) -> tuple[float, float]:
+    """Integrate m ddz = force - a_v dz exactly over t; return (z, dz)."""
+    if a_v > 0.0:
+        tau = m / a_v
+        v_ss = force / a_v
+        decay = -math.expm1(-t / tau)        # 1 - exp(-t/tau), accurate for small t
+        return z + v_ss * t + (v - v_ss) * tau * decay, v_ss + (v - v_ss) * (1.0 - decay)
+    acc = force / m
+    return z + v * t + 0.5 * acc * t * t, v + acc * t
+
+
+def _time_to_stop(m: float, a_v: float, force: float, v: float) -> float:
+    """Time until dz reaches 0 under m ddz = force - a_v dz, or inf if it never does."""
+    if v == 0.0:
+        return math.inf
+    if a_v > 0.0:
+        v_ss = force / a_v
+        if v_ss * v >= 0.0:                  # decays towards a steady state of the same sign
+            return math.inf
+        return (m / a_v) * math.log1p(-v / v_ss)   # tau ln(1 - v/v_ss), v/v_ss < 0
+    acc = force / m
+    if acc * v >= 0.0:
+        return math.inf
+    return -v / acc
+
+
+def step_axis(p: AxisParams, s: AxisState, force_n: float, dt_s: float) -> AxisStep:
+    """Advance one axis over dt_s under the held total force F = u/K + ripple (in place).
+
+    Implements the Appendix's sampled-data integration with zero-velocity detection;
+    returns the per-sample record. ``force_n`` is F, the amplifier force plus torque ripple.
+    """
+    out = AxisStep()
+    t_left = dt_s
+    z, v = s.position_m, s.velocity_mps
+    friction = 0.0
+    while True:
+        if v == 0.0:
+            w_rest = coulomb_periodic_level(p, z, 0.0)
+            if abs(force_n) <= w_rest:       # sticks: static friction balances F
+                friction = force_n
+                break
+            d = _sgn(force_n)                # breaks away in the direction of F
+            w = w_rest
+        else:
+            d = _sgn(v)
+            w = coulomb_periodic_level(p, z, d)
+        a_v = p.viscous_pos_nspm if d > 0.0 else p.viscous_neg_nspm
+        net = force_n - d * w
+        t_stop = _time_to_stop(p.mass_kg, a_v, net, v)
+        if t_stop < t_left:
+            z, _ = _advance(p.mass_kg, a_v, net, z, v, t_stop)
+            v = 0.0
+            t_left -= t_stop
+            out.reversals += 1
+            continue
+        z, v = _advance(p.mass_kg, a_v, net, z, v, t_left)
+        friction = d * w + a_v * v
+        break
+    s.position_m, s.velocity_mps = z, v
+    out.friction_n = friction
+    out.stuck = v == 0.0
+    return out
+
+
+@dataclass(frozen=True)
+class RigParams:
+    """The whole emulated rig: two axes, the DA converter and the ripple switch."""
+
+    x: AxisParams
+    y: AxisParams
+    sample_period_s: float = 0.005
+    da_min: int = -2048               # lowest DA code [counts]
+    da_max: int = 2047                # highest DA code [counts]
+    ripple_enabled: bool = True
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first parameter out of range."""
+        self.x.validate('x')
+        self.y.validate('y')
+        if not (1.0 / 2000.0 - 1e-12 <= self.sample_period_s <= 1.0 / 100.0 + 1e-12):
+            raise ValueError(f'sample_rate_hz = {1.0 / self.sample_period_s if self.sample_period_s > 0 else 0.0!r} '
+                             'is out of range; allowed: 100 .. 2000 Hz')
+        if not self.da_min < 0 < self.da_max:
+            raise ValueError(f'da_min = {self.da_min}, da_max = {self.da_max}: need da_min < 0 < da_max')
+
+
+@dataclass
+class SampleRecord:
+    """One sample of the rig: what was applied over [t_k, t_(k+1)) and the state at t_(k+1)."""
+
+    da_applied: tuple[int, int]
+    saturated: tuple[bool, bool]
+    axes: tuple[AxisStep, AxisStep]
+
+
+@dataclass
+class XYTablePlant:
+    """The emulated XY-table: holds both axes and the seeded torque-ripple generator."""
+
+    params: RigParams
+    seed: int = 0
+    initial_position_m: tuple[float, float] = (0.8, 0.8)
+    saturation_count: int = 0
+    sample: int = 0
+    _x: AxisState = field(init=False)
+    _y: AxisState = field(init=False)
+    _rng: random.Random = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.params.validate()
+        for v in self.initial_position_m:
+            if not math.isfinite(v):
+                raise ValueError(f'initial_position_m = {self.initial_position_m!r} must be finite')
+        self._x = AxisState(float(self.initial_position_m[0]))
+        self._y = AxisState(float(self.initial_position_m[1]))
+        self._rng = random.Random(self.seed)
+
+    def saturate(self, da: int) -> tuple[int, bool]:
+        """Clamp a DA code to the converter range; return (code, saturated)."""
+        lo, hi = self.params.da_min, self.params.da_max
+        if da < lo:
+            return lo, True
+        if da > hi:
+            return hi, True
+        return da, False
+
+    def step(self, da_x: int, da_y: int) -> SampleRecord:
+        """Apply the DA setpoints over one sample period and advance both axes."""
+        p = self.params
+        dt = p.sample_period_s
+        ux, sat_x = self.saturate(int(da_x))
+        uy, sat_y = self.saturate(int(da_y))
+        self.saturation_count += int(sat_x) + int(sat_y)
+        # Ripple: one uniform draw per axis per sample, x first; drawn even when disabled so
+        # that switching it off leaves the rest of the stream unchanged.
+        rx = 2.0 * p.x.ripple_n * (self._rng.random() - 0.5)
+        ry = 2.0 * p.y.ripple_n * (self._rng.random() - 0.5)
+        if not p.ripple_enabled:
+            rx = ry = 0.0
+        fx = ux / p.x.da_gain_counts_per_n
+        fy = uy / p.y.da_gain_counts_per_n
+        sx = step_axis(p.x, self._x, fx + rx, dt)
+        sy = step_axis(p.y, self._y, fy + ry, dt)
+        sx.motor_force_n, sx.disturbance_n = fx, rx
+        sy.motor_force_n, sy.disturbance_n = fy, ry
+        self.sample += 1
+        return SampleRecord((ux, uy), (sat_x, sat_y), (sx, sy))
+
+    def encoder_counts(self) -> tuple[int, int]:
+        """Measured output pos = round((z - off) / fac) per axis [counts]."""
+        px, py = self.params.x, self.params.y
+        return (round_half_away((self._x.position_m - px.encoder_offset_m) / px.encoder_scale_m_per_count),
+                round_half_away((self._y.position_m - py.encoder_offset_m) / py.encoder_scale_m_per_count))
+
+    @property
+    def position_m(self) -> tuple[float, float]:
+        """True positions (x, y) [m]."""
+        return self._x.position_m, self._y.position_m
+
+    @property
+    def velocity_mps(self) -> tuple[float, float]:
+        """True velocities (x, y) [m/s]."""
+        return self._x.velocity_mps, self._y.velocity_mps

@@ -1,0 +1,322 @@
+"""ROS 2 node emulating the XY-table rig at its hardware boundary.
+
+Publishes ``table/encoder`` (EncoderSample, counts) at every sample instant, the emulator's
+truth on ``table/truth``, /clock in lockstep mode and /diagnostics; subscribes to
+``table/setpoint`` (AmplifierSetpoint, DA counts). The physics is in :mod:`plant`, the
+setpoint latching and watchdog in :mod:`amplifier`; this node only converts and times.
+
+Clock modes:
+
+lockstep
+    The emulator owns a simulated sample clock and publishes it on /clock. After publishing
+    encoder sample k it waits for the setpoint of sample k + 1, then integrates [t_k, t_(k+1))
+    with the setpoint of sample k. Deterministic and as fast as the graph allows. A controller
+    that stays silent for ``lockstep_timeout_s`` (wall clock) trips the watchdog: zero current,
+    latched fault, and the emulator then runs on in real time so the coast-down is recorded.
+realtime
+    A wall-clock timer samples at ``sample_rate_hz``. Setpoints are latched at the sample
+    instants as the amplifier stage documents (late ones applied at the next instant, counted);
+    instants the timer missed are integrated and counted as overruns.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+from xytable_common import contract
+from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
+                                       EXIT_RUNTIME_FAULT, run_node)
+from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
+from rosgraph_msgs.msg import Clock
+
+from xytable_hw_sim import conversions
+from xytable_hw_sim.amplifier import AmplifierStage
+from xytable_hw_sim.plant import AxisParams, RigParams, XYTablePlant
+from xytable_hw_sim.table2 import table2_axes
+
+AXIS_FIELDS = [f for f in AxisParams.__dataclass_fields__]
+AXIS_UNITS = {
+    'mass_kg': 'inertia theta [kg]', 'coulomb_pos_n': 'Coulomb friction a_c+ [N]',
+    'coulomb_neg_n': 'Coulomb friction a_c- [N]', 'viscous_pos_nspm': 'viscous a_v+ [N s/m]',
+    'viscous_neg_nspm': 'viscous a_v- [N s/m]', 'periodic_pos_n': 'periodic amplitude b_p+ [N]',
+    'periodic_neg_n': 'periodic amplitude b_p- [N]',
+    'periodic_freq_radpm': 'periodic spatial frequency w_p [rad/m]',
+    'periodic_phase_pos_rad': 'periodic phase phi_p+ [rad]',
+    'periodic_phase_neg_rad': 'periodic phase phi_p- [rad]',
+    'ripple_n': 'torque-ripple amplitude a_n [N]',
+    'da_gain_counts_per_n': 'amplifier gain K [DA counts/N]',
+    'encoder_offset_m': 'encoder offset off [m]',
+    'encoder_scale_m_per_count': 'encoder scale fac [m/count]',
+}
+
+
+class XYTableSimNode(Node):
+    """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``)."""
+
+    def __init__(self) -> None:
+        super().__init__('xytable_hw_sim')
+        self.done = False
+        self.exit_code = 0
+        self._declare_and_build()
+        qos = contract.STREAM_QOS
+        self._enc_pub = self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos)
+        self._truth_pub = self.create_publisher(PlantTruth, contract.TRUTH_TOPIC, qos)
+        self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                               contract.DIAGNOSTICS_QOS)
+        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint, qos)
+        self.create_service(Trigger, '~/rearm', self._on_rearm)
+        self._k = 0                       # last sample instant published
+        self._started = False
+        self._finished = False
+        self._wait_since = time.monotonic()
+        self._created = self._wait_since
+        self._ready_since = None
+        self._finish_deadline = None
+        self._epoch_ns = 0
+        self._last_send = 0.0
+        self._free_running = False        # lockstep after a watchdog trip: real-time pacing
+        self._t_start = 0.0
+        self._overruns = 0
+        self._last_rec = None
+        self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
+        self._sample_timer = None
+        self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
+        self.get_logger().info(
+            f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
+            f'{"on" if self._rig.ripple_enabled else "off"}; waiting for '
+            f'{self._required} subscriber(s) on {contract.ENCODER_TOPIC}')
+
+    # ----------------------------------------------------------------------------- set-up
+    def _declare_and_build(self) -> None:
+        from rclpy.clock import Clock as RclClock, ClockType
+        self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
+        self._mode = declare(self, 'clock_mode', 'lockstep', 'lockstep | realtime',
+                             choices=('lockstep', 'realtime'))
+        rate = declare(self, 'sample_rate_hz', 200.0, 'sample rate [Hz]', 100.0, 2000.0)
+        self._dt = 1.0 / rate
+        self._period_ns = int(round(1e9 / rate))
+        self._seed = declare(self, 'seed', 1, 'torque-ripple seed', 0, 2**31 - 1)
+        ripple = declare(self, 'ripple_enabled', True, 'torque ripple on/off')
+        init = declare(self, 'initial_position_m', [0.8, 0.8],
+                       'initial [x, y] position at rest [m]', -0.5, 2.5)
+        if len(init) != 2:
+            raise ConfigError(f'parameter initial_position_m = {list(init)!r} needs exactly 2 values [m]')
+        self._max_samples = declare(self, 'max_samples', 0,
+                                    'stop after this many samples (0: never)', 0, 2**40)
+        timeout_s = declare(self, 'setpoint_timeout_s', 0.05,
+                            'realtime watchdog timeout [s]', 0.001, 10.0)
+        self._lockstep_timeout = declare(self, 'lockstep_timeout_s', 2.0,
+                                         'lockstep: controller silence before a fault (wall) [s]',
+                                         0.05, 600.0)
+        self._required = declare(self, 'required_subscribers', 1,
+                                 'subscribers on table/encoder needed to start', 0, 64)
+        self._start_timeout = declare(self, 'start_timeout_s', 30.0,
+                                      'give up waiting for subscribers after [s]', 0.1, 3600.0)
+        da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
+        da_max = declare(self, 'da_max', 2047, 'highest DA code [counts]', 1, 32767)
+        self._diag_period = declare(self, 'diagnostics_period_s', 1.0,
+                                    '/diagnostics period [s]', 0.05, 60.0)
+        self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of the published headers')
+        table = declare(self, 'table2_file', '', 'Table 2 YAML in paper units ("" = packaged)')
+        try:
+            defaults = table2_axes(table or None)
+        except (OSError, ValueError) as exc:
+            raise ConfigError(f'parameter table2_file: {exc}') from None
+        axes = []
+        for axis, base in zip(('x', 'y'), defaults):
+            vals = {f: declare(self, f'plant.{axis}.{f}', float(getattr(base, f)),
+                               f'{axis}: {AXIS_UNITS[f]}') for f in AXIS_FIELDS}
+            axes.append(AxisParams(**vals))
+        self._rig = RigParams(axes[0], axes[1], self._dt, int(da_min), int(da_max), bool(ripple))
+        try:
+            self._plant = XYTablePlant(self._rig, int(self._seed), (float(init[0]), float(init[1])))
+        except ValueError as exc:
+            raise ConfigError(f'{self.get_name()}: {exc}') from None
+        self._amp = AmplifierStage(timeout_samples=max(1, int(math.ceil(timeout_s / self._dt))))
+
+    # ------------------------------------------------------------------------ publishing
+    def _t_ns(self, k: int) -> int:
+        return self._epoch_ns + k * self._period_ns
+
+    def _status(self) -> int:
+        if self._finished:
+            return EncoderSample.STATUS_FINISHED
+        return EncoderSample.STATUS_FAULT if self._amp.fault else EncoderSample.STATUS_OK
+
+    def _publish_sample(self) -> None:
+        k = self._k
+        t_ns = self._t_ns(k)
+        if self._mode == 'lockstep':
+            self._clock_pub.publish(conversions.clock_msg(t_ns))
+        self._enc_pub.publish(conversions.encoder_msg(self._plant, k, t_ns, self._period_ns,
+                                                      self._status(), self._frame))
+        self._truth_pub.publish(conversions.truth_msg(self._plant, self._last_rec, k, t_ns,
+                                                      self._frame))
+        self._last_send = time.monotonic()
+
+    def _advance(self) -> None:
+        """Latch the setpoint of instant k, integrate [t_k, t_(k+1)), publish sample k+1."""
+        ux, uy = self._amp.latch(self._k)
+        self._last_rec = self._plant.step(ux, uy)
+        self._k += 1
+        if self._max_samples and self._k >= self._max_samples:
+            self._finish('reached max_samples')
+            return
+        self._publish_sample()
+        self._wait_since = time.monotonic()
+
+    def _finish(self, why: str) -> None:
+        # Zero current, tell every subscriber, and stay up a moment so that the last messages
+        # are delivered (a process that exits at once can drop them).
+        self._finished = True
+        self._amp.applied = (0, 0)
+        self._publish_sample()
+        self._publish_diagnostics()
+        self.get_logger().info(f'finished after {self._k} samples ({why})')
+        self._finish_deadline = time.monotonic() + 0.5
+
+    # ------------------------------------------------------------------------- callbacks
+    def _on_poll(self) -> None:
+        now = time.monotonic()
+        if self._finish_deadline is not None:
+            if now >= self._finish_deadline:
+                self._publish_sample()   # a second FINISHED sample for late subscribers
+                self.done = True
+            return
+        if not self._started:
+            subs = self._enc_pub.get_subscription_count()
+            ready = subs >= self._required and (
+                self._mode == 'realtime' or self._required == 0
+                or self.count_publishers(contract.SETPOINT_TOPIC) > 0)
+            if ready:
+                if self._ready_since is None:
+                    self._ready_since = now
+                if now - self._ready_since > 0.3:   # let the reverse match complete too
+                    self._start()
+            else:
+                self._ready_since = None
+                if now - self._created > self._start_timeout:
+                    self.get_logger().error(
+                        f'only {subs} of {self._required} subscribers on '
+                        f'{contract.ENCODER_TOPIC} after {self._start_timeout} s; '
+                        'is the controller running?')
+                    self.exit_code = EXIT_RUNTIME_FAULT
+                    self.done = True
+            return
+        if self._mode != 'lockstep' or self._free_running or self._finished:
+            return
+        if self._k == 0 and now - self._last_send > 0.2:
+            self._publish_sample()   # handshake: repeat sample 0 until the controller answers
+        if now - self._wait_since > self._lockstep_timeout:
+            self._amp.trip(f'controller silent for {now - self._wait_since:.2f} s at sample '
+                           f'{self._k} (lockstep_timeout_s = {self._lockstep_timeout})')
+            self.get_logger().error(f'watchdog: {self._amp.fault_reason}; zero current, fault latched')
+            self._publish_diagnostics()
+            self._free_running = True
+            self._t_start = now - self._k * self._dt
+            self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
+
+    def _start(self) -> None:
+        self._started = True
+        self._epoch_ns = 0 if self._mode == 'lockstep' else time.time_ns()
+        self._t_start = time.monotonic()
+        self._wait_since = self._t_start
+        self._publish_sample()
+        if self._mode == 'realtime':
+            self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
+        self.get_logger().info('sampling started')
+
+    def _on_sample_tick(self) -> None:
+        """Real-time pacing: integrate every instant that has passed, then publish."""
+        if self._finished:
+            return
+        due = int((time.monotonic() - self._t_start) / self._dt)
+        steps = due - self._k
+        if steps <= 0:
+            return
+        self._overruns += steps - 1
+        for _ in range(steps - 1):
+            self._amp.latch(self._k)
+            self._last_rec = self._plant.step(*self._amp.applied)
+            self._k += 1
+        self._advance()
+
+    def _on_setpoint(self, msg: AmplifierSetpoint) -> None:
+        if not self._started or self._finished:
+            return
+        verdict = self._amp.offer(int(msg.sample), int(msg.x_da), int(msg.y_da), self._k)
+        if verdict != 'accepted':
+            self.get_logger().warn(f'setpoint for sample {msg.sample} rejected ({verdict}) at '
+                                   f'sample {self._k}', throttle_duration_sec=1.0)
+            return
+        if self._mode == 'lockstep' and not self._free_running and msg.sample == self._k + 1:
+            self._advance()
+
+    def _on_rearm(self, request, response):
+        self._amp.rearm(self._k)
+        if self._free_running and self._mode == 'lockstep':
+            self._free_running = False
+            if self._sample_timer is not None:
+                self.destroy_timer(self._sample_timer)
+                self._sample_timer = None
+            self._wait_since = time.monotonic()
+            self._publish_sample()
+        response.success = True
+        response.message = f're-armed at sample {self._k}'
+        self.get_logger().info(response.message)
+        return response
+
+    def _publish_diagnostics(self) -> None:
+        c = self._amp.counters
+        level = DiagnosticStatus.ERROR if self._amp.fault else (
+            DiagnosticStatus.WARN if (c.late or c.missing or c.rejected or self._overruns)
+            else DiagnosticStatus.OK)
+        if self._finished:
+            message = 'finished'
+        elif self._amp.fault:
+            message = f'FAULT latched: {self._amp.fault_reason}'
+        elif not self._started:
+            message = 'waiting for the graph'
+        else:
+            message = 'running'
+        values = {
+            'sample': self._k, 'max_samples': self._max_samples, 'clock_mode': self._mode,
+            'sample_rate_hz': f'{1.0 / self._dt:g}', 'samples': c.samples, 'on_time': c.on_time,
+            'late': c.late, 'missing': c.missing, 'saturated': self._plant.saturation_count,
+            'rejected': c.rejected, 'rejected_stale': c.rejected_stale,
+            'rejected_wrong_sample': c.rejected_wrong_sample,
+            'rejected_range': c.rejected_range, 'rejected_faulted': c.rejected_faulted,
+            'overruns': self._overruns, 'faults': c.faults, 'fault': self._amp.fault,
+            'fault_reason': self._amp.fault_reason,
+            'applied_x_da': self._amp.applied[0], 'applied_y_da': self._amp.applied[1],
+        }
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [diagnostic_status('xytable_hw_sim: amplifiers', self._frame, level,
+                                        message, values)]
+        self._diag_pub.publish(arr)
+
+    def safe_stop(self) -> None:
+        """Zero current on every way out; report the final counters."""
+        self._amp.applied = (0, 0)
+        if not self._finished:
+            self._finished = True
+            try:
+                if self._started:
+                    self._publish_sample()
+                self._publish_diagnostics()
+            except Exception:  # noqa: BLE001 - context may already be shut down
+                pass
+
+
+def main(args=None) -> int:
+    """Entry point of ``ros2 run xytable_hw_sim sim_node``."""
+    return run_node(XYTableSimNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
