@@ -32,6 +32,9 @@ NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'controller': CONTROLLER_NODE, CONTROLLER_NODE: CONTROLLER_NODE,
                 'trajectory': TRAJECTORY_NODE, TRAJECTORY_NODE: TRAJECTORY_NODE,
                 'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE}
+# The recorder's (and controller's) subscriptions the emulator waits for before sampling.
+RECORDER_READY = {'/table/truth': 1, '/controller/state': 1, '/table/setpoint': 2,
+                  '/trajectory/reference': 2, '/clock': 1, '/diagnostics': 1}
 EXIT_CONFIG = 2
 EXIT_FAULT = 3
 
@@ -138,7 +141,8 @@ def prepare(spec: RunSpec) -> PreparedRun:
     trj.update(sample_rate_hz=spec.sample_rate_hz, cycles=spec.cycles)
     sim = _sim_defaults()
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
-               ripple_enabled=spec.ripple, required_subscribers=3)
+               ripple_enabled=spec.ripple, required_subscribers=3,
+               wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()])
     rec = {'flush_period_s': 0.25, 'linger_s': 0.5}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
              {'frame_id', 'hardware_timeout_s'},
@@ -283,15 +287,17 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     code = 0
     message = ''
     try:
-        monitor = _Monitor(domain)
         say(f'[xytable] run {spec.scenario}: {spec.cycles} cycles, {spec.clock_mode}, '
             f'{spec.sample_rate_hz:g} Hz, seed {spec.seed}, ROS domain {domain}')
         node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE,
              ['-p', f'bag_path:={os.path.abspath(prep.bag)}', '-p', f'run_info_file:={info_path}'])
         node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
         node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
-        _wait_connected(graph, monitor, interrupted, timeout_s=60.0)
+        # All nodes start together: a DDS participant that joins later is discovered only at
+        # the others' next periodic announcement (~3 s). The emulator waits for the graph.
         node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
+        monitor = _Monitor(domain)
+        _wait_connected(graph, monitor, interrupted, timeout_s=60.0)
         code, message = _supervise(graph, monitor, prep, interrupted, say)
     except RunError as exc:
         code, message = exc.code, str(exc)
@@ -329,13 +335,12 @@ def _check_alive(graph: Graph, labels: list[str]) -> None:
 
 def _wait_connected(graph: Graph, monitor: _Monitor, interrupted: dict, timeout_s: float) -> None:
     """Wait until recorder, controller and trajectory subscribe to what they need."""
-    need = {'/table/encoder': 3, '/table/truth': 1, '/controller/state': 1,
-            '/table/setpoint': 1, '/trajectory/reference': 2, '/clock': 1}
+    need = dict(RECORDER_READY, **{'/table/encoder': 3})
     deadline = time.monotonic() + timeout_s
     while True:
         if interrupted['flag']:
             raise RunError('interrupted before the run started', 130)
-        _check_alive(graph, ['recorder', 'trajectory', 'controller'])
+        _check_alive(graph, ['recorder', 'trajectory', 'controller', 'emulator'])
         missing = {t: n for t, n in need.items() if monitor.subscribers(t) < n}
         if not missing:
             return

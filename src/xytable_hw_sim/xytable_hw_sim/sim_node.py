@@ -114,6 +114,16 @@ class XYTableSimNode(Node):
                                          0.05, 600.0)
         self._required = declare(self, 'required_subscribers', 1,
                                  'subscribers on table/encoder needed to start', 0, 64)
+        waits = declare(self, 'wait_for_subscribers', [''],
+                        'extra start condition: "topic=count" entries, e.g. "controller/state=1"')
+        self._extra_waits = []
+        for item in waits:
+            if not item:
+                continue
+            topic, _, count = item.partition('=')
+            if not count.isdigit():
+                raise ConfigError(f'parameter wait_for_subscribers entry {item!r}: expected topic=count')
+            self._extra_waits.append((topic, int(count)))
         self._start_timeout = declare(self, 'start_timeout_s', 30.0,
                                       'give up waiting for subscribers after [s]', 0.1, 3600.0)
         da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
@@ -191,7 +201,8 @@ class XYTableSimNode(Node):
             subs = self._enc_pub.get_subscription_count()
             ready = subs >= self._required and (
                 self._mode == 'realtime' or self._required == 0
-                or self.count_publishers(contract.SETPOINT_TOPIC) > 0)
+                or self.count_publishers(contract.SETPOINT_TOPIC) > 0) and all(
+                self.count_subscribers(t) >= c for t, c in self._extra_waits)
             if ready:
                 if self._ready_since is None:
                     self._ready_since = now
@@ -199,6 +210,11 @@ class XYTableSimNode(Node):
                     self._start()
             else:
                 self._ready_since = None
+                self.get_logger().info(
+                    f'waiting: {subs}/{self._required} subscribers on {contract.ENCODER_TOPIC}, '
+                    f'{self.count_publishers(contract.SETPOINT_TOPIC)} setpoint publisher(s), '
+                    + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits),
+                    throttle_duration_sec=0.5)
                 if now - self._created > self._start_timeout:
                     self.get_logger().error(
                         f'only {subs} of {self._required} subscribers on '
