@@ -1,0 +1,146 @@
+"""Repair a bag whose recorder was killed: ``./xytable repair BAG``. Pure (no rclpy).
+
+A killed MCAP writer leaves its file without summary, footer or end magic, and rosbags leaves
+no metadata.yaml; seeking readers refuse such a file. The repair streams the file from the
+start, keeps every record up to the first damaged byte (every chunk the recorder closed:
+its chunks are closed every ``flush_period_s``), and writes a new, complete rosbag2 bag in its
+place with the schemas, channels, QoS profiles and messages it found, the RIHS01 type hashes
+recomputed from the stored schemas, and the run description from ``xytable_run.yaml``. The
+damaged original is kept beside it as ``<name>.mcap.damaged``.
+"""
+from __future__ import annotations
+
+from collections import Counter
+import json
+import os
+from pathlib import Path
+import shutil
+
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+import yaml
+
+RUN_INFO_FILE = 'xytable_run.yaml'
+
+
+class RepairError(Exception):
+    """The bag cannot be repaired; the message says why."""
+
+
+def _locate(path: str) -> tuple[Path, Path]:
+    p = Path(path)
+    if p.is_dir():
+        mcaps = sorted(p.glob('*.mcap'))
+        if not mcaps:
+            raise RepairError(f'{path}: no .mcap file in this directory')
+        return p, mcaps[0]
+    if p.is_file() and p.suffix == '.mcap':
+        return p.parent, p
+    raise RepairError(f'{path}: no such bag directory or .mcap file')
+
+
+def _is_intact(folder: Path) -> bool:
+    if not (folder / 'metadata.yaml').exists():
+        return False
+    try:
+        from rosbags.highlevel import AnyReader
+        with AnyReader([folder]) as reader:
+            for _ in reader.messages():
+                pass
+        return True
+    except Exception:  # noqa: BLE001 - any reader error means: not intact
+        return False
+
+
+def scan(mcap_path: Path) -> tuple[dict, dict, list, str]:
+    """Stream-read an MCAP up to its first damaged record.
+
+    Returns (schemas by id, channels by id, messages [(channel id, log time, data)], how the
+    stream ended).
+    """
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    messages: list[tuple[int, int, bytes]] = []
+    end = 'complete'
+    with open(mcap_path, 'rb') as fh:
+        try:
+            for rec in StreamReader(fh, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec
+                elif isinstance(rec, Message):
+                    messages.append((rec.channel_id, rec.log_time, bytes(rec.data)))
+        except Exception as exc:  # noqa: BLE001 - the truncated tail ends the stream
+            end = f'stream ends in a damaged record ({type(exc).__name__})'
+    return schemas, channels, messages, end
+
+
+def repair(path: str) -> str:
+    """Repair the bag at ``path`` in place; return a report of what was recovered."""
+    folder, mcap_path = _locate(path)
+    if _is_intact(folder):
+        return f'{folder}: bag is intact (metadata.yaml present, every message readable); nothing to do'
+    schemas, channels, messages, end = scan(mcap_path)
+    if not channels:
+        raise RepairError(f'{mcap_path}: no channel survived (the recorder was killed before its '
+                          'first chunk was written); nothing can be recovered')
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for sch in schemas.values():
+        store.register(get_types_from_msg(sch.data.decode('utf-8'), sch.name))
+    tmp = folder.parent / (folder.name + '.repairing')
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
+    info = {}
+    info_path = folder / RUN_INFO_FILE
+    if info_path.exists():
+        with open(info_path, encoding='utf-8') as fh:
+            info = yaml.safe_load(fh) or {}
+    for key, value in info.items():
+        writer.set_custom_data(str(key), value if isinstance(value, str) else json.dumps(value))
+    writer.set_custom_data('repaired_from', mcap_path.name)
+    writer.open()
+    conns = {}
+    for cid, ch in sorted(channels.items()):
+        sch = schemas.get(ch.schema_id)
+        if sch is None:
+            continue
+        qos_raw = ch.metadata.get('offered_qos_profiles', '')
+        try:
+            qos = parse_qos(qos_raw) if qos_raw else []
+        except Exception:  # noqa: BLE001 - keep the channel without QoS profiles
+            qos = []
+        conns[cid] = writer.add_connection(ch.topic, sch.name, msgdef=sch.data.decode('utf-8'),
+                                           rihs01=store.hash_rihs01(sch.name),
+                                           offered_qos_profiles=qos)
+    per_topic: Counter = Counter()
+    last_t = 0
+    for cid, t, data in messages:
+        conn = conns.get(cid)
+        if conn is None:
+            continue
+        writer.write(conn, t, data)
+        per_topic[conn.topic] += 1
+        last_t = max(last_t, t)
+    writer.close()
+    damaged = folder / (mcap_path.name + '.damaged')
+    os.replace(mcap_path, damaged)
+    new_mcap = next(tmp.glob('*.mcap'))
+    os.replace(new_mcap, folder / mcap_path.name)
+    meta_text = (tmp / 'metadata.yaml').read_text(encoding='utf-8')
+    (folder / 'metadata.yaml').write_text(
+        meta_text.replace(new_mcap.name, mcap_path.name), encoding='utf-8')
+    shutil.rmtree(tmp, ignore_errors=True)
+    lines = [f'{folder}: repaired; {end}',
+             f'recovered {sum(per_topic.values())} messages up to t = {last_t * 1e-9:.3f} s '
+             f'(sample clock):']
+    lines += [f'  {topic:<24} {n}' for topic, n in sorted(per_topic.items())]
+    lines.append('loss: only what the recorder held in its open chunk, at most one '
+                 'flush_period_s (default 0.25 s) of messages before it was killed')
+    lines.append(f'original kept as {damaged}')
+    return '\n'.join(lines)
+
