@@ -1,0 +1,45 @@
+"""Fixtures for the workspace-level tests: an isolated ROS environment per test and helpers to
+run the project command."""
+from __future__ import annotations
+
+import itertools
+import os
+import subprocess
+import sys
+
+import pytest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from helpers.cli import ROOT, xytable  # noqa: E402
+
+_DOMAINS = itertools.count(int(os.environ.get('XYTABLE_TEST_DOMAIN_BASE', '60')))
+
+
+@pytest.fixture
+def ros_env():
+    """Environment for processes of one test: LOCALHOST discovery and a domain of its own.
+
+    Fast DDS shared memory left by killed processes is cleaned afterwards.
+    """
+    domain = next(_DOMAINS) % 100
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
+    yield env
+    subprocess.run(['fastdds', 'shm', 'clean'], env=env, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, timeout=30, check=False)
+
+
+@pytest.fixture(scope='session')
+def reference_runs(tmp_path_factory):
+    """Two-cycle lockstep runs shared by several tests: PD, adaptive full from 0 %, and a repeat
+    of the latter with the same seed."""
+    base = tmp_path_factory.mktemp('runs')
+    env = dict(os.environ, ROS_DOMAIN_ID='59', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    runs = {}
+    for name, scenario in (('pd', 'pd'), ('adaptive', 'full-unknown-adaptive'),
+                           ('adaptive_again', 'full-unknown-adaptive')):
+        bag = str(base / name)
+        xytable(['run', '--scenario', scenario, '--cycles', '2', '--seed', '5', '--bag', bag],
+                env, check=True)
+        runs[name] = bag
+    return runs

@@ -1,0 +1,126 @@
+"""Runs through the real node graph (separate processes over DDS) and their bags."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import yaml
+from helpers.cli import ROOT, xytable
+
+
+def _cycles(bag, env):
+    out = xytable(['analyze', bag, '--json'], env, check=True).stdout
+    return json.loads(out)
+
+
+def test_adaptive_full_beats_pd_tenfold_from_cycle_2(reference_runs, ros_env):
+    pd = _cycles(reference_runs['pd'], ros_env)
+    ad = _cycles(reference_runs['adaptive'], ros_env)
+    for key in ('cycle', 'x_max_mm', 'x_rms_mm', 'y_max_mm', 'y_rms_mm'):
+        assert key in ad['cycles'][0]
+    c2_pd = next(c for c in pd['cycles'] if c['cycle'] == 2)
+    c2_ad = next(c for c in ad['cycles'] if c['cycle'] == 2)
+    assert c2_pd['y_max_mm'] / c2_ad['y_max_mm'] >= 10.0
+    assert c2_pd['x_max_mm'] / c2_ad['x_max_mm'] >= 10.0
+    assert ad['hardware']['late'] == '0' and ad['hardware']['missing'] == '0'
+
+
+def test_same_seed_gives_identical_encoder_streams(reference_runs):
+    from xytable_analysis.bag_io import load_run
+    a = load_run(reference_runs['adaptive'])
+    b = load_run(reference_runs['adaptive_again'])
+    assert len(a.encoder_sample) > 1000
+    np.testing.assert_array_equal(a.encoder_sample, b.encoder_sample)
+    np.testing.assert_array_equal(a.encoder_counts, b.encoder_counts)
+    np.testing.assert_array_equal(np.arange(len(a.encoder_sample)), a.encoder_sample)
+
+
+def test_bag_is_rosbag2_mcap_and_readable_by_rosbags_and_mcap(reference_runs):
+    bag = reference_runs['adaptive']
+    with open(os.path.join(bag, 'metadata.yaml')) as fh:
+        meta = yaml.safe_load(fh)['rosbag2_bagfile_information']
+    assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
+    assert meta['custom_data']['scenario'] == 'full-unknown-adaptive'
+    assert json.loads(meta['custom_data']['seed']) == 5
+    topics = {t['topic_metadata']['name']: t for t in meta['topics_with_message_count']}
+    for name in ('/clock', '/table/encoder', '/table/setpoint', '/trajectory/reference',
+                 '/controller/state', '/table/truth', '/diagnostics'):
+        assert topics[name]['message_count'] > 0, name
+        assert topics[name]['topic_metadata']['type_description_hash'].startswith('RIHS01_')
+    from rosbags.highlevel import AnyReader
+    from pathlib import Path
+    with AnyReader([Path(bag)]) as reader:
+        n_rosbags = sum(1 for _ in reader.messages())
+    from mcap.reader import make_reader
+    from mcap.well_known import MessageEncoding
+    mcap_file = [f for f in os.listdir(bag) if f.endswith('.mcap')][0]
+    with open(os.path.join(bag, mcap_file), 'rb') as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        schemas = {s.name: s.encoding for s in summary.schemas.values()}
+        channels = list(summary.channels.values())
+        n_mcap = sum(1 for _ in reader.iter_messages())
+    assert n_rosbags == n_mcap == sum(t['message_count'] for t in topics.values())
+    assert schemas['xytable_msgs/msg/ControllerState'] == 'ros2msg'
+    assert all(c.message_encoding == MessageEncoding.CDR for c in channels)
+    assert all('offered_qos_profiles' in c.metadata for c in channels)
+    # decode a message with the bag's own schema through rclpy as a third reader
+    from rclpy.serialization import deserialize_message
+    from xytable_msgs.msg import EncoderSample
+    with open(os.path.join(bag, mcap_file), 'rb') as fh:
+        for schema, channel, message in make_reader(fh).iter_messages(topics=['/table/encoder']):
+            msg = deserialize_message(message.data, EncoderSample)
+            assert msg.sample_period_ns == 5_000_000
+            break
+
+
+def test_analyze_plots_and_compares(reference_runs, ros_env, tmp_path):
+    out = xytable(['analyze', reference_runs['pd'], reference_runs['adaptive'], '--plot',
+                   str(tmp_path)], ros_env, check=True).stdout
+    assert 'pd' in out and 'full-unknown-adaptive' in out and 'cycle 2' in out
+    pngs = sorted(p.name for p in tmp_path.iterdir())
+    assert 'cycles.png' in pngs and any('error_cycle2' in p for p in pngs)
+    for p in tmp_path.iterdir():
+        assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    js = json.loads(xytable(['analyze', reference_runs['pd'], reference_runs['adaptive'],
+                             '--json'], ros_env, check=True).stdout)
+    assert isinstance(js, list) and len(js) == 2
+
+
+def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
+    bag = str(tmp_path / 'killed')
+    proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '3',
+                             '--bag', bag, '--seed', '2'], cwd=ROOT, env=ros_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    killed = False
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        mcap = os.path.join(bag, 'killed.mcap')
+        if os.path.exists(mcap) and os.path.getsize(mcap) > 400_000:
+            pids = subprocess.run(['pgrep', '-f', f'bag_path:={bag}'], capture_output=True,
+                                  text=True).stdout.split()
+            for pid in pids:
+                os.kill(int(pid), signal.SIGKILL)
+            killed = bool(pids)
+            break
+        time.sleep(0.05)
+    out, _ = proc.communicate(timeout=120)
+    assert killed, out
+    assert proc.returncode != 0
+    assert 'recorder node died' in out and 'repair' in out
+    assert not os.path.exists(os.path.join(bag, 'metadata.yaml'))
+    with pytest.raises(Exception):
+        from xytable_analysis.bag_io import load_run
+        load_run(bag)
+    rep = xytable(['repair', bag], ros_env, check=True).stdout
+    assert 'recovered' in rep and 'at most one flush_period_s' in rep
+    from xytable_analysis.bag_io import load_run
+    run = load_run(bag)
+    n = len(run.encoder_sample)
+    assert n > 300
+    np.testing.assert_array_equal(run.encoder_sample, np.arange(n))   # no hole before the loss
+    assert xytable(['repair', bag], ros_env).stdout.strip().endswith('nothing to do')
