@@ -24,7 +24,7 @@ import time
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 import yaml
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError, declare, log_info, run_node
@@ -78,6 +78,8 @@ class RecorderNode(Node):
         self._linger = declare(self, 'linger_s', 0.5,
                                'keep recording this long after the hardware finished [s]',
                                0.0, 60.0)
+        compression = declare(self, 'compression', 'none', 'MCAP chunk compression',
+                              choices=('none', 'zstd'))
         info_file = declare(self, 'run_info_file', '', 'YAML describing the run ("" = none)')
         topics = declare(self, 'topics', list(RIG_TOPICS), 'topics to record')
         if not self._path:
@@ -98,6 +100,8 @@ class RecorderNode(Node):
                 raise ConfigError(f'xytable_recorder: run_info_file {info_file}: {exc}') from None
         store = rig_typestore()
         self._writer = Writer(self._path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compression == 'zstd':
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
             yaml.safe_dump(self._run_info, fh, sort_keys=False)

@@ -143,7 +143,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
                ripple_enabled=spec.ripple, required_subscribers=3,
                wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()])
-    rec = {'flush_period_s': 0.25, 'linger_s': 0.5}
+    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none'}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
              {'frame_id', 'hardware_timeout_s'},
              TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}

@@ -1,0 +1,54 @@
+xytable_hw_sim:
+  ros__parameters:
+    clock_mode: lockstep
+    da_max: 2047
+    da_min: -2048
+    diagnostics_period_s: 1.0
+    frame_id: xytable
+    initial_position_m:
+    - 0.8445041867912629
+    - 0.6050144175636353
+    lockstep_timeout_s: 2.0
+    max_samples: 976
+    plant.x.coulomb_neg_n: 45.0
+    plant.x.coulomb_pos_n: 45.0
+    plant.x.da_gain_counts_per_n: 8.0605
+    plant.x.encoder_offset_m: 0.28
+    plant.x.encoder_scale_m_per_count: 3.5316e-06
+    plant.x.mass_kg: 46.5
+    plant.x.periodic_freq_radpm: 103.09278350515463
+    plant.x.periodic_neg_n: 12.5
+    plant.x.periodic_phase_neg_rad: -86.08247422680412
+    plant.x.periodic_phase_pos_rad: -84.02061855670102
+    plant.x.periodic_pos_n: 12.5
+    plant.x.ripple_n: 6.25
+    plant.x.viscous_neg_nspm: 6.0
+    plant.x.viscous_pos_nspm: 6.0
+    plant.y.coulomb_neg_n: 12.5
+    plant.y.coulomb_pos_n: 12.5
+    plant.y.da_gain_counts_per_n: 31.8878
+    plant.y.encoder_offset_m: 1.17
+    plant.y.encoder_scale_m_per_count: 1.62999e-05
+    plant.y.mass_kg: 4.3
+    plant.y.periodic_freq_radpm: 95.23809523809523
+    plant.y.periodic_neg_n: 3.5
+    plant.y.periodic_phase_neg_rad: -78.09523809523809
+    plant.y.periodic_phase_pos_rad: -75.23809523809524
+    plant.y.periodic_pos_n: 3.5
+    plant.y.ripple_n: 2.5
+    plant.y.viscous_neg_nspm: 10.0
+    plant.y.viscous_pos_nspm: 10.0
+    required_subscribers: 3
+    ripple_enabled: true
+    sample_rate_hz: 100.0
+    seed: 7
+    setpoint_timeout_s: 0.05
+    start_timeout_s: 30.0
+    table2_file: ''
+    wait_for_subscribers:
+    - /table/truth=1
+    - /controller/state=1
+    - /table/setpoint=2
+    - /trajectory/reference=2
+    - /clock=1
+    - /diagnostics=1

@@ -1,0 +1,136 @@
+scenario: full-unknown-adaptive
+seed: 7
+clock_mode: lockstep
+sample_rate_hz: 100.0
+cycles: 2
+project_version: 0.1.0
+sets:
+- recorder.compression=zstd
+ripple: true
+total_samples: 976
+parameters:
+  xytable_hw_sim:
+    clock_mode: lockstep
+    sample_rate_hz: 100.0
+    seed: 7
+    ripple_enabled: true
+    initial_position_m:
+    - 0.8445041867912629
+    - 0.6050144175636353
+    max_samples: 976
+    setpoint_timeout_s: 0.05
+    lockstep_timeout_s: 2.0
+    required_subscribers: 3
+    start_timeout_s: 30.0
+    da_min: -2048
+    da_max: 2047
+    diagnostics_period_s: 1.0
+    table2_file: ''
+    frame_id: xytable
+    plant.x.mass_kg: 46.5
+    plant.x.coulomb_pos_n: 45.0
+    plant.x.coulomb_neg_n: 45.0
+    plant.x.viscous_pos_nspm: 6.0
+    plant.x.viscous_neg_nspm: 6.0
+    plant.x.periodic_pos_n: 12.5
+    plant.x.periodic_neg_n: 12.5
+    plant.x.periodic_freq_radpm: 103.09278350515463
+    plant.x.periodic_phase_pos_rad: -84.02061855670102
+    plant.x.periodic_phase_neg_rad: -86.08247422680412
+    plant.x.ripple_n: 6.25
+    plant.x.da_gain_counts_per_n: 8.0605
+    plant.x.encoder_offset_m: 0.28
+    plant.x.encoder_scale_m_per_count: 3.5316e-06
+    plant.y.mass_kg: 4.3
+    plant.y.coulomb_pos_n: 12.5
+    plant.y.coulomb_neg_n: 12.5
+    plant.y.viscous_pos_nspm: 10.0
+    plant.y.viscous_neg_nspm: 10.0
+    plant.y.periodic_pos_n: 3.5
+    plant.y.periodic_neg_n: 3.5
+    plant.y.periodic_freq_radpm: 95.23809523809523
+    plant.y.periodic_phase_pos_rad: -75.23809523809524
+    plant.y.periodic_phase_neg_rad: -78.09523809523809
+    plant.y.ripple_n: 2.5
+    plant.y.da_gain_counts_per_n: 31.8878
+    plant.y.encoder_offset_m: 1.17
+    plant.y.encoder_scale_m_per_count: 1.62999e-05
+    wait_for_subscribers:
+    - /table/truth=1
+    - /controller/state=1
+    - /table/setpoint=2
+    - /trajectory/reference=2
+    - /clock=1
+    - /diagnostics=1
+  xytable_controller:
+    sample_rate_hz: 100.0
+    mode: adaptive
+    friction_model: full
+    direction_dependent: true
+    initial_fraction: 0.0
+    initial_parameters_file: ''
+    save_parameters_file: ''
+    omega_c_rad_s: 25.132741228718345
+    beta_c: 0.7
+    da_min: -2048
+    da_max: 2047
+    reference_wait_s: 5.0
+    adaptation.convergence_time_s: 1.0
+    adaptation.detune: 1.0
+    adaptation.design_velocity_rms_mps: 0.5077706251520011
+    adaptation.design_accel_rms_mps2: 1.8230576496693398
+    adaptation.gains: ''
+    adaptation.freeze_on_saturation: true
+    adaptation.projection: false
+    adaptation.projection_factor: 3.0
+    adaptation.dead_zone_mps: 0.0
+    adaptation.leakage_per_s: 0.0
+    kalman.model: ca
+    kalman.process_noise: 200.0
+    calibration.x.encoder_offset_m: 0.28
+    calibration.x.encoder_scale_m_per_count: 3.5316e-06
+    calibration.x.da_gain_counts_per_n: 8.0605
+    calibration.y.encoder_offset_m: 1.17
+    calibration.y.encoder_scale_m_per_count: 1.62999e-05
+    calibration.y.da_gain_counts_per_n: 31.8878
+    nominal.x.mass_kg: 46.5
+    nominal.x.coulomb_pos_n: 45.0
+    nominal.x.coulomb_neg_n: 45.0
+    nominal.x.viscous_pos_nspm: 6.0
+    nominal.x.viscous_neg_nspm: 6.0
+    nominal.x.periodic_pos_n: 12.5
+    nominal.x.periodic_neg_n: 12.5
+    nominal.x.periodic_phase_pos_rad: -84.02061855670104
+    nominal.x.periodic_phase_neg_rad: -86.08247422680412
+    nominal.x.periodic_freq_radpm: 103.09278350515464
+    nominal.y.mass_kg: 4.3
+    nominal.y.coulomb_pos_n: 12.5
+    nominal.y.coulomb_neg_n: 12.5
+    nominal.y.viscous_pos_nspm: 10.0
+    nominal.y.viscous_neg_nspm: 10.0
+    nominal.y.periodic_pos_n: 3.5
+    nominal.y.periodic_neg_n: 3.5
+    nominal.y.periodic_phase_pos_rad: -75.23809523809524
+    nominal.y.periodic_phase_neg_rad: -78.0952380952381
+    nominal.y.periodic_freq_radpm: 95.23809523809524
+    use_sim_time: true
+  xytable_trajectory:
+    sample_rate_hz: 100.0
+    center_x_m: 0.8
+    center_y_m: 0.8
+    radius_m: 0.2
+    omega_rad_s: 3.5903916041026207
+    psi0_rad: 1.5707963267948966
+    cycle_s: 3.5
+    cycles: 2
+    run_in_s: 1.0
+    start_hold_s: 0.25
+    end_hold_s: 0.5
+    chunk_samples: 100
+    lookahead_s: 1.0
+    use_sim_time: true
+  xytable_recorder:
+    flush_period_s: 0.25
+    linger_s: 0.5
+    compression: zstd
+    use_sim_time: true

@@ -1,0 +1,65 @@
+"""The committed reference run (bags/) as a regression fixture."""
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from helpers.cli import ROOT, xytable
+
+REF = os.path.join(ROOT, 'bags', 'reference_full_unknown_adaptive_100hz')
+
+
+def test_reference_analysis_is_unchanged(ros_env):
+    js = json.loads(xytable(['analyze', REF, '--json'], ros_env, check=True).stdout)
+    assert js['scenario'] == 'full-unknown-adaptive' and js['seed'] == 7
+    assert js['sample_rate_hz'] == pytest.approx(100.0)
+    c = {r['cycle']: r for r in js['cycles']}
+    assert c[1]['y_max_mm'] == pytest.approx(4.789280934521689, rel=1e-9)
+    assert c[2]['y_max_mm'] == pytest.approx(1.3341063542622322, rel=1e-9)
+    assert c[2]['x_rms_mm'] == pytest.approx(0.18126545822393156, rel=1e-9)
+    assert c[1]['y_max_mm'] / c[2]['y_max_mm'] > 3.0      # adaptation at work
+
+
+def test_rerun_reproduces_the_reference_encoder_stream(ros_env, tmp_path):
+    """Lockstep is deterministic: the same command gives the committed encoder stream."""
+    from xytable_analysis.bag_io import load_run
+    bag = str(tmp_path / 'again')
+    xytable(['run', '--cycles', '2', '--sample-rate', '100', '--seed', '7', '--bag', bag],
+            ros_env, check=True)
+    ref, new = load_run(REF), load_run(bag)
+    np.testing.assert_array_equal(ref.encoder_counts, new.encoder_counts)
+    np.testing.assert_array_equal(ref.parameters, new.parameters)
+
+
+def test_replay_publishes_the_bag_with_clock(ros_env):
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+    from xytable_msgs.msg import EncoderSample
+    from xytable_common import contract
+    proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'replay', REF,
+                             '--rate', '20', '--topics', '/table/encoder', '/clock'],
+                            cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    try:
+        node = rclpy.create_node('replay_probe')
+        got, clocks = [], []
+        node.create_subscription(EncoderSample, contract.ENCODER_TOPIC,
+                                 lambda m: got.append(m.sample), contract.STREAM_QOS)
+        node.create_subscription(Clock, '/clock', lambda m: clocks.append(m.clock.sec * 1e9 + m.clock.nanosec),
+                                 contract.CLOCK_QOS)
+        end = time.monotonic() + 60
+        while proc.poll() is None and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        for _ in range(20):
+            rclpy.spin_once(node, timeout_sec=0.05)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+    out = proc.communicate(timeout=30)[0]
+    assert proc.returncode == 0, out
+    assert len(got) > 900 and got == sorted(got)
+    assert len(clocks) > 900 and np.all(np.diff(clocks) >= 0)
