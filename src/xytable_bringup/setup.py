@@ -22,6 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'fault_injector = xytable_bringup.fault_injector_node:main',
 
         ],
     },

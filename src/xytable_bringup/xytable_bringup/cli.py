@@ -22,9 +22,15 @@ def cmd_run(args) -> int:
         for name, (desc, _) in SCENARIOS.items():
             print(f'{name:<24} {desc}')
         return 0
+    try:
+        inject = _parse_inject(args.inject)
+    except ValueError as exc:
+        print(f'[xytable] {exc}', file=sys.stderr)
+        return 2
     spec = RunSpec(scenario=args.scenario, cycles=args.cycles, clock_mode=args.mode,
                    sample_rate_hz=args.sample_rate, seed=args.seed, bag=args.bag,
-                   sets=args.set or [], domain_id=args.domain_id, ripple=not args.no_ripple)
+                   sets=args.set or [], domain_id=args.domain_id, ripple=not args.no_ripple,
+                   inject=inject)
     try:
         prep = prepare(spec)
     except RunError as exc:
@@ -41,6 +47,22 @@ def cmd_run(args) -> int:
         print(f'[xytable] bag {prep.bag} was not closed; repair it with ./xytable repair {prep.bag}',
               file=sys.stderr)
     return code
+
+
+def _parse_inject(text: str | None) -> dict:
+    if not text:
+        return {}
+    names = {'delay': 'delay_s', 'jitter': 'jitter_s', 'drop': 'drop_probability', 'seed': 'seed'}
+    out = {}
+    for item in text.split(','):
+        key, _, value = item.partition('=')
+        if key not in names:
+            raise ValueError(f'--inject {text!r}: unknown key {key!r}; use delay=S,jitter=S,drop=P,seed=N')
+        try:
+            out[names[key]] = int(value) if key == 'seed' else float(value)
+        except ValueError:
+            raise ValueError(f'--inject {text!r}: {key} needs a number') from None
+    return out
 
 
 def cmd_analyze(args) -> int:
@@ -87,6 +109,8 @@ def cmd_test(args) -> int:
     root = _root()
     paths = [os.path.join('src', p, 'test') for p in sorted(os.listdir(os.path.join(root, 'src')))
              if os.path.isdir(os.path.join(root, 'src', p, 'test'))] + ['tests']
+    if any(not a.startswith('-') for a in args.pytest_args):
+        paths = []    # the user named what to run
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     cmd = [sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider', *paths, *args.pytest_args]
     return subprocess.call(cmd, cwd=root, env=env)
@@ -132,6 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help='override a node parameter (hw_sim, controller, trajectory, recorder)')
     r.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID for the run (default: env or 0)')
     r.add_argument('--no-ripple', action='store_true', help='switch the torque ripple off')
+    r.add_argument('--inject', metavar='delay=S,jitter=S,drop=P',
+                   help='relay setpoints through a fault injector (latency, jitter, drops)')
     r.set_defaults(func=cmd_run)
 
     a = sub.add_parser('analyze', help='per-cycle tracking error and figures from bags')

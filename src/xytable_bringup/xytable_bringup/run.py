@@ -61,6 +61,7 @@ class RunSpec:
     domain_id: int | None = None
     ripple: bool = True
     quiet: bool = False
+    inject: dict = field(default_factory=dict)   # fault injector parameters (delay_s, ...)
 
 
 def repo_root() -> str:
@@ -292,17 +293,23 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
         node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE,
              ['-p', f'bag_path:={os.path.abspath(prep.bag)}', '-p', f'run_info_file:={info_path}'])
         node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
-        node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
+        if spec.inject:
+            graph.add(NodeProcess('injector', 'xytable_bringup', 'fault_injector',
+                                  [arg for k, v in spec.inject.items() for arg in ('-p', f'{k}:={v}')],
+                                  os.path.join(work, 'injector.log'), env))
+            node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE,
+                 ['-r', 'table/setpoint:=table/setpoint_raw'])
+        else:
+            node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
         # All nodes start together: a DDS participant that joins later is discovered only at
         # the others' next periodic announcement (~3 s). The emulator waits for the graph.
         node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
         monitor = _Monitor(domain)
-        _wait_connected(graph, monitor, interrupted, timeout_s=60.0)
         code, message = _supervise(graph, monitor, prep, interrupted, say)
     except RunError as exc:
         code, message = exc.code, str(exc)
     finally:
-        graph.stop(order=['emulator', 'controller', 'trajectory', 'recorder'])
+        graph.stop(order=['emulator', 'controller', 'injector', 'trajectory', 'recorder'])
         if monitor is not None:
             monitor.close()
         for s, h in old.items():
@@ -327,27 +334,18 @@ def _keep_run_files(bag: str, work: str, graph: Graph) -> None:
 def _check_alive(graph: Graph, labels: list[str]) -> None:
     for label in labels:
         n = graph.get(label)
-        if n is not None and n.returncode is not None:
+        if n is not None and n.returncode is not None and n.returncode != 0:
             code = EXIT_CONFIG if n.returncode == EXIT_CONFIG else EXIT_FAULT
             raise RunError(f'{label} node stopped before the run ({n.describe_exit()}):\n'
                            f'{n.log_tail()}', code)
 
 
-def _wait_connected(graph: Graph, monitor: _Monitor, interrupted: dict, timeout_s: float) -> None:
-    """Wait until recorder, controller and trajectory subscribe to what they need."""
-    need = dict(RECORDER_READY, **{'/table/encoder': 3})
-    deadline = time.monotonic() + timeout_s
-    while True:
-        if interrupted['flag']:
-            raise RunError('interrupted before the run started', 130)
-        _check_alive(graph, ['recorder', 'trajectory', 'controller', 'emulator'])
-        missing = {t: n for t, n in need.items() if monitor.subscribers(t) < n}
-        if not missing:
-            return
-        if time.monotonic() > deadline:
-            raise RunError(f'graph not connected after {timeout_s:.0f} s: waiting for subscribers '
-                           f'on {missing}')
-        monitor.spin(0.05)
+def _emulator_started(graph: Graph, monitor: _Monitor) -> bool:
+    """Has the emulator begun sampling? (its diagnostics, or its log if they are not seen yet)"""
+    hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
+    if hw and hw.get('_message') != 'waiting for the graph':
+        return True
+    return 'sampling started' in graph.get('emulator').log_tail(40)
 
 
 def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: dict, say) -> tuple[int, str]:
@@ -355,9 +353,17 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
     total = prep.total_samples
     last_print = 0.0
     t0 = time.monotonic()
+    started = False
     while True:
         monitor.spin(0.1)
         now = time.monotonic()
+        if not started:
+            # Before sampling starts a node that stops is a start-up failure (e.g. refused
+            # configuration); the emulator gives up by itself after start_timeout_s.
+            if interrupted['flag']:
+                return 130, 'interrupted before the run started'
+            _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector', 'emulator'])
+            started = _emulator_started(graph, monitor)
         hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
         if now - last_print > 1.0 and hw:
             k = int(hw.get('sample', 0))
@@ -370,8 +376,19 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
         emu = graph.get('emulator')
         if emu.returncode is not None:
             if emu.returncode != 0:
+                # Give the controller time to notice the silence and report it (recorded).
+                timeout = float(prep.params[CONTROLLER_NODE].get('hardware_timeout_s', 1.0))
+                deadline = time.monotonic() + timeout + 3.0
+                ctl = {}
+                while time.monotonic() < deadline:
+                    monitor.spin(0.1)
+                    ctl = monitor.last.get('xytable_controller', {})
+                    if str(ctl.get('_message', '')).startswith('hardware silent'):
+                        monitor.spin(0.3)     # let the recorder take the report too
+                        break
                 return EXIT_FAULT, (f'emulator stopped ({emu.describe_exit()}) before the end of '
-                                    f'the run; the controller stopped commanding.\n{emu.log_tail()}')
+                                    f'the run; controller: {ctl.get("_message", "?")}.\n'
+                                    f'{emu.log_tail()}')
             ok = graph.wait_all(['controller', 'trajectory', 'recorder'], timeout_s=15.0)
             if not ok:
                 return EXIT_FAULT, 'nodes did not finish within 15 s after the emulator; stopped them'
@@ -379,8 +396,10 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             if bad:
                 return EXIT_FAULT, '; '.join(f'{n.label}: {n.describe_exit()}' for n in bad)
             return 0, ''
-        for label in ('controller', 'trajectory', 'recorder'):
+        for label in ('controller', 'trajectory', 'recorder', 'injector'):
             n = graph.get(label)
+            if n is None:
+                continue
             if n.returncode == 0 and hw.get('_message') == 'finished':
                 continue   # it saw the end of the run before the emulator exited
             if n.returncode is not None:

@@ -163,7 +163,10 @@ def load_parameter_vector(path: str) -> tuple[float, ...]:
     if not os.path.isfile(path):
         raise FileNotFoundError(f'initial_parameters_file {path} does not exist')
     with open(path, encoding='utf-8') as fh:
-        data = yaml.safe_load(fh)
+        try:
+            data = yaml.safe_load(fh)
+        except yaml.YAMLError as exc:
+            raise ValueError(f'initial_parameters_file {path} is not valid YAML: {exc}') from None
     values = data.get('parameters') if isinstance(data, Mapping) else None
     if not isinstance(values, list) or len(values) != N_PARAMS:
         raise ValueError(f'initial_parameters_file {path}: needs a list "parameters" of '
