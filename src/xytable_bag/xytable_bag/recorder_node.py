@@ -30,6 +30,7 @@ from xytable_common import contract
 from xytable_common.node_utils import ConfigError, declare, log_info, run_node
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import UInt64
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample, PlantTruth,
                               ReferenceChunk)
 
@@ -106,6 +107,11 @@ class RecorderNode(Node):
         with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
             yaml.safe_dump(self._run_info, fh, sort_keys=False)
         self._finished_at = None
+        self._progress_every = 50
+        # Lockstep flow control: the emulator does not run more than its recorder_lag_limit
+        # samples ahead of this progress report, so no subscription queue overflows.
+        self._progress_pub = self.create_publisher(UInt64, contract.RECORDER_PROGRESS_TOPIC,
+                                                   contract.STREAM_QOS)
         self._conns = {}
         self.counts = {}
         for topic in topics:
@@ -131,10 +137,14 @@ class RecorderNode(Node):
         def cb(data: bytes) -> None:
             write(conn, clock.now().nanoseconds, data)
             counts[topic] += 1
-            if is_encoder and self._finished_at is None:
-                # one subscription per topic: the end of the run is read from the same bytes
-                if deserialize_message(data, EncoderSample).status == EncoderSample.STATUS_FINISHED:
+            if is_encoder:
+                # one subscription per topic: progress and the end of the run are read from the
+                # same bytes
+                msg = deserialize_message(data, EncoderSample)
+                if msg.status == EncoderSample.STATUS_FINISHED and self._finished_at is None:
                     self._finished_at = time.monotonic()
+                if msg.sample % self._progress_every == 0 or msg.status != EncoderSample.STATUS_OK:
+                    self._progress_pub.publish(UInt64(data=int(msg.sample)))
         return cb
 
     def _on_timer(self) -> None:

@@ -104,6 +104,47 @@ def cmd_replay(args) -> int:
     return subprocess.call([exe, *exe_args])
 
 
+def cmd_reproduce(args) -> int:
+    """./xytable reproduce"""
+    from xytable_bringup.reproduce import reproduce
+    out = args.out or os.path.join(_root(), 'runs', 'reproduction')
+    bags = os.path.join(out, 'bags')
+    if os.path.exists(bags):
+        if not args.overwrite:
+            print(f'[xytable] reproduce: {out} holds bags of an earlier reproduction; choose '
+                  'another --out or pass --overwrite', file=sys.stderr)
+            return 2
+        import shutil
+        shutil.rmtree(bags)
+    if not 100.0 <= args.sample_rate <= 2000.0 or args.seeds < 1:
+        print('[xytable] reproduce: --sample-rate must be in 100 .. 2000 Hz and --seeds >= 1',
+              file=sys.stderr)
+        return 2
+    try:
+        reproduce(out, seeds=args.seeds, rate=args.sample_rate, quick=args.quick, jobs=args.jobs)
+    except RuntimeError as exc:
+        print(f'[xytable] reproduce: {exc}', file=sys.stderr)
+        return 3
+    return 0
+
+
+def cmd_bench(args) -> int:
+    """./xytable bench"""
+    from xytable_bringup.bench import bench, markdown
+    log = (lambda *a: print(*a, file=sys.stderr, flush=True))
+    try:
+        res = bench(quick=args.quick, log=log)
+    except RuntimeError as exc:
+        print(f'[xytable] bench: {exc}', file=sys.stderr)
+        return 3
+    import json
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(markdown(res))
+    return 0
+
+
 def cmd_test(args) -> int:
     """./xytable test"""
     root = _root()
@@ -177,6 +218,20 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser('repair', help='make a bag readable again after a crash')
     rep.add_argument('bag', metavar='BAG')
     rep.set_defaults(func=cmd_repair)
+
+    rr = sub.add_parser('reproduce', help="the paper's simulation cases, a report and figures")
+    rr.add_argument('--out', help='output directory (default runs/reproduction)')
+    rr.add_argument('--seeds', type=int, default=3, help='torque-ripple seeds per case')
+    rr.add_argument('--sample-rate', type=float, default=200.0, help='sample rate [Hz]')
+    rr.add_argument('--quick', action='store_true', help='one seed, short runs (for the tests)')
+    rr.add_argument('--jobs', type=int, help='parallel runs (default: number of cores)')
+    rr.add_argument('--overwrite', action='store_true', help='replace the bags of an earlier run in --out')
+    rr.set_defaults(func=cmd_reproduce)
+
+    b = sub.add_parser('bench', help='performance: cores, lockstep, realtime, bags')
+    b.add_argument('--json', action='store_true', help='print one JSON object')
+    b.add_argument('--quick', action='store_true', help='shorter runs (for the tests)')
+    b.set_defaults(func=cmd_bench)
 
     t = sub.add_parser('test', help='run the whole test suite (pytest)')
     t.add_argument('pytest_args', nargs=argparse.REMAINDER, help='passed to pytest')

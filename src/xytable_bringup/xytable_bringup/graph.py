@@ -39,7 +39,20 @@ class NodeProcess:
     log_path: str
     env: dict[str, str]
     proc: subprocess.Popen | None = None
+    cpu_s: float = 0.0          # user + system CPU time, last sampled while it ran [s]
     _log: object = None
+
+    def sample_cpu(self) -> None:
+        """Read the process' CPU time from /proc while it runs."""
+        if self.proc is None or self.proc.poll() is not None:
+            return
+        try:
+            with open(f'/proc/{self.proc.pid}/stat', encoding='ascii') as fh:
+                fields = fh.read().rsplit(')', 1)[1].split()
+            ticks = os.sysconf('SC_CLK_TCK')
+            self.cpu_s = (int(fields[11]) + int(fields[12])) / ticks
+        except (OSError, IndexError, ValueError):
+            pass
 
     def start(self) -> None:
         """Spawn the node."""

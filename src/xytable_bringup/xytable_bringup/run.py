@@ -143,7 +143,8 @@ def prepare(spec: RunSpec) -> PreparedRun:
     sim = _sim_defaults()
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
                ripple_enabled=spec.ripple, required_subscribers=3,
-               wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()])
+               wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()],
+               recorder_lag_limit=400 if lockstep else 0)
     rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none'}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
              {'frame_id', 'hardware_timeout_s'},
@@ -323,9 +324,11 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
 
 
 def _keep_run_files(bag: str, work: str, graph: Graph) -> None:
-    """Copy parameter files and node logs into <bag>/xytable/ (or next to it)."""
+    """Copy parameter files, node logs and CPU times into <bag>/xytable/ (or next to it)."""
     dest = os.path.join(bag, 'xytable') if os.path.isdir(bag) else bag + '.xytable'
     os.makedirs(dest, exist_ok=True)
+    with open(os.path.join(work, 'cpu.yaml'), 'w', encoding='utf-8') as fh:
+        yaml.safe_dump({n.label: round(n.cpu_s, 3) for n in graph.nodes}, fh)
     for name in os.listdir(work):
         shutil.copy2(os.path.join(work, name), os.path.join(dest, name))
     shutil.rmtree(work, ignore_errors=True)
@@ -365,6 +368,9 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector', 'emulator'])
             started = _emulator_started(graph, monitor)
         hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
+        if now - last_print > 0.5:
+            for n in graph.nodes:
+                n.sample_cpu()
         if now - last_print > 1.0 and hw:
             k = int(hw.get('sample', 0))
             say(f'[xytable] sample {k}/{total} ({100.0 * k / max(total, 1):.0f} %), '
@@ -389,9 +395,10 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
                 return EXIT_FAULT, (f'emulator stopped ({emu.describe_exit()}) before the end of '
                                     f'the run; controller: {ctl.get("_message", "?")}.\n'
                                     f'{emu.log_tail()}')
-            ok = graph.wait_all(['controller', 'trajectory', 'recorder'], timeout_s=15.0)
-            if not ok:
-                return EXIT_FAULT, 'nodes did not finish within 15 s after the emulator; stopped them'
+            # The others finish by themselves on the FINISHED sample; one that missed it (a
+            # loaded machine) is stopped with SIGINT, which is an orderly end too.
+            graph.wait_all(['controller', 'trajectory', 'recorder'], timeout_s=5.0)
+            graph.stop(order=['controller', 'injector', 'trajectory', 'recorder'], grace_s=15.0)
             bad = [n for n in graph.nodes if n.returncode not in (0, None)]
             if bad:
                 return EXIT_FAULT, '; '.join(f'{n.label}: {n.describe_exit()}' for n in bad)

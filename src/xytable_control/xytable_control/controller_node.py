@@ -215,7 +215,7 @@ class ControllerNode(Node):
         else:
             level, message = DiagnosticStatus.OK, 'running' if self._last_k >= 0 else 'waiting'
         values = dict(c)
-        values.update(sample=self._last_k, mode=self._cfg.mode,
+        values.update(cpu_s=f'{time.process_time():.3f}', sample=self._last_k, mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model,
                       buffered_reference=len(self._refs))
         arr = DiagnosticArray()

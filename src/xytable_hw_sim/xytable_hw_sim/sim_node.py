@@ -23,8 +23,11 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
+
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
@@ -69,6 +72,13 @@ class XYTableSimNode(Node):
                                                contract.DIAGNOSTICS_QOS)
         self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint, qos)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
+        self.create_subscription(UInt64, contract.RECORDER_PROGRESS_TOPIC, self._on_progress, qos)
+        self._recorded = -1               # last sample the recorder reported as written
+        self._tick_times: list[float] = []   # realtime: wall time of each sample tick [s]
+        self._pub_times: dict[int, float] = {}   # wall time encoder sample k was published
+        self._latencies: list[float] = []    # encoder k published -> setpoint k+1 received [s]
+        self._answered = False            # lockstep: the setpoint of k + 1 is in
+        self._recorder_wait_since = None
         self._k = 0                       # last sample instant published
         self._started = False
         self._finished = False
@@ -128,6 +138,9 @@ class XYTableSimNode(Node):
                                       'give up waiting for subscribers after [s]', 0.1, 3600.0)
         da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
         da_max = declare(self, 'da_max', 2047, 'highest DA code [counts]', 1, 32767)
+        self._lag_limit = declare(self, 'recorder_lag_limit', 0,
+                                  'lockstep: stay at most this many samples ahead of the '
+                                  'recorder (0: do not wait for it) [samples]', 0, 1_000_000)
         self._diag_period = declare(self, 'diagnostics_period_s', 1.0,
                                     '/diagnostics period [s]', 0.05, 60.0)
         self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of the published headers')
@@ -162,6 +175,7 @@ class XYTableSimNode(Node):
         t_ns = self._t_ns(k)
         if self._mode == 'lockstep':
             self._clock_pub.publish(conversions.clock_msg(t_ns))
+        self._pub_times[k] = time.monotonic()
         self._enc_pub.publish(conversions.encoder_msg(self._plant, k, t_ns, self._period_ns,
                                                       self._status(), self._frame))
         self._truth_pub.publish(conversions.truth_msg(self._plant, self._last_rec, k, t_ns,
@@ -227,6 +241,14 @@ class XYTableSimNode(Node):
             return
         if self._k == 0 and now - self._last_send > 0.2:
             self._publish_sample()   # handshake: repeat sample 0 until the controller answers
+        if self._recorder_wait_since is not None:
+            if now - self._recorder_wait_since > self._lockstep_timeout:
+                self.get_logger().error(
+                    f'recorder silent for {self._lockstep_timeout} s at sample {self._k} '
+                    '(recorder_lag_limit); continuing without waiting for it')
+                self._lag_limit = 0
+                self._try_advance()
+            return                     # the controller has answered: not a watchdog case
         if now - self._wait_since > self._lockstep_timeout:
             self._amp.trip(f'controller silent for {now - self._wait_since:.2f} s at sample '
                            f'{self._k} (lockstep_timeout_s = {self._lockstep_timeout})')
@@ -250,7 +272,9 @@ class XYTableSimNode(Node):
         """Real-time pacing: integrate every instant that has passed, then publish."""
         if self._finished:
             return
-        due = int((time.monotonic() - self._t_start) / self._dt)
+        now = time.monotonic()
+        self._tick_times.append(now)
+        due = int((now - self._t_start) / self._dt)
         steps = due - self._k
         if steps <= 0:
             return
@@ -264,13 +288,35 @@ class XYTableSimNode(Node):
     def _on_setpoint(self, msg: AmplifierSetpoint) -> None:
         if not self._started or self._finished:
             return
+        sent = self._pub_times.pop(int(msg.sample) - 1, None)
+        if sent is not None:
+            self._latencies.append(time.monotonic() - sent)
+            if len(self._pub_times) > 1000:
+                self._pub_times = {k: v for k, v in self._pub_times.items() if k > self._k - 100}
         verdict = self._amp.offer(int(msg.sample), int(msg.x_da), int(msg.y_da), self._k)
         if verdict != 'accepted':
             self.get_logger().warn(f'setpoint for sample {msg.sample} rejected ({verdict}) at '
                                    f'sample {self._k}', throttle_duration_sec=1.0)
             return
         if self._mode == 'lockstep' and not self._free_running and msg.sample == self._k + 1:
-            self._advance()
+            self._answered = True
+            self._try_advance()
+
+    def _try_advance(self) -> None:
+        """Lockstep: step once the controller answered and the recorder keeps up."""
+        if not self._answered or self._finished:
+            return
+        if self._lag_limit and self._k - self._recorded > self._lag_limit:
+            if self._recorder_wait_since is None:
+                self._recorder_wait_since = time.monotonic()
+            return
+        self._recorder_wait_since = None
+        self._answered = False
+        self._advance()
+
+    def _on_progress(self, msg: UInt64) -> None:
+        self._recorded = max(self._recorded, int(msg.data))
+        self._try_advance()
 
     def _on_rearm(self, request, response):
         self._amp.rearm(self._k)
@@ -310,11 +356,28 @@ class XYTableSimNode(Node):
             'fault_reason': self._amp.fault_reason,
             'applied_x_da': self._amp.applied[0], 'applied_y_da': self._amp.applied[1],
         }
+        values.update(self._timing_stats())
+        values['cpu_s'] = f'{time.process_time():.3f}'
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [diagnostic_status('xytable_hw_sim: amplifiers', self._frame, level,
                                         message, values)]
         self._diag_pub.publish(arr)
+
+    def _timing_stats(self) -> dict:
+        """Sample-period jitter (realtime) and encoder->setpoint latency percentiles [us]."""
+        out = {}
+        if len(self._tick_times) > 2:
+            jitter = np.abs(np.diff(np.asarray(self._tick_times)) - self._dt) * 1e6
+            out.update(period_jitter_p50_us=f'{np.percentile(jitter, 50):.1f}',
+                       period_jitter_p99_us=f'{np.percentile(jitter, 99):.1f}',
+                       period_jitter_max_us=f'{jitter.max():.1f}')
+        if self._latencies:
+            lat = np.asarray(self._latencies) * 1e6
+            out.update(latency_p50_us=f'{np.percentile(lat, 50):.1f}',
+                       latency_p99_us=f'{np.percentile(lat, 99):.1f}',
+                       latency_max_us=f'{lat.max():.1f}', latency_count=len(lat))
+        return out
 
     def safe_stop(self) -> None:
         """Zero current on every way out; report the final counters."""

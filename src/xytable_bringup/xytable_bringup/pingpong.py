@@ -1,0 +1,81 @@
+"""Raw rclpy two-process ping-pong with the rig's own message types: the lockstep ceiling.
+
+``python -m xytable_bringup.pingpong pong`` answers every EncoderSample on ``bench/ping`` with
+an AmplifierSetpoint on ``bench/pong``; ``... ping N`` sends N pings in lockstep (the next one
+from the reply callback, as the emulator does) after a handshake and prints one JSON line.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from xytable_common import contract
+from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
+
+
+def pong(seconds: float) -> None:
+    """Answer pings for at most ``seconds``."""
+    rclpy.init()
+    node = rclpy.create_node('bench_pong')
+    pub = node.create_publisher(AmplifierSetpoint, 'bench/pong', contract.STREAM_QOS)
+
+    def on_ping(msg: EncoderSample) -> None:
+        pub.publish(AmplifierSetpoint(sample=msg.sample + 1, x_da=msg.x_counts, y_da=msg.y_counts))
+    node.create_subscription(EncoderSample, 'bench/ping', on_ping, contract.STREAM_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.1)
+    rclpy.shutdown()
+
+
+def ping(n: int, warmup: int = 200) -> dict:
+    """Lockstep round trips; returns rate and latency percentiles."""
+    rclpy.init()
+    node = rclpy.create_node('bench_ping')
+    pub = node.create_publisher(EncoderSample, 'bench/ping', contract.STREAM_QOS)
+    rtts: list[float] = []
+    state = {'k': 0, 't': 0.0, 'done': False, 'started': None}
+
+    def send(k: int) -> None:
+        state['k'], state['t'] = k, time.perf_counter()
+        pub.publish(EncoderSample(sample=k, x_counts=k, y_counts=-k))
+
+    def on_pong(msg: AmplifierSetpoint) -> None:
+        if msg.sample != state['k'] + 1:
+            return
+        rtts.append(time.perf_counter() - state['t'])
+        if len(rtts) == warmup:
+            state['started'] = time.perf_counter()
+        if len(rtts) >= n + warmup:
+            state['done'] = True
+            state['end'] = time.perf_counter()
+            return
+        send(state['k'] + 1)
+    node.create_subscription(AmplifierSetpoint, 'bench/pong', on_pong, contract.STREAM_QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    deadline = time.monotonic() + 30
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+    while not rtts and time.monotonic() < deadline:   # handshake: resend until answered
+        send(0)
+        ex.spin_once(timeout_sec=0.2)
+    while not state['done'] and time.monotonic() < deadline + 120:
+        ex.spin_once(timeout_sec=0.5)
+    rclpy.shutdown()
+    import numpy as np
+    r = np.asarray(rtts[warmup:]) * 1e6
+    return {'round_trips': int(len(r)), 'steps_per_s': len(r) / (state['end'] - state['started']),
+            'rtt_p50_us': float(np.percentile(r, 50)), 'rtt_p99_us': float(np.percentile(r, 99))}
+
+
+if __name__ == '__main__':
+    if sys.argv[1] == 'pong':
+        pong(float(sys.argv[2]) if len(sys.argv) > 2 else 60.0)
+    else:
+        print(json.dumps(ping(int(sys.argv[2]) if len(sys.argv) > 2 else 5000)))
