@@ -32,7 +32,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample, PlantTruth,
-                              ReferenceChunk)
+                              ReferenceChunk)  # noqa: F401 - the classes of MSG_CLASSES
 
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
 
@@ -133,18 +133,20 @@ class RecorderNode(Node):
         clock = self.get_clock()
         counts = self.counts
         is_encoder = topic == '/' + contract.ENCODER_TOPIC
+        is_diag = topic == contract.DIAGNOSTICS_TOPIC
 
         def cb(data: bytes) -> None:
             write(conn, clock.now().nanoseconds, data)
             counts[topic] += 1
             if is_encoder:
-                # one subscription per topic: progress and the end of the run are read from the
-                # same bytes
-                msg = deserialize_message(data, EncoderSample)
-                if msg.status == EncoderSample.STATUS_FINISHED and self._finished_at is None:
-                    self._finished_at = time.monotonic()
-                if msg.sample % self._progress_every == 0 or msg.status != EncoderSample.STATUS_OK:
-                    self._progress_pub.publish(UInt64(data=int(msg.sample)))
+                # Progress for the emulator's flow control: messages written so far (the
+                # sample index up to the handshake's repeats), without deserialising.
+                if counts[topic] % self._progress_every == 0:
+                    self._progress_pub.publish(UInt64(data=counts[topic] - 1))
+            elif is_diag and self._finished_at is None:
+                for st in deserialize_message(data, DiagnosticArray).status:
+                    if st.name.startswith('xytable_hw_sim') and st.message == 'finished':
+                        self._finished_at = time.monotonic()
         return cb
 
     def _on_timer(self) -> None:

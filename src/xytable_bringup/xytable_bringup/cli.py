@@ -245,7 +245,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Entry point of ./xytable."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        if getattr(args, 'func', None) is not cmd_test:
+            parser.error(f'unrecognized arguments: {" ".join(extra)}')
+        args.pytest_args = list(args.pytest_args) + extra   # ./xytable test -q -k name
     if not getattr(args, 'func', None):
         parser.print_help()
         return 0

@@ -1,4 +1,5 @@
-"""Raw rclpy two-process ping-pong with the rig's own message types: the lockstep ceiling.
+"""Raw rclpy two-process ping-pong with the rig's own message types: the lockstep ceiling
+(same executor as the nodes, see xytable_common.node_utils.make_executor).
 
 ``python -m xytable_bringup.pingpong pong`` answers every EncoderSample on ``bench/ping`` with
 an AmplifierSetpoint on ``bench/pong``; ``... ping N`` sends N pings in lockstep (the next one
@@ -11,8 +12,8 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from xytable_common import contract
+from xytable_common.node_utils import make_executor
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 
 
@@ -25,7 +26,7 @@ def pong(seconds: float) -> None:
     def on_ping(msg: EncoderSample) -> None:
         pub.publish(AmplifierSetpoint(sample=msg.sample + 1, x_da=msg.x_counts, y_da=msg.y_counts))
     node.create_subscription(EncoderSample, 'bench/ping', on_ping, contract.STREAM_QOS)
-    ex = SingleThreadedExecutor()
+    ex = make_executor()
     ex.add_node(node)
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -57,7 +58,7 @@ def ping(n: int, warmup: int = 200) -> dict:
             return
         send(state['k'] + 1)
     node.create_subscription(AmplifierSetpoint, 'bench/pong', on_pong, contract.STREAM_QOS)
-    ex = SingleThreadedExecutor()
+    ex = make_executor()
     ex.add_node(node)
     deadline = time.monotonic() + 30
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:

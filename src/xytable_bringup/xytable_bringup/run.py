@@ -34,7 +34,8 @@ NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE}
 # The recorder's (and controller's) subscriptions the emulator waits for before sampling.
 RECORDER_READY = {'/table/truth': 1, '/controller/state': 1, '/table/setpoint': 2,
-                  '/trajectory/reference': 2, '/clock': 1, '/diagnostics': 1}
+                  '/trajectory/reference': 2, '/clock': 1, '/diagnostics': 1,
+                  '/trajectory/request': 1}
 EXIT_CONFIG = 2
 EXIT_FAULT = 3
 
@@ -142,12 +143,12 @@ def prepare(spec: RunSpec) -> PreparedRun:
     trj.update(sample_rate_hz=spec.sample_rate_hz, cycles=spec.cycles)
     sim = _sim_defaults()
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
-               ripple_enabled=spec.ripple, required_subscribers=3,
+               ripple_enabled=spec.ripple, required_subscribers=2,
                wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()],
                recorder_lag_limit=400 if lockstep else 0)
     rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none'}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
-             {'frame_id', 'hardware_timeout_s'},
+             {'frame_id', 'hardware_timeout_s', 'reference_horizon_s'},
              TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}
     try:
         for node, given in sets.items():
@@ -170,8 +171,8 @@ def prepare(spec: RunSpec) -> PreparedRun:
         sim['initial_position_m'] = list(start_position(traj))
     sim['max_samples'] = n
     if lockstep:
-        for p in (ctl, trj):
-            p['use_sim_time'] = True
+        # Only the recorder needs the ROS clock (its log times); controller and trajectory
+        # work on sample indices and stamp with the sample clock, so they skip /clock.
         rec['use_sim_time'] = True
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     bag = spec.bag or os.path.join(repo_root(), 'runs', f'{stamp}_{spec.scenario}_s{spec.seed}')
@@ -407,8 +408,8 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             n = graph.get(label)
             if n is None:
                 continue
-            if n.returncode == 0 and hw.get('_message') == 'finished':
-                continue   # it saw the end of the run before the emulator exited
+            if n.returncode == 0:
+                continue   # a node exits 0 only once it saw the end of the run
             if n.returncode is not None:
                 # Let the emulator's watchdog trip and the recorder capture the fault.
                 timeout = float(prep.params[SIM_NODE].get('lockstep_timeout_s', 2.0))

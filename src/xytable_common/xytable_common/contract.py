@@ -13,6 +13,10 @@ CONTROLLER_STATE_TOPIC = 'controller/state'  # xytable_msgs/ControllerState
 CLOCK_TOPIC = '/clock'                     # rosgraph_msgs/Clock, the sample clock in lockstep
 DIAGNOSTICS_TOPIC = '/diagnostics'         # diagnostic_msgs/DiagnosticArray
 RECORDER_PROGRESS_TOPIC = 'recorder/progress'  # std_msgs/UInt64: last encoder sample recorded
+# std_msgs/UInt64, controller -> trajectory: publish the reference up to this sample index;
+# REFERENCE_DONE says the run is over.
+REFERENCE_REQUEST_TOPIC = 'trajectory/request'
+REFERENCE_DONE = 2**64 - 1
 
 # Per-sample streams: reliable, deep enough for ~1 s of lag at 1 kHz.
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,

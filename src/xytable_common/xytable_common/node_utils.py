@@ -3,6 +3,7 @@ and a uniform ``main()`` that turns configuration errors into one clear line and
 from __future__ import annotations
 
 import math
+import os
 import sys
 from typing import Any, Callable, Sequence
 
@@ -99,6 +100,20 @@ def log_info(node: Node, message: str) -> None:
     print(f'[INFO] [{node.get_name()}]: {message}', file=sys.stderr, flush=True)
 
 
+def make_executor():
+    """The executor of the nodes.
+
+    Default: rclpy's experimental EventsExecutor, measured 2-2.5x faster than the
+    SingleThreadedExecutor in the lockstep graph (BENCHMARKS.md). It hangs on any wait
+    without a timeout in this rclpy build, so :func:`run_node` always spins it with one.
+    ``XYTABLE_EXECUTOR=single`` selects the SingleThreadedExecutor instead.
+    """
+    if os.environ.get('XYTABLE_EXECUTOR', 'events') == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Initialise rclpy, build the node and spin it until it says it is done.
 
@@ -116,7 +131,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
         except ConfigError as exc:
             print(f'[ERROR] {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, 'done', False):
             executor.spin_once(timeout_sec=0.1)

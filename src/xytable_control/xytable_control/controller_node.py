@@ -17,6 +17,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from std_msgs.msg import UInt64
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, log_info,
                                        run_node)
@@ -43,6 +44,9 @@ class ControllerNode(Node):
             params[spec.name] = declare(self, spec.name, defaults[spec.name], spec.description,
                                         spec.low, spec.high, spec.choices)
         self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of published headers')
+        self._horizon_s = declare(self, 'reference_horizon_s', 1.0,
+                                  'ask the trajectory for the reference this far ahead [s]',
+                                  0.05, 600.0)
         self._hw_timeout = declare(self, 'hardware_timeout_s', 1.0,
                                    'no encoder sample for this long (wall) -> report [s]',
                                    0.01, 600.0)
@@ -60,12 +64,14 @@ class ControllerNode(Node):
         self._last_setpoint: AmplifierSetpoint | None = None
         self._pending: tuple[EncoderSample, float] | None = None
         self._last_rx = None
+        self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
         self.counts = {k: 0 for k in ('samples', 'resends', 'backwards', 'jumps',
                                       'missing_reference', 'bad_reference', 'period_mismatch',
                                       'non_finite', 'held', 'saturated', 'hardware_fault')}
         qos = contract.STREAM_QOS
         self._sp_pub = self.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC, qos)
+        self._req_pub = self.create_publisher(UInt64, contract.REFERENCE_REQUEST_TOPIC, qos)
         self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
@@ -115,8 +121,12 @@ class ControllerNode(Node):
         k = int(msg.sample)
         if msg.status == EncoderSample.STATUS_FINISHED:
             self.get_logger().info(f'hardware finished at sample {k}')
+            self._req_pub.publish(UInt64(data=contract.REFERENCE_DONE))
             self.done = True
             return
+        if k % 25 == 0 or k == 0:   # keep the trajectory streaming ahead (low rate)
+            horizon = int(round(self._horizon_s / self._cfg.sample_period_s))
+            self._req_pub.publish(UInt64(data=k + horizon))
         if k == self._last_k and self._last_setpoint is not None:
             self.counts['resends'] += 1
             self._sp_pub.publish(self._last_setpoint)
@@ -135,6 +145,7 @@ class ControllerNode(Node):
 
     def _step(self, msg: EncoderSample) -> None:
         k = int(msg.sample)
+        self._last_stamp = msg.header.stamp
         jumped = self._last_k >= 0 and k > self._last_k + 1
         if jumped:
             self.counts['jumps'] += 1
@@ -219,7 +230,7 @@ class ControllerNode(Node):
                       friction_model=self._cfg.friction_model,
                       buffered_reference=len(self._refs))
         arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.stamp = self._last_stamp      # the sample clock
         arr.status = [diagnostic_status('xytable_controller', self._frame, level, message, values)]
         self._diag_pub.publish(arr)
 

@@ -1,16 +1,19 @@
 """ROS 2 node streaming the eq. (8) reference (``ros2 run xytable_control trajectory_node``).
 
 Publishes ``trajectory/reference`` (ReferenceChunk, RELIABLE + TRANSIENT_LOCAL) ahead of the
-sample clock: at start the first ``lookahead_s``, then, following ``table/encoder``, always at
-least ``lookahead_s`` ahead of the rig. The controller therefore holds the reference of the
-sample it computes without a request/reply per sample, in lockstep and in real time.
+sample clock: at start the first ``lookahead_s``, then as far as the controller asks on
+``trajectory/request`` (std_msgs/UInt64, a sample index; the controller asks every few dozen
+samples for its reference horizon). The controller therefore holds the reference of the sample
+it computes without a request/reply per sample, in lockstep and in real time, and this node
+does no work per sample. A request of REFERENCE_DONE ends the node.
 """
 from __future__ import annotations
 
 from rclpy.node import Node
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError, declare, run_node
-from xytable_msgs.msg import EncoderSample, ReferenceChunk
+from std_msgs.msg import UInt64
+from xytable_msgs.msg import ReferenceChunk
 
 from xytable_control import conversions
 from xytable_control.settings import (default_trajectory_params, TRAJECTORY_SPECS,
@@ -39,7 +42,7 @@ class TrajectoryNode(Node):
         self._next = 0
         self._pub = self.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC,
                                           contract.REFERENCE_QOS)
-        self.create_subscription(EncoderSample, contract.ENCODER_TOPIC, self._on_encoder,
+        self.create_subscription(UInt64, contract.REFERENCE_REQUEST_TOPIC, self._on_request,
                                  contract.STREAM_QOS)
         self._publish_until(self._lookahead)
         self.get_logger().info(
@@ -55,12 +58,11 @@ class TrajectoryNode(Node):
                                                           self._total, first * self._period_ns))
             self._next = last
 
-    def _on_encoder(self, msg: EncoderSample) -> None:
-        if msg.status == EncoderSample.STATUS_FINISHED:
+    def _on_request(self, msg: UInt64) -> None:
+        if msg.data == contract.REFERENCE_DONE:
             self.done = True
             return
-        if self._next < self._total and msg.sample + self._lookahead > self._next - self._chunk:
-            self._publish_until(int(msg.sample) + self._lookahead + self._chunk)
+        self._publish_until(int(msg.data) + 1)
 
 
 def main(args=None) -> int:

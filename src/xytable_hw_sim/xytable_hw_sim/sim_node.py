@@ -173,11 +173,12 @@ class XYTableSimNode(Node):
     def _publish_sample(self) -> None:
         k = self._k
         t_ns = self._t_ns(k)
-        if self._mode == 'lockstep':
-            self._clock_pub.publish(conversions.clock_msg(t_ns))
+        # The encoder first: it is what the controller waits for; clock and truth follow.
         self._pub_times[k] = time.monotonic()
         self._enc_pub.publish(conversions.encoder_msg(self._plant, k, t_ns, self._period_ns,
                                                       self._status(), self._frame))
+        if self._mode == 'lockstep':
+            self._clock_pub.publish(conversions.clock_msg(t_ns))
         self._truth_pub.publish(conversions.truth_msg(self._plant, self._last_rec, k, t_ns,
                                                       self._frame))
         self._last_send = time.monotonic()
@@ -265,25 +266,36 @@ class XYTableSimNode(Node):
         self._wait_since = self._t_start
         self._publish_sample()
         if self._mode == 'realtime':
+            self._amp.latch(0)
             self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
         self.get_logger().info('sampling started')
 
     def _on_sample_tick(self) -> None:
-        """Real-time pacing: integrate every instant that has passed, then publish."""
+        """Real-time pacing at the sample instant t_n.
+
+        Integrate [t_(n-1), t_n) with the setpoint latched at t_(n-1), publish encoder sample n,
+        then latch the setpoint that applies from t_n (it must have arrived by now; one that
+        arrives later is applied from the next instant and counted late). Instants the timer
+        missed are integrated and latched too, and counted as overruns.
+        """
         if self._finished:
             return
         now = time.monotonic()
         self._tick_times.append(now)
         due = int((now - self._t_start) / self._dt)
-        steps = due - self._k
-        if steps <= 0:
+        if due <= self._k:
             return
-        self._overruns += steps - 1
-        for _ in range(steps - 1):
-            self._amp.latch(self._k)
+        self._overruns += due - self._k - 1
+        while self._k < due:
             self._last_rec = self._plant.step(*self._amp.applied)
             self._k += 1
-        self._advance()
+            if self._k < due:
+                self._amp.latch(self._k)      # an instant nobody saw: the latch still happens
+        if self._max_samples and self._k >= self._max_samples:
+            self._finish('reached max_samples')
+            return
+        self._publish_sample()
+        self._amp.latch(self._k)
 
     def _on_setpoint(self, msg: AmplifierSetpoint) -> None:
         if not self._started or self._finished:
@@ -359,7 +371,7 @@ class XYTableSimNode(Node):
         values.update(self._timing_stats())
         values['cpu_s'] = f'{time.process_time():.3f}'
         arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.stamp = conversions.stamp(self._t_ns(self._k))   # the sample clock
         arr.status = [diagnostic_status('xytable_hw_sim: amplifiers', self._frame, level,
                                         message, values)]
         self._diag_pub.publish(arr)
