@@ -22,7 +22,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sim_node = xytable_hw_sim.sim_node:main'
+            'sim_node = xytable_hw_sim.sim_node:main',
+            'emulated_board = xytable_hw_sim.board:main'
         ],
     },
 )

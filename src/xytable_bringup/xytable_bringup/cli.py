@@ -30,7 +30,9 @@ def cmd_run(args) -> int:
     spec = RunSpec(scenario=args.scenario, cycles=args.cycles, clock_mode=args.mode,
                    sample_rate_hz=args.sample_rate, seed=args.seed, bag=args.bag,
                    sets=args.set or [], domain_id=args.domain_id, ripple=not args.no_ripple,
-                   inject=inject)
+                   inject=inject, hardware=args.hardware, port=args.port,
+                   board_args=(args.board_args or '').split(),
+                   stall_timeout_s=args.stall_timeout)
     try:
         prep = prepare(spec)
     except RunError as exc:
@@ -197,6 +199,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help='override a node parameter (hw_sim, controller, trajectory, recorder)')
     r.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID for the run (default: env or 0)')
     r.add_argument('--no-ripple', action='store_true', help='switch the torque ripple off')
+    r.add_argument('--hardware', default='emulator', choices=('emulator', 'driver'),
+                   help='emulator: the sim_node; driver: driver_node talking to a board')
+    r.add_argument('--port', help='driver: board port (/dev/ttyUSB0, udp:HOST:PORT); default: '
+                                  'an emulated board on a pseudo-terminal')
+    r.add_argument('--board-args', help='driver: extra options of the emulated board, e.g. '
+                                        '"--crc-error-rate 0.01"')
+    r.add_argument('--stall-timeout', type=float, default=10.0,
+                   help='stop the run when the hardware makes no progress this long [s]')
     r.add_argument('--inject', metavar='delay=S,jitter=S,drop=P',
                    help='relay setpoints through a fault injector (latency, jitter, drops)')
     r.set_defaults(func=cmd_run)

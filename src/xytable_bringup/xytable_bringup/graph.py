@@ -38,6 +38,7 @@ class NodeProcess:
     ros_args: list[str]
     log_path: str
     env: dict[str, str]
+    plain: bool = False         # not a ROS node: no --ros-args
     proc: subprocess.Popen | None = None
     cpu_s: float = 0.0          # user + system CPU time, last sampled while it ran [s]
     _log: object = None
@@ -57,7 +58,8 @@ class NodeProcess:
     def start(self) -> None:
         """Spawn the node."""
         self._log = open(self.log_path, 'wb')
-        cmd = [executable(self.package, self.exe), '--ros-args', *self.ros_args]
+        cmd = [executable(self.package, self.exe)]
+        cmd += self.ros_args if self.plain else ['--ros-args', *self.ros_args]
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, env=self.env,
                                      start_new_session=True)

@@ -63,6 +63,10 @@ class RunSpec:
     ripple: bool = True
     quiet: bool = False
     inject: dict = field(default_factory=dict)   # fault injector parameters (delay_s, ...)
+    hardware: str = 'emulator'                   # emulator (sim_node) | driver (driver_node)
+    port: str | None = None                      # driver: board port; None = an emulated board
+    board_args: list[str] = field(default_factory=list)   # extra emulated-board options
+    stall_timeout_s: float = 10.0                # no hardware progress this long -> stop the run
 
 
 def repo_root() -> str:
@@ -129,6 +133,10 @@ def prepare(spec: RunSpec) -> PreparedRun:
         sets = parse_sets(spec.sets)
     except ValueError as exc:
         raise RunError(str(exc), EXIT_CONFIG) from None
+    if spec.hardware not in ('emulator', 'driver'):
+        raise RunError(f'--hardware {spec.hardware!r}: allowed emulator | driver', EXIT_CONFIG)
+    if spec.port and spec.hardware != 'driver':
+        raise RunError('--port needs --hardware driver', EXIT_CONFIG)
     if spec.clock_mode not in ('lockstep', 'realtime'):
         raise RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', EXIT_CONFIG)
     if not 100.0 <= spec.sample_rate_hz <= 2000.0:
@@ -182,7 +190,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
     info = {'scenario': spec.scenario, 'seed': spec.seed, 'clock_mode': spec.clock_mode,
             'sample_rate_hz': spec.sample_rate_hz, 'cycles': spec.cycles,
             'project_version': VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,
-            'total_samples': n, 'parameters': params}
+            'total_samples': n, 'hardware': spec.hardware, 'parameters': params}
     return PreparedRun(spec, params, bag, n, info)
 
 
@@ -305,13 +313,17 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
             node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
         # All nodes start together: a DDS participant that joins later is discovered only at
         # the others' next periodic announcement (~3 s). The emulator waits for the graph.
-        node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
+        if spec.hardware == 'emulator':
+            node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
+        else:
+            port = spec.port or _start_board(graph, prep, work, env)
+            node('emulator', 'xytable_driver', 'driver_node', SIM_NODE, ['-p', f'port:={port}'])
         monitor = _Monitor(domain)
         code, message = _supervise(graph, monitor, prep, interrupted, say)
     except RunError as exc:
         code, message = exc.code, str(exc)
     finally:
-        graph.stop(order=['emulator', 'controller', 'injector', 'trajectory', 'recorder'])
+        graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory', 'recorder'])
         if monitor is not None:
             monitor.close()
         for s, h in old.items():
@@ -322,6 +334,28 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     if message:
         print(f'[xytable] {message}', file=sys.stderr, flush=True)
     return code
+
+
+def _start_board(graph: Graph, prep: PreparedRun, work: str, env: dict) -> str:
+    """Start an emulated board on a pseudo-terminal; return the pty path it prints."""
+    sim = prep.params[SIM_NODE]
+    args = ['--transport', 'pty', '--sample-rate-hz', f'{float(sim["sample_rate_hz"]):g}',
+            '--seed', str(sim['seed']), '--lockstep-timeout-s', str(sim['lockstep_timeout_s']),
+            '--initial-position', *[repr(float(v)) for v in sim['initial_position_m']]]
+    if not sim['ripple_enabled']:
+        args.append('--no-ripple')
+    board = graph.add(NodeProcess('board', 'xytable_hw_sim', 'emulated_board',
+                                  args + list(prep.spec.board_args),
+                                  os.path.join(work, 'board.log'), env, plain=True))
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline:
+        first = board.log_tail(200).splitlines()[:1]
+        if first and first[0].startswith('/'):
+            return first[0].strip()
+        if board.returncode is not None:
+            raise RunError(f'emulated board stopped ({board.describe_exit()}):\n{board.log_tail()}')
+        time.sleep(0.02)
+    raise RunError('emulated board did not report its pty within 20 s')
 
 
 def _keep_run_files(bag: str, work: str, graph: Graph) -> None:
@@ -358,6 +392,7 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
     last_print = 0.0
     t0 = time.monotonic()
     started = False
+    last_sample, last_progress = None, t0
     while True:
         monitor.spin(0.1)
         now = time.monotonic()
@@ -380,6 +415,14 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             last_print = now
         if interrupted['flag']:
             return 130, 'interrupted (Ctrl-C): nodes stopped, bag closed'
+        sample = hw.get('sample')
+        if sample != last_sample:
+            last_sample, last_progress = sample, now
+        elif started and now - last_progress > prep.spec.stall_timeout_s:
+            ctl = monitor.last.get('xytable_controller', {})
+            return EXIT_FAULT, (f'no progress for {prep.spec.stall_timeout_s:g} s at sample '
+                                f'{sample}: hardware: {hw.get("_message")}; controller: '
+                                f'{ctl.get("_message")}; stopped the run')
         emu = graph.get('emulator')
         if emu.returncode is not None:
             if emu.returncode != 0:
@@ -399,7 +442,7 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             # The others finish by themselves on the FINISHED sample; one that missed it (a
             # loaded machine) is stopped with SIGINT, which is an orderly end too.
             graph.wait_all(['controller', 'trajectory', 'recorder'], timeout_s=5.0)
-            graph.stop(order=['controller', 'injector', 'trajectory', 'recorder'], grace_s=15.0)
+            graph.stop(order=['board', 'controller', 'injector', 'trajectory', 'recorder'], grace_s=15.0)
             bad = [n for n in graph.nodes if n.returncode not in (0, None)]
             if bad:
                 return EXIT_FAULT, '; '.join(f'{n.label}: {n.describe_exit()}' for n in bad)

@@ -1,0 +1,28 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'xytable_driver'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.py')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='xytable developers',
+    maintainer_email='dev@xytable.invalid',
+    description='Real-amplifier driver node and an emulated board speaking its wire protocol.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'driver_node = xytable_driver.driver_node:main'
+        ],
+    },
+)

@@ -1,0 +1,53 @@
+"""The wire protocol: CRC, framing, resynchronisation, lost-frame counting."""
+import random
+
+import pytest
+from xytable_driver import protocol as P
+
+
+def test_crc_check_value():
+    assert P.crc16_ccitt(b'123456789') == 0x29B1      # CRC-16/CCITT-FALSE reference value
+
+
+@pytest.mark.parametrize('ftype,fields', [(P.SETPOINT, (17, -2048, 2047)), (P.ARM, (5000, 1, 10)),
+                                          (P.STOP, ()), (P.SAMPLE, (3, -123456, 99, 1)),
+                                          (P.HELLO, (0xDEADBEEF, 1, 0)),
+                                          (P.COUNTERS, (1, 2, 3, 4, 5, 6, 7))])
+def test_round_trip(ftype, fields):
+    frames = P.FrameParser().feed(P.encode(ftype, 42, *fields))
+    assert frames == [P.Frame(ftype, 42, fields)]
+
+
+def test_split_delivery_garbage_and_corruption():
+    rng = random.Random(3)
+    good = [P.encode(P.SAMPLE, i, i, -i, 2 * i, 0) for i in range(50)]
+    stream = b''
+    for i, f in enumerate(good):
+        if i % 7 == 3:
+            f = f[:6] + bytes([f[6] ^ 0x10]) + f[7:]        # corrupted: CRC fails
+        stream += bytes(rng.randrange(256) for _ in range(rng.randrange(4))) + f
+    parser = P.FrameParser()
+    out = []
+    pos = 0
+    while pos < len(stream):                                 # arbitrary read sizes
+        n = rng.randrange(1, 30)
+        out += parser.feed(stream[pos:pos + n])
+        pos += n
+    received = [f.fields[0] for f in out]
+    corrupted = [i for i in range(50) if i % 7 == 3]
+    assert received == [i for i in range(50) if i not in corrupted]
+    assert parser.crc_errors >= len(corrupted) - 1
+    assert parser.seq_gaps == len(corrupted)                 # each corrupted frame is a lost one
+
+
+def test_wrong_length_is_rejected():
+    body = bytes([P.SAMPLE]) + (5).to_bytes(2, 'little') + bytes([3]) + b'abc'
+    frame = P.SYNC + body + P.crc16_ccitt(body).to_bytes(2, 'little')
+    parser = P.FrameParser()
+    assert parser.feed(frame) == [] and parser.bad_frames == 1
+
+
+def test_sequence_wraps_without_a_gap():
+    parser = P.FrameParser()
+    parser.feed(P.encode(P.STOP, 0xFFFF) + P.encode(P.STOP, 0))
+    assert parser.seq_gaps == 0

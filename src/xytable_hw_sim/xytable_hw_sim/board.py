@@ -1,0 +1,242 @@
+"""An emulated amplifier/encoder board speaking the driver's wire protocol (no ROS).
+
+``emulated_board --transport pty`` opens a pseudo-terminal and prints its path on the first
+line of stdout; ``--transport udp --port 9870`` listens on 127.0.0.1. Behind the wire it is the
+same plant core and amplifier stage as the emulator node (``plant.py``, ``amplifier.py``), so a
+run through driver + board matches a run against ``sim_node`` (bit for bit in lockstep).
+
+Wire faults for tests: ``--crc-error-rate`` corrupts outgoing frames, ``--drop-rate`` drops
+them, ``--reset-at-sample N`` reboots the board (new boot id, idle, zero current) at sample N,
+``--mute-at-sample N`` stops sending (a pulled cable).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import select
+import socket
+import sys
+import time
+import tty
+
+from xytable_driver import protocol as P
+
+from xytable_hw_sim.amplifier import AmplifierStage
+from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.table2 import table2_axes
+
+
+class Link:
+    """The board's end of the wire: a pty master or a UDP socket."""
+
+    def __init__(self, kind: str, port: int) -> None:
+        self.kind = kind
+        self.peer = None
+        if kind == 'pty':
+            self.fd, slave = os.openpty()
+            tty.setraw(slave)
+            self.path = os.ttyname(slave)
+            self._slave = slave
+            os.set_blocking(self.fd, False)
+        else:
+            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self.sock.bind(('127.0.0.1', port))
+            self.sock.setblocking(False)
+            self.fd = self.sock.fileno()
+            self.path = f'udp:127.0.0.1:{self.sock.getsockname()[1]}'
+
+    def send(self, data: bytes) -> None:
+        try:
+            if self.kind == 'pty':
+                os.write(self.fd, data)
+            elif self.peer is not None:
+                self.sock.sendto(data, self.peer)
+        except (BlockingIOError, OSError):
+            pass
+
+    def recv(self) -> bytes:
+        try:
+            if self.kind == 'pty':
+                return os.read(self.fd, 4096)
+            data, self.peer = self.sock.recvfrom(2048)
+            return data
+        except (BlockingIOError, OSError):
+            return b''
+
+
+class Board:
+    """Board firmware: sampling, latching, watchdog, lockstep handshake, fault injection."""
+
+    def __init__(self, link: Link, args) -> None:
+        self.link = link
+        self.args = args
+        self.rng = random.Random(args.fault_seed)
+        self.tx = P.Sequencer()
+        self.parser = P.FrameParser()
+        self.boot()
+
+    def boot(self) -> None:
+        """(Re)boot: idle, zero current, a new boot id, plant state kept (the table is physical)."""
+        self.boot_id = self.rng.getrandbits(32)
+        self.state = P.STATE_IDLE
+        self.k = 0
+        self.last_hello = 0.0
+        self.amp = None
+        self.answered = False
+        if not hasattr(self, 'plant'):
+            x, y = table2_axes()
+            rig = RigParams(x, y, 1.0 / self.args.sample_rate_hz,
+                            ripple_enabled=not self.args.no_ripple)
+            self.plant = XYTablePlant(rig, self.args.seed, tuple(self.args.initial_position))
+        self.hello()
+
+    def send(self, ftype: int, *fields) -> None:
+        frame = P.encode(ftype, self.tx.next(), *fields)
+        if self.args.mute_at_sample is not None and self.k >= self.args.mute_at_sample:
+            return
+        if self.rng.random() < self.args.drop_rate:
+            return
+        if self.rng.random() < self.args.crc_error_rate:
+            i = self.rng.randrange(2, len(frame))
+            frame = frame[:i] + bytes([frame[i] ^ 0x40]) + frame[i + 1:]
+        self.link.send(frame)
+
+    def hello(self) -> None:
+        self.send(P.HELLO, self.boot_id, 1, self.state)
+        self.last_hello = time.monotonic()
+
+    def sample_frame(self) -> None:
+        status = 1 if (self.amp and self.amp.fault) else 0
+        cx, cy = self.plant.encoder_counts()
+        self.send(P.SAMPLE, self.k, cx, cy, status)
+        self.last_sample_tx = time.monotonic()
+
+    def counters(self) -> None:
+        c = self.amp.counters
+        self.send(P.COUNTERS, self.parser.crc_errors, self.parser.seq_gaps, c.late, c.missing,
+                  c.rejected, self.plant.saturation_count, c.faults)
+
+    def on_frame(self, f: P.Frame) -> None:
+        if f.type == P.ARM:
+            period_us, mode, watchdog = f.fields
+            if self.state == P.STATE_IDLE:
+                if abs(period_us * 1e-6 - self.plant.params.sample_period_s) > 1e-9:
+                    self.hello()   # refuse: wrong period; the driver reports the mismatch
+                    return
+                self.mode = mode
+                self.amp = AmplifierStage(timeout_samples=max(1, watchdog))
+                self.state = P.STATE_RUNNING
+                self.t_start = time.monotonic()
+                self.k = 0
+                self.wait_since = self.t_start
+                self.sample_frame()
+                if mode == P.MODE_REALTIME:
+                    self.amp.latch(0)
+            elif self.amp is not None:
+                self.amp.rearm(self.k)
+                self.state = P.STATE_RUNNING
+                self.wait_since = time.monotonic()
+        elif f.type == P.STOP:
+            self.state = P.STATE_IDLE
+            if self.amp is not None:
+                self.amp.applied = (0, 0)
+        elif f.type == P.SETPOINT and self.amp is not None and self.state != P.STATE_IDLE:
+            sample, x, y = f.fields
+            verdict = self.amp.offer(sample, x, y, self.k)
+            if self.mode == P.MODE_LOCKSTEP and verdict == 'accepted' and sample == self.k + 1:
+                self.answered = True
+
+    def step(self) -> None:
+        """Lockstep: latch k, integrate [t_k, t_(k+1)), send sample k+1."""
+        self.amp.latch(self.k)
+        self.plant.step(*self.amp.applied)
+        self.k += 1
+        self.after_sample()
+
+    def after_sample(self) -> None:
+        if self.args.reset_at_sample is not None and self.k == self.args.reset_at_sample:
+            self.args.reset_at_sample = None
+            self.boot()
+            return
+        self.sample_frame()
+        if self.amp.fault:
+            self.state = P.STATE_FAULT
+        if self.k % 50 == 0:
+            self.counters()
+
+    def run(self) -> None:
+        """The firmware loop: serve the wire, sample on time, guard the amplifiers."""
+        dt = self.plant.params.sample_period_s
+        while True:
+            now = time.monotonic()
+            lockstep = self.state == P.STATE_RUNNING and self.mode == P.MODE_LOCKSTEP
+            if self.state == P.STATE_IDLE:
+                if now - self.last_hello > 0.2:
+                    self.hello()
+                timeout = 0.05
+            elif lockstep:
+                timeout = 0.05
+            else:                                   # realtime, or free-running after a fault
+                timeout = max(0.0, self.t_start + (self.k + 1) * dt - now)
+            ready, _, _ = select.select([self.link.fd], [], [], timeout)
+            if ready:
+                for f in self.parser.feed(self.link.recv()):
+                    self.on_frame(f)
+            if self.state == P.STATE_IDLE:
+                continue
+            now = time.monotonic()
+            if self.state == P.STATE_RUNNING and self.mode == P.MODE_LOCKSTEP:
+                if self.answered:
+                    self.answered = False
+                    self.step()
+                    self.wait_since = now
+                elif now - self.wait_since > self.args.lockstep_timeout_s:
+                    self.amp.trip(f'no setpoint for {now - self.wait_since:.2f} s (lockstep)')
+                    self.state = P.STATE_FAULT
+                    self.t_start = now - self.k * dt    # coast on in real time, zero current
+                elif now - self.last_sample_tx > 0.05:
+                    self.sample_frame()             # repeat: a frame may have been lost
+                continue
+            due = int((now - self.t_start) / dt)
+            advanced = False
+            while self.k < due:
+                self.plant.step(*self.amp.applied)
+                self.k += 1
+                self.amp.latch(self.k)
+                advanced = True
+            if advanced:
+                self.after_sample()
+
+
+def main(argv=None) -> int:
+    """Entry point of ``emulated_board``."""
+    ap = argparse.ArgumentParser(prog='emulated_board', description=__doc__.splitlines()[0])
+    ap.add_argument('--transport', choices=('pty', 'udp'), default='pty')
+    ap.add_argument('--port', type=int, default=0, help='UDP port (0: any free port)')
+    ap.add_argument('--sample-rate-hz', type=float, default=200.0)
+    ap.add_argument('--seed', type=int, default=1)
+    ap.add_argument('--no-ripple', action='store_true')
+    ap.add_argument('--initial-position', type=float, nargs=2, default=(0.8445041867912629, 0.6050144175636353))
+    ap.add_argument('--lockstep-timeout-s', type=float, default=2.0)
+    ap.add_argument('--crc-error-rate', type=float, default=0.0)
+    ap.add_argument('--drop-rate', type=float, default=0.0)
+    ap.add_argument('--reset-at-sample', type=int)
+    ap.add_argument('--mute-at-sample', type=int)
+    ap.add_argument('--fault-seed', type=int, default=0)
+    args = ap.parse_args(argv)
+    if not 100.0 <= args.sample_rate_hz <= 2000.0:
+        print(f'--sample-rate-hz {args.sample_rate_hz:g}: allowed 100 .. 2000', file=sys.stderr)
+        return 2
+    link = Link(args.transport, args.port)
+    print(link.path, flush=True)
+    board = Board(link, args)
+    try:
+        board.run()
+    except KeyboardInterrupt:
+        pass
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
