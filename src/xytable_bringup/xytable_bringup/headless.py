@@ -6,8 +6,7 @@ graph (``./xytable run``) is the product.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-import math
+from dataclasses import dataclass
 import time
 
 import numpy as np
@@ -62,31 +61,31 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     ctrl = XYTableController(cfg)
     n = total_samples(traj, dt)
     refs = [reference_at(traj, k * dt) for k in range(n + 1)]
-    cyc = np.zeros(n, dtype=int)
-    ph = np.zeros(n, dtype=int)
-    em = np.zeros((n, 2))
-    et = np.zeros((n, 2))
-    pe = np.zeros((n, 2))
-    th = np.zeros((n, 18))
-    das = np.zeros((n, 2), dtype=int)
+    rows = []                   # per sample: cycle, phase, meas x/y, true x/y, pred x/y
+    thetas = []
+    das = []
     setpoint_now = (0, 0)       # applied over [t_k, t_(k+1))
     pred = start_position(traj)
+    update, step, counts_of = ctrl.update, plant.step, plant.encoder_counts
     t0 = time.perf_counter()
     for k in range(n):
-        counts = plant.encoder_counts()
         r, r1 = refs[k], refs[k + 1]
-        out = ctrl.update(counts, r1.position, r1.velocity, r1.acceleration)
-        true = plant.position_m
-        cyc[k], ph[k] = r.cycle, r.phase
-        em[k] = (r.position[0] - out.position_measured_m[0], r.position[1] - out.position_measured_m[1])
-        et[k] = (r.position[0] - true[0], r.position[1] - true[1])
-        pe[k] = (pred[0] - true[0], pred[1] - true[1])
+        out = update(counts_of(), r1.position, r1.velocity, r1.acceleration)
+        tx, ty = plant.position_m
+        rows.append((r.cycle, r.phase, *out.position_measured_m, tx, ty, *pred))
         pred = out.position_estimate_m
-        th[k] = ctrl.theta
-        das[k] = out.da
-        plant.step(*setpoint_now)
+        thetas.append(list(ctrl.theta))
+        das.append(out.da)
+        step(*setpoint_now)
         setpoint_now = out.da
-    return HeadlessResult(cyc, ph, em, et, th, das, pe, time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    a = np.asarray(rows, dtype=float)
+    ref_pos = np.asarray([refs[k].position for k in range(n)])
+    cyc, ph = a[:, 0].astype(int), a[:, 1].astype(int)
+    em = ref_pos - a[:, 2:4]
+    et = ref_pos - a[:, 4:6]
+    pe = a[:, 6:8] - a[:, 4:6]
+    th = np.asarray(thetas)
+    das = np.asarray(das, dtype=int)
+    return HeadlessResult(cyc, ph, em, et, th, das, pe, wall)
 
-
-_ = (math, replace)

@@ -123,15 +123,25 @@ class SteadyStateKalman:
 
     def correct(self, z_m: float) -> None:
         """Measurement update with the encoder position z_k [m] (in place)."""
-        e = z_m - self.x[0]
+        x, gain = self.x, self._l
+        e = z_m - x[0]
         self.innovation = e
-        self.x = [xi + li * e for xi, li in zip(self.x, self._l)]
+        for i in range(self._n):
+            x[i] += gain[i] * e
 
     def predict(self, force_n: float) -> None:
         """Time update over one sample with the force applied over it [N] (in place)."""
-        a, x = self._a, self.x
-        self.x = [sum(aij * xj for aij, xj in zip(row, x)) + bi * force_n
-                  for row, bi in zip(a, self._b)]
+        x, a, b = self.x, self._a, self._b
+        if self._n == 3:      # the ca model, unrolled (this runs once per axis per sample)
+            x0, x1, x2 = x
+            r0, r1, r2 = a
+            x[0] = r0[0] * x0 + r0[1] * x1 + r0[2] * x2 + b[0] * force_n
+            x[1] = r1[0] * x0 + r1[1] * x1 + r1[2] * x2 + b[1] * force_n
+            x[2] = r2[0] * x0 + r2[1] * x1 + r2[2] * x2 + b[2] * force_n
+        else:
+            old = list(x)
+            for i, row in enumerate(a):
+                x[i] = sum(aij * xj for aij, xj in zip(row, old)) + b[i] * force_n
 
     @property
     def position_m(self) -> float:
