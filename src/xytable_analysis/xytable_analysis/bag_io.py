@@ -75,6 +75,33 @@ def _bag_paths(path: str) -> tuple[Path, Path | None]:
     return p, p.parent
 
 
+FIELDS = {
+    STATE: {'sample': ('<u8', 1), 'phase': ('u1', 1), 'cycle': ('<u4', 1), 'mode': ('u1', 1),
+            'status': ('u1', 1), 'tracking_error': ('<f8', 2), 'position_desired': ('<f8', 2),
+            'parameters': ('<f8', 18), 'force': ('<f8', 2), 'da_command': ('<i4', 2),
+            'saturated': ('u1', 2)},
+    TRUTH: {'sample': ('<u8', 1), 'position': ('<f8', 2)},
+    ENCODER: {'sample': ('<u8', 1), 'sample_period_ns': ('<u4', 1), 'x_counts': ('<i4', 1),
+              'y_counts': ('<i4', 1), 'status': ('u1', 1)},
+}
+
+
+def _decode(reader, msgtype: str, raws: list, fields: dict) -> dict:
+    """Decode the wanted fields of one topic: vectorised when the layout is fixed, else one
+    message at a time with the bag's own schema."""
+    from xytable_analysis.fast_decode import decode_topic
+    store = reader.typestore
+    out = decode_topic(store, msgtype, raws, fields)
+    if out is not None:
+        return out
+    cols: dict[str, list] = {name: [] for name in fields}
+    for raw in raws:
+        msg = store.deserialize_cdr(raw, msgtype)
+        for name in fields:
+            cols[name].append(getattr(msg, name))
+    return {name: np.asarray(v, dtype=fields[name][0]) for name, v in cols.items()}
+
+
 def _dedup(sample: np.ndarray) -> np.ndarray:
     """Indices of the first occurrence of each sample, in ascending sample order."""
     _, first = np.unique(sample, return_index=True)
@@ -90,76 +117,67 @@ def load_run(path: str) -> RunData:
     if info_path is not None and info_path.exists():
         with open(info_path, encoding='utf-8') as fh:
             run.info = yaml.safe_load(fh) or {}
-    st: dict[str, list] = {k: [] for k in ('sample', 't', 'phase', 'cycle', 'mode', 'status', 'err',
-                                          'des', 'par', 'force', 'da', 'sat')}
-    tr_s, tr_p, en_s, en_c, en_st, rf_s, rf_p, rf_ph, rf_cy = ([] for _ in range(9))
+    raws: dict[str, list] = {STATE: [], TRUTH: [], ENCODER: []}
+    rf_s, rf_p, rf_ph, rf_cy = ([] for _ in range(4))
+    decoded: dict[str, dict] = {}
     try:
         with AnyReader([bag]) as reader:
             run.topics = {c.topic: c.msgcount for c in reader.connections}
+            types = {c.topic: c.msgtype for c in reader.connections}
             wanted = [c for c in reader.connections
                       if c.topic in (STATE, TRUTH, ENCODER, REFERENCE, DIAGNOSTICS)]
             for conn, _t, raw in reader.messages(connections=wanted):
-                msg = reader.deserialize(raw, conn.msgtype)
                 topic = conn.topic
-                if topic == STATE:
-                    st['sample'].append(msg.sample)
-                    st['t'].append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
-                    st['phase'].append(msg.phase)
-                    st['cycle'].append(msg.cycle)
-                    st['mode'].append(msg.mode)
-                    st['status'].append(msg.status)
-                    st['err'].append(msg.tracking_error)
-                    st['des'].append(msg.position_desired)
-                    st['par'].append(msg.parameters)
-                    st['force'].append(msg.force)
-                    st['da'].append(msg.da_command)
-                    st['sat'].append(msg.saturated)
-                elif topic == TRUTH:
-                    tr_s.append(msg.sample)
-                    tr_p.append(msg.position)
-                elif topic == ENCODER:
-                    en_s.append(msg.sample)
-                    en_c.append((msg.x_counts, msg.y_counts))
-                    en_st.append(msg.status)
-                    run.sample_period_s = msg.sample_period_ns * 1e-9
-                elif topic == REFERENCE:
+                if topic in raws:
+                    raws[topic].append(raw)
+                    continue
+                msg = reader.deserialize(raw, conn.msgtype)
+                if topic == REFERENCE:
                     for s in msg.samples:
                         rf_s.append(s.sample)
                         rf_p.append(s.position)
                         rf_ph.append(s.phase)
                         rf_cy.append(s.cycle)
-                elif topic == DIAGNOSTICS:
+                else:
                     for status in msg.status:
                         run.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
                         run.diagnostics[status.name]['_message'] = status.message
+            for topic, fields in FIELDS.items():
+                if raws[topic]:
+                    decoded[topic] = _decode(reader, types[topic], raws[topic], fields)
     except BagError:
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags raises many reader errors
         raise BagError(f'{path}: cannot be read ({type(exc).__name__}: {exc}). If the recorder '
                        f'was killed, run ./xytable repair {path}') from None
-    if st['sample']:
-        idx = _dedup(np.asarray(st['sample'], dtype=np.int64))
-        run.state_sample = np.asarray(st['sample'], dtype=np.int64)[idx]
-        run.state_time_s = np.asarray(st['t'])[idx]
-        run.phase = np.asarray(st['phase'], dtype=np.int64)[idx]
-        run.cycle = np.asarray(st['cycle'], dtype=np.int64)[idx]
-        run.mode = np.asarray(st['mode'], dtype=np.int64)[idx]
-        run.status = np.asarray(st['status'], dtype=np.int64)[idx]
-        run.tracking_error = np.asarray(st['err'], dtype=float)[idx]
-        run.position_desired = np.asarray(st['des'], dtype=float)[idx]
-        run.parameters = np.asarray(st['par'], dtype=float)[idx]
-        run.force = np.asarray(st['force'], dtype=float)[idx]
-        run.da_command = np.asarray(st['da'], dtype=np.int64)[idx]
-        run.saturated = np.asarray(st['sat'], dtype=bool)[idx]
-    if tr_s:
-        idx = _dedup(np.asarray(tr_s, dtype=np.int64))
-        run.truth_sample = np.asarray(tr_s, dtype=np.int64)[idx]
-        run.truth_position = np.asarray(tr_p, dtype=float)[idx]
-    if en_s:
-        idx = _dedup(np.asarray(en_s, dtype=np.int64))
-        run.encoder_sample = np.asarray(en_s, dtype=np.int64)[idx]
-        run.encoder_counts = np.asarray(en_c, dtype=np.int64)[idx]
-        run.encoder_status = np.asarray(en_st, dtype=np.int64)[idx]
+    enc = decoded.get(ENCODER)
+    if enc:
+        period = enc['sample_period_ns']
+        run.sample_period_s = float(period[-1]) * 1e-9
+        idx = _dedup(enc['sample'].astype(np.int64))
+        run.encoder_sample = enc['sample'].astype(np.int64)[idx]
+        run.encoder_counts = np.stack([enc['x_counts'], enc['y_counts']], axis=1).astype(np.int64)[idx]
+        run.encoder_status = enc['status'].astype(np.int64)[idx]
+    st = decoded.get(STATE)
+    if st:
+        idx = _dedup(st['sample'].astype(np.int64))
+        run.state_sample = st['sample'].astype(np.int64)[idx]
+        run.state_time_s = run.state_sample * run.sample_period_s
+        run.phase = st['phase'].astype(np.int64)[idx]
+        run.cycle = st['cycle'].astype(np.int64)[idx]
+        run.mode = st['mode'].astype(np.int64)[idx]
+        run.status = st['status'].astype(np.int64)[idx]
+        run.tracking_error = st['tracking_error'][idx]
+        run.position_desired = st['position_desired'][idx]
+        run.parameters = st['parameters'][idx]
+        run.force = st['force'][idx]
+        run.da_command = st['da_command'].astype(np.int64)[idx]
+        run.saturated = st['saturated'].astype(bool)[idx]
+    tr = decoded.get(TRUTH)
+    if tr:
+        idx = _dedup(tr['sample'].astype(np.int64))
+        run.truth_sample = tr['sample'].astype(np.int64)[idx]
+        run.truth_position = tr['position'][idx]
     if rf_s:
         idx = _dedup(np.asarray(rf_s, dtype=np.int64))
         run.ref_sample = np.asarray(rf_s, dtype=np.int64)[idx]
