@@ -128,7 +128,9 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     return {'bag': bag, 'samples': samples, 'wall_s': window, 'samples_per_s': samples / window,
             'rtf': samples / rate / window, 'messages': total_msgs,
             'messages_per_s': total_msgs / window,
-            'lost_encoder_samples': samples + 1 - len(run.encoder_sample),
+            # published samples (every instant but the overruns, which the emulator integrates
+            # without publishing) that are not in the bag
+            'lost_encoder_samples': samples + 1 - int(hw.get('overruns', 0)) - len(run.encoder_sample),
             'late': int(hw.get('late', 0)), 'missing': int(hw.get('missing', 0)),
             'overruns': int(hw.get('overruns', 0)),
             'jitter_p50_us': float(hw.get('period_jitter_p50_us', 'nan')),
@@ -217,8 +219,10 @@ def markdown(res: dict) -> str:
         ('realtime 1 kHz: CPU per node', ', '.join(f'{k} {v:.0f} %' for k, v in cpu.items()), ''),
         ('realtime 200 Hz: late / p99 latency',
          f'{100 * res.get("realtime_late_fraction_200hz", 0):.3f} % / {f("realtime_latency_p99_ms_200hz", "{:.3f}")} ms', ''),
-        ('recorder at 1 kHz realtime, no loss', f('recorder_messages_per_s_1khz', '{:.0f} msg/s'),
-         f'lost encoder samples: {res.get("recorder_lost_samples_1khz")}'),
+        ('recorder at 1 kHz realtime', f('recorder_messages_per_s_1khz', '{:.0f} msg/s'),
+         f'published encoder samples missing from the bag: {res.get("recorder_lost_samples_1khz")}'),
+        ('recorder in lockstep 1 kHz (flow-controlled)', f('lockstep_messages_per_s_1khz', '{:.0f} msg/s'),
+         f'encoder samples missing from the bag: {res.get("lockstep_lost_samples_1khz")}'),
         ('analyze a 1 kHz bag', f('analyze_s_60s_1khz', '{:.2f} s'),
          f'{f("analyze_bag_duration_s", "{:.0f}")} s bag; target < 2 s for 60 s'),
     ]

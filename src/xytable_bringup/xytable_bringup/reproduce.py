@@ -237,7 +237,13 @@ def _report_md(res: dict) -> str:
               'sampled Coulomb switch, while the paper\'s simulation also had its own integration '
               'and implementation details we cannot see.',
               '- Kalman filter: the paper gives no model; ours is a constant-acceleration-'
-              'disturbance model chosen by measurement (kalman.py).', '',
+              'disturbance model chosen by measurement (kalman.py).',
+              '- Convergence from 0 %: the simulation of the paper reaches a small error after '
+              'about two cycles; here the error falls by an order of magnitude within the first '
+              'two cycles and keeps falling slowly for two more, so the strict "within 2x of the '
+              'final value" criterion is met only after the third cycle. A shorter '
+              '`adaptation.convergence_time_s` speeds this up at the price of noisier estimates '
+              '(the fixed-nominal rows are the floor).', '',
               '## Figures', '']
     for f in res['figures']:
         lines.append(f'![{os.path.basename(f)}]({f})')

@@ -80,6 +80,20 @@ def _check(node_name, name, value, low, high, choices, allowed, description) -> 
                           f'{allowed}; {description}')
 
 
+def parse_subscriber_waits(entries) -> list[tuple[str, int]]:
+    """``wait_for_subscribers`` entries "topic=count" -> [(topic, count)] (ConfigError if bad)."""
+    waits = []
+    for item in entries:
+        if not item:
+            continue
+        topic, _, count = item.partition('=')
+        if not topic or not count.isdigit():
+            raise ConfigError(f'parameter wait_for_subscribers entry {item!r}: expected '
+                              'topic=count, e.g. controller/state=1')
+        waits.append((topic, int(count)))
+    return waits
+
+
 def diagnostic_status(name: str, hardware_id: str, level: int, message: str,
                       values: dict[str, Any]) -> DiagnosticStatus:
     """Build a DiagnosticStatus with stringified key/values."""

@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
+                                       parse_subscriber_waits,
                                        EXIT_RUNTIME_FAULT, log_info, run_node)
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time
@@ -71,13 +72,7 @@ class DriverNode(Node):
         if not self._port:
             raise ConfigError('xytable driver: parameter port is empty; give the board port, e.g. '
                               '-p port:=/dev/ttyUSB0 or -p port:=udp:192.0.2.10:9870')
-        self._extra_waits = []
-        for item in waits:
-            if item:
-                topic, _, count = item.partition('=')
-                if not count.isdigit():
-                    raise ConfigError(f'wait_for_subscribers entry {item!r}: expected topic=count')
-                self._extra_waits.append((topic, int(count)))
+        self._extra_waits = parse_subscriber_waits(waits)
         self._dt = 1.0 / rate
         self._period_ns = int(round(1e9 * self._dt))
         self._watchdog_samples = max(1, int(round(watchdog_s / self._dt + 0.4999)))

@@ -31,6 +31,7 @@ from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
+                                       parse_subscriber_waits,
                                        EXIT_RUNTIME_FAULT, run_node)
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
 from rosgraph_msgs.msg import Clock
@@ -126,14 +127,7 @@ class XYTableSimNode(Node):
                                  'subscribers on table/encoder needed to start', 0, 64)
         waits = declare(self, 'wait_for_subscribers', [''],
                         'extra start condition: "topic=count" entries, e.g. "controller/state=1"')
-        self._extra_waits = []
-        for item in waits:
-            if not item:
-                continue
-            topic, _, count = item.partition('=')
-            if not count.isdigit():
-                raise ConfigError(f'parameter wait_for_subscribers entry {item!r}: expected topic=count')
-            self._extra_waits.append((topic, int(count)))
+        self._extra_waits = parse_subscriber_waits(waits)
         self._start_timeout = declare(self, 'start_timeout_s', 30.0,
                                       'give up waiting for subscribers after [s]', 0.1, 3600.0)
         da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
