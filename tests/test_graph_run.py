@@ -124,3 +124,43 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
     assert n > 300
     np.testing.assert_array_equal(run.encoder_sample, np.arange(n))   # no hole before the loss
     assert xytable(['repair', bag], ros_env).stdout.strip().endswith('nothing to do')
+
+
+def test_adapted_parameters_seed_the_next_run(ros_env, tmp_path):
+    """The controller saves its estimates at shutdown; a run started from them is good at once."""
+    saved = tmp_path / 'theta.yaml'
+    first = str(tmp_path / 'first')
+    xytable(['run', '--cycles', '2', '--bag', first, '--set',
+             f'controller.save_parameters_file={saved}'], ros_env, check=True)
+    data = yaml.safe_load(saved.read_text())
+    assert len(data['parameters']) == 18 and data['names'][0] == 'theta_1_x_kg'
+    assert 40.0 < data['parameters'][0] < 53.0          # x inertia learnt from 0 (true 46.5)
+    second = str(tmp_path / 'second')
+    xytable(['run', '--cycles', '1', '--bag', second, '--set',
+             f'controller.initial_parameters_file={saved}'], ros_env, check=True)
+    c1_cold = _cycles(first, ros_env)['cycles'][0]['y_max_mm']
+    c1_warm = _cycles(second, ros_env)['cycles'][0]['y_max_mm']
+    assert c1_warm < 0.3 * c1_cold
+
+
+def test_ctrl_c_stops_everything_and_closes_the_bag(ros_env, tmp_path):
+    bag = str(tmp_path / 'interrupted')
+    proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '20',
+                             '--bag', bag], cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 60
+    mcap = os.path.join(bag, 'interrupted.mcap')
+    while time.monotonic() < deadline and not (os.path.exists(mcap) and os.path.getsize(mcap) > 100_000):
+        time.sleep(0.05)
+    children = subprocess.run(['pgrep', '-P', str(proc.pid)], capture_output=True,
+                              text=True).stdout.split()
+    assert len(children) >= 4
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, out
+    assert 'interrupted' in out
+    assert os.path.exists(os.path.join(bag, 'metadata.yaml'))     # closed, not left for repair
+    for pid in children:
+        assert not os.path.exists(f'/proc/{pid}') or open(f'/proc/{pid}/stat').read().split()[2] == 'Z'
+    from xytable_analysis.bag_io import load_run
+    assert len(load_run(bag).encoder_sample) > 100
