@@ -10,7 +10,7 @@ import sys
 import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from helpers.cli import ROOT, xytable  # noqa: E402
+from helpers.cli import xytable  # noqa: E402
 
 _DOMAINS = itertools.count(int(os.environ.get('XYTABLE_TEST_DOMAIN_BASE', '60')))
 

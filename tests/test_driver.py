@@ -1,6 +1,5 @@
 """The emulator swapped for the driver node + an emulated board over a pty or UDP."""
 import json
-import os
 import subprocess
 import time
 

@@ -1,8 +1,9 @@
 """``./xytable run``: one experiment through the real node graph, recorded to a bag.
 
-Starts recorder, trajectory, controller (and the emulator last) as separate processes with
-parameter files, waits until the graph is connected, runs, shuts everything down, and prints
-the per-cycle tracking error and the bag's path.
+Starts recorder, trajectory, controller and the hardware (the emulator, or the driver and an
+emulated board) together as separate processes with parameter files; the hardware starts
+sampling once the graph is connected. It follows the run, stops everything in order at the
+end, on Ctrl-C or when a node dies, and prints the per-cycle tracking error and the bag's path.
 """
 from __future__ import annotations
 
