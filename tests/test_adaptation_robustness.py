@@ -43,3 +43,4 @@ def test_projection_keeps_every_estimate_in_its_bounds():
 def test_robustness_options_are_off_by_default():
     cfg = controller_config_from_params(default_controller_params())
     assert not cfg.projection and cfg.leakage_per_s == 0.0 and cfg.dead_zone_mps == 0.0
+    assert not cfg.freeze_on_saturation

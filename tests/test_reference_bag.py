@@ -19,7 +19,7 @@ def test_reference_analysis_is_unchanged(ros_env):
     c = {r['cycle']: r for r in js['cycles']}
     assert c[1]['y_max_mm'] == pytest.approx(4.789280934521689, rel=1e-9)
     assert c[2]['y_max_mm'] == pytest.approx(1.3341063542622322, rel=1e-9)
-    assert c[2]['x_rms_mm'] == pytest.approx(0.18126545822393156, rel=1e-9)
+    assert c[2]['x_rms_mm'] == pytest.approx(0.16667423366105877, rel=1e-9)
     assert c[1]['y_max_mm'] / c[2]['y_max_mm'] > 3.0      # adaptation at work
 
 

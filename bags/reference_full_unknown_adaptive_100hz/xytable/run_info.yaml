@@ -8,6 +8,7 @@ sets:
 - recorder.compression=zstd
 ripple: true
 total_samples: 976
+hardware: emulator
 parameters:
   xytable_hw_sim:
     clock_mode: lockstep
@@ -20,7 +21,7 @@ parameters:
     max_samples: 976
     setpoint_timeout_s: 0.05
     lockstep_timeout_s: 2.0
-    required_subscribers: 3
+    required_subscribers: 2
     start_timeout_s: 30.0
     da_min: -2048
     da_max: 2047
@@ -62,6 +63,8 @@ parameters:
     - /trajectory/reference=2
     - /clock=1
     - /diagnostics=1
+    - /trajectory/request=1
+    recorder_lag_limit: 400
   xytable_controller:
     sample_rate_hz: 100.0
     mode: adaptive
@@ -80,7 +83,7 @@ parameters:
     adaptation.design_velocity_rms_mps: 0.5077706251520011
     adaptation.design_accel_rms_mps2: 1.8230576496693398
     adaptation.gains: ''
-    adaptation.freeze_on_saturation: true
+    adaptation.freeze_on_saturation: false
     adaptation.projection: false
     adaptation.projection_factor: 3.0
     adaptation.dead_zone_mps: 0.0
@@ -113,7 +116,6 @@ parameters:
     nominal.y.periodic_phase_pos_rad: -75.23809523809524
     nominal.y.periodic_phase_neg_rad: -78.0952380952381
     nominal.y.periodic_freq_radpm: 95.23809523809524
-    use_sim_time: true
   xytable_trajectory:
     sample_rate_hz: 100.0
     center_x_m: 0.8
@@ -128,7 +130,6 @@ parameters:
     end_hold_s: 0.5
     chunk_samples: 100
     lookahead_s: 1.0
-    use_sim_time: true
   xytable_recorder:
     flush_period_s: 0.25
     linger_s: 0.5

@@ -5,7 +5,7 @@ xytable_controller:
     adaptation.design_accel_rms_mps2: 1.8230576496693398
     adaptation.design_velocity_rms_mps: 0.5077706251520011
     adaptation.detune: 1.0
-    adaptation.freeze_on_saturation: true
+    adaptation.freeze_on_saturation: false
     adaptation.gains: ''
     adaptation.leakage_per_s: 0.0
     adaptation.projection: false
@@ -50,4 +50,3 @@ xytable_controller:
     reference_wait_s: 5.0
     sample_rate_hz: 100.0
     save_parameters_file: ''
-    use_sim_time: true

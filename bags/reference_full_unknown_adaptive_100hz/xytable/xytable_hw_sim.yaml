@@ -38,7 +38,8 @@ xytable_hw_sim:
     plant.y.ripple_n: 2.5
     plant.y.viscous_neg_nspm: 10.0
     plant.y.viscous_pos_nspm: 10.0
-    required_subscribers: 3
+    recorder_lag_limit: 400
+    required_subscribers: 2
     ripple_enabled: true
     sample_rate_hz: 100.0
     seed: 7
@@ -52,3 +53,4 @@ xytable_hw_sim:
     - /trajectory/reference=2
     - /clock=1
     - /diagnostics=1
+    - /trajectory/request=1

@@ -13,4 +13,3 @@ xytable_trajectory:
     run_in_s: 1.0
     sample_rate_hz: 100.0
     start_hold_s: 0.25
-    use_sim_time: true

@@ -77,7 +77,7 @@ class ControllerConfig:
     design_velocity_rms_mps: float = 0.2 * 4.0 * math.pi / 3.5 / math.sqrt(2.0)
     design_accel_rms_mps2: float = 0.2 * (4.0 * math.pi / 3.5) ** 2 / math.sqrt(2.0)
     gains: tuple[float, ...] | None = None          # 18 values, overrides the rule
-    freeze_on_saturation: bool = True
+    freeze_on_saturation: bool = False
     projection: bool = False
     projection_factor: float = 3.0                  # |theta_i| <= factor * |nominal_i| (+ margin)
     dead_zone_mps: float = 0.0
