@@ -233,3 +233,59 @@ def test_realtime_with_injected_latency_jitter_and_drops_is_counted(ros_env, tmp
     js = json.loads(xytable(['analyze', bag, '--json'], ros_env, check=True).stdout)
     assert int(js['hardware']['late']) > 50 and int(js['hardware']['missing']) > 20
     assert js['cycles'][0]['x_max_mm'] < 200.0        # degraded but bounded, no runaway
+
+
+def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env):
+    """Sample 0 arrives (and is repeated, as the emulator's handshake does) before any reference:
+    the controller waits for the reference instead of holding, so lockstep stays deterministic."""
+    import rclpy
+    from xytable_common import contract
+    from xytable_control.trajectory import reference_at, TrajectoryParams
+    from xytable_control import conversions
+    from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, ReferenceChunk
+    from diagnostic_msgs.msg import DiagnosticArray
+    from xytable_bringup.graph import executable
+    ctl = subprocess.Popen([executable('xytable_control', 'controller_node'), '--ros-args', '-p',
+                            'reference_wait_s:=10.0'], env=ros_env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    setpoints, diag = [], {}
+    try:
+        node = rclpy.create_node('late_reference')
+        enc_pub = node.create_publisher(EncoderSample, contract.ENCODER_TOPIC, contract.STREAM_QOS)
+        ref_pub = node.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC, contract.REFERENCE_QOS)
+        node.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC,
+                                 lambda m: setpoints.append((m.sample, m.x_da, m.y_da)), contract.STREAM_QOS)
+        node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
+            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), contract.DIAGNOSTICS_QOS)
+
+        def spin(seconds):
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.02)
+        end = time.monotonic() + 20
+        while (enc_pub.get_subscription_count() == 0 or ref_pub.get_subscription_count() == 0) \
+                and time.monotonic() < end:
+            spin(0.05)
+        spin(0.5)
+        p = TrajectoryParams()
+        x0, y0 = reference_at(p, 0.0).position
+        msg = EncoderSample(sample=0, sample_period_ns=5_000_000,
+                            x_counts=round((x0 - 0.28) / 3.5316e-06) + 300,   # off the reference
+                            y_counts=round((y0 - 1.17) / 1.62999e-05) - 100)
+        for _ in range(3):                     # sample 0 and two handshake repeats
+            enc_pub.publish(msg)
+            spin(0.2)
+        assert setpoints == [], 'no answer may be given before the reference is there'
+        pts = [reference_at(p, k * 0.005) for k in range(200)]
+        ref_pub.publish(conversions.reference_chunk(0, pts, 5_000_000, 10_000, 0))
+        spin(1.5)
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+        ctl.send_signal(signal.SIGINT)
+        ctl.communicate(timeout=20)
+    assert len(setpoints) == 1 and setpoints[0][0] == 1
+    assert setpoints[0][1:] != (0, 0)          # computed, not the held safe output
+    c = diag['xytable_controller']
+    assert c['held'] == '0' and int(c['resends']) >= 1

@@ -164,3 +164,18 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(ros_env, tmp_path):
         assert not os.path.exists(f'/proc/{pid}') or open(f'/proc/{pid}/stat').read().split()[2] == 'Z'
     from xytable_analysis.bag_io import load_run
     assert len(load_run(bag).encoder_sample) > 100
+
+
+def test_no_message_lost_at_1khz(ros_env, tmp_path):
+    """Lockstep at 1 kHz with the recorder in the loop's flow control: every sample of every
+    per-sample topic is in the bag."""
+    from xytable_analysis.bag_io import load_run
+    bag = str(tmp_path / 'khz')
+    xytable(['run', '--cycles', '1', '--sample-rate', '1000', '--bag', bag], ros_env, check=True)
+    run = load_run(bag)
+    n = int(run.diagnostics['xytable_hw_sim: amplifiers']['sample'])
+    assert n > 6000
+    np.testing.assert_array_equal(run.encoder_sample, np.arange(n + 1))
+    np.testing.assert_array_equal(run.truth_sample, np.arange(n + 1))
+    np.testing.assert_array_equal(run.state_sample, np.arange(n))
+    assert run.topics['/table/setpoint'] == n and run.topics['/clock'] >= n + 1

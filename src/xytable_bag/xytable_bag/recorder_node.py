@@ -83,6 +83,9 @@ class RecorderNode(Node):
                               choices=('none', 'zstd'))
         info_file = declare(self, 'run_info_file', '', 'YAML describing the run ("" = none)')
         topics = declare(self, 'topics', list(RIG_TOPICS), 'topics to record')
+        self._expect = [t for t in declare(
+            self, 'wait_for_publishers', [''],
+            'topics that must have a matched publisher before the recorder reports ready') if t]
         if not self._path:
             raise ConfigError('xytable_recorder: parameter bag_path is empty; set it to a new '
                               'directory, e.g. -p bag_path:=runs/my_run')
@@ -107,6 +110,8 @@ class RecorderNode(Node):
         with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
             yaml.safe_dump(self._run_info, fh, sort_keys=False)
         self._finished_at = None
+        self._subs = {}
+        self._ready = False
         self._progress_every = 50
         # Lockstep flow control: the emulator does not run more than its recorder_lag_limit
         # samples ahead of this progress report, so no subscription queue overflows.
@@ -120,8 +125,8 @@ class RecorderNode(Node):
             self._conns[topic] = self._writer.add_connection(
                 topic, msgtype, typestore=store, offered_qos_profiles=[_rosbags_qos(qos)])
             self.counts[topic] = 0
-            self.create_subscription(MSG_CLASSES[msgtype], topic, self._make_cb(topic), qos,
-                                     raw=True)
+            self._subs[topic] = self.create_subscription(MSG_CLASSES[msgtype], topic,
+                                                         self._make_cb(topic), qos, raw=True)
         self._last_flush = time.monotonic()
         from rclpy.clock import Clock as RclClock, ClockType
         self.create_timer(0.05, self._on_timer, clock=RclClock(clock_type=ClockType.STEADY_TIME))
@@ -151,6 +156,13 @@ class RecorderNode(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
+        if not self._ready or self.counts.get('/' + contract.ENCODER_TOPIC, 0) == 0:
+            # Ready once every expected topic has a matched publisher; said (as progress 0)
+            # until the first encoder sample arrives, so the emulator cannot miss it.
+            self._ready = self._ready or all(
+                self._subs[t].get_publisher_count() > 0 for t in self._expect if t in self._subs)
+            if self._ready and self._expect:
+                self._progress_pub.publish(UInt64(data=0))
         if now - self._last_flush >= self._flush_period:
             self._flush()
             self._last_flush = now

@@ -155,7 +155,12 @@ def prepare(spec: RunSpec) -> PreparedRun:
                ripple_enabled=spec.ripple, required_subscribers=2,
                wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()],
                recorder_lag_limit=400 if lockstep else 0)
-    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none'}
+    published = [t for t in ('/clock', '/table/encoder', '/table/setpoint', '/table/truth',
+                             '/trajectory/reference', '/controller/state')
+                 if not (t == '/clock' and not lockstep)
+                 and not (t == '/table/truth' and spec.hardware == 'driver')]
+    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none',
+           'wait_for_publishers': published}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
              {'frame_id', 'hardware_timeout_s', 'reference_horizon_s'},
              TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}
@@ -419,7 +424,9 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
         sample = hw.get('sample')
         if sample != last_sample:
             last_sample, last_progress = sample, now
-        elif started and now - last_progress > prep.spec.stall_timeout_s:
+        elif sample is not None and started and now - last_progress > prep.spec.stall_timeout_s:
+            # (only once the hardware's diagnostics are heard: a monitor that has not yet
+            # discovered the emulator must not mistake that for a stall)
             ctl = monitor.last.get('xytable_controller', {})
             return EXIT_FAULT, (f'no progress for {prep.spec.stall_timeout_s:g} s at sample '
                                 f'{sample}: hardware: {hw.get("_message")}; controller: '

@@ -127,6 +127,13 @@ class ControllerNode(Node):
         if k % 25 == 0 or k == 0:   # keep the trajectory streaming ahead (low rate)
             horizon = int(round(self._horizon_s / self._cfg.sample_period_s))
             self._req_pub.publish(UInt64(data=k + horizon))
+        if self._pending is not None:
+            waiting = self._pending[0]
+            if k == int(waiting.sample):
+                self.counts['resends'] += 1   # a repeat of the sample waiting for its reference
+                return
+            self._pending = None              # a newer sample: the waiting one is held
+            self._step(waiting)
         if k == self._last_k and self._last_setpoint is not None:
             self.counts['resends'] += 1
             self._sp_pub.publish(self._last_setpoint)
@@ -137,8 +144,7 @@ class ControllerNode(Node):
                                    throttle_duration_sec=1.0)
             return
         nxt = k + 1
-        if nxt not in self._refs and not self._final_sample(k) and self._ref_wait > 0.0 \
-                and self._pending is None:
+        if nxt not in self._refs and not self._final_sample(k) and self._ref_wait > 0.0:
             self._pending = (msg, time.monotonic() + self._ref_wait)   # lockstep: wait for it
             return
         self._step(msg)

@@ -133,8 +133,9 @@ class XYTableSimNode(Node):
         da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
         da_max = declare(self, 'da_max', 2047, 'highest DA code [counts]', 1, 32767)
         self._lag_limit = declare(self, 'recorder_lag_limit', 0,
-                                  'lockstep: stay at most this many samples ahead of the '
-                                  'recorder (0: do not wait for it) [samples]', 0, 1_000_000)
+                                  'lockstep: wait for the recorder to be ready, then stay at '
+                                  'most this many samples ahead of it (0: do not wait for it) '
+                                  '[samples]', 0, 1_000_000)
         self._diag_period = declare(self, 'diagnostics_period_s', 1.0,
                                     '/diagnostics period [s]', 0.05, 60.0)
         self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of the published headers')
@@ -211,7 +212,8 @@ class XYTableSimNode(Node):
             ready = subs >= self._required and (
                 self._mode == 'realtime' or self._required == 0
                 or self.count_publishers(contract.SETPOINT_TOPIC) > 0) and all(
-                self.count_subscribers(t) >= c for t, c in self._extra_waits)
+                self.count_subscribers(t) >= c for t, c in self._extra_waits) and (
+                self._mode == 'realtime' or not self._lag_limit or self._recorded >= 0)
             if ready:
                 if self._ready_since is None:
                     self._ready_since = now
@@ -222,7 +224,9 @@ class XYTableSimNode(Node):
                 self.get_logger().info(
                     f'waiting: {subs}/{self._required} subscribers on {contract.ENCODER_TOPIC}, '
                     f'{self.count_publishers(contract.SETPOINT_TOPIC)} setpoint publisher(s), '
-                    + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits),
+                    + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits)
+                    + ('' if self._mode == 'realtime' or not self._lag_limit or self._recorded >= 0
+                       else ', recorder not ready'),
                     throttle_duration_sec=0.5)
                 if now - self._created > self._start_timeout:
                     self.get_logger().error(
