@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
 from typing import Any, Callable, Sequence
 
@@ -136,7 +137,16 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
     :class:`ConfigError` raised while building the node is printed as one line and gives
     exit code 2, before anything moves.
     """
-    rclpy.init(args=args)
+    # Our own SIGINT/SIGTERM handling: the loop below ends at the next spin timeout (0.1 s)
+    # whatever the executor does with signals, and safe_stop() runs with the context alive.
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {'signal': None}
+
+    def on_signal(signum, _frame):
+        stop['signal'] = signum
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_signal)
     node = None
     code = 0
     try:
@@ -147,7 +157,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
             return EXIT_CONFIG_ERROR
         executor = make_executor()
         executor.add_node(node)
-        while rclpy.ok() and not getattr(node, 'done', False):
+        while rclpy.ok() and not getattr(node, 'done', False) and stop['signal'] is None:
             executor.spin_once(timeout_sec=0.1)
         code = int(getattr(node, 'exit_code', 0))
     except (KeyboardInterrupt, ExternalShutdownException):

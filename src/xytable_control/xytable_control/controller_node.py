@@ -64,6 +64,7 @@ class ControllerNode(Node):
         self._last_setpoint: AmplifierSetpoint | None = None
         self._pending: tuple[EncoderSample, float] | None = None
         self._last_rx = None
+        self._done_at = None
         self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
         self.counts = {k: 0 for k in ('samples', 'resends', 'backwards', 'jumps',
@@ -122,7 +123,8 @@ class ControllerNode(Node):
         if msg.status == EncoderSample.STATUS_FINISHED:
             self.get_logger().info(f'hardware finished at sample {k}')
             self._req_pub.publish(UInt64(data=contract.REFERENCE_DONE))
-            self.done = True
+            # stay a moment so that the DONE request reaches the trajectory node
+            self._done_at = self._done_at or time.monotonic() + 0.3
             return
         if k % 25 == 0 or k == 0:   # keep the trajectory streaming ahead (low rate)
             horizon = int(round(self._horizon_s / self._cfg.sample_period_s))
@@ -211,6 +213,10 @@ class ControllerNode(Node):
 
     def _on_watch(self) -> None:
         now = time.monotonic()
+        if self._done_at is not None:
+            if now >= self._done_at:
+                self.done = True
+            return
         if self._pending is not None and now > self._pending[1]:
             msg, _ = self._pending
             self._pending = None

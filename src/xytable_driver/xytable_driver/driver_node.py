@@ -93,6 +93,7 @@ class DriverNode(Node):
         self._last_counts = (0, 0)
         self._last_k = -1
         self._finished = False
+        self._finish_deadline = None
         qos = contract.STREAM_QOS
         self._enc_pub = self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos)
         self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
@@ -223,12 +224,12 @@ class DriverNode(Node):
             self._publish_diagnostics()
 
     def _finish(self) -> None:
+        self._finish_deadline = time.monotonic() + 0.5   # before _finished: the poll reads it
         self._finished = True
         self._send(P.STOP)
         self._publish_sample(self._last_k, *self._last_counts, EncoderSample.STATUS_FINISHED)
         self._publish_diagnostics()
         log_info(self, f'finished after {self._last_k} samples (reached max_samples)')
-        self._finish_deadline = time.monotonic() + 0.5
 
     def _on_rearm(self, request, response):
         if self._boot_id is None:
