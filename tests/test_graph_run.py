@@ -179,3 +179,6 @@ def test_no_message_lost_at_1khz(ros_env, tmp_path):
     np.testing.assert_array_equal(run.truth_sample, np.arange(n + 1))
     np.testing.assert_array_equal(run.state_sample, np.arange(n))
     assert run.topics['/table/setpoint'] == n and run.topics['/clock'] >= n + 1
+    total = int(run.info['total_samples'])
+    np.testing.assert_array_equal(run.ref_sample, np.arange(total))   # every reference chunk
+    assert run.topics['/diagnostics'] >= 3

@@ -77,8 +77,8 @@ class RecorderNode(Node):
                                      'close the MCAP chunk and flush this often (wall) [s]',
                                      0.01, 60.0)
         self._linger = declare(self, 'linger_s', 0.5,
-                               'keep recording this long after the hardware finished [s]',
-                               0.0, 60.0)
+                               'after the hardware finished, stop once no message came for '
+                               'this long [s]', 0.0, 60.0)
         compression = declare(self, 'compression', 'none', 'MCAP chunk compression',
                               choices=('none', 'zstd'))
         info_file = declare(self, 'run_info_file', '', 'YAML describing the run ("" = none)')
@@ -110,6 +110,7 @@ class RecorderNode(Node):
         with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
             yaml.safe_dump(self._run_info, fh, sort_keys=False)
         self._finished_at = None
+        self._last_msg_at = time.monotonic()
         self._subs = {}
         self._ready = False
         self._progress_every = 50
@@ -143,6 +144,7 @@ class RecorderNode(Node):
         def cb(data: bytes) -> None:
             write(conn, clock.now().nanoseconds, data)
             counts[topic] += 1
+            self._last_msg_at = time.monotonic()
             if is_encoder:
                 # Progress for the emulator's flow control: messages written so far (the
                 # sample index up to the handshake's repeats), without deserialising.
@@ -166,7 +168,10 @@ class RecorderNode(Node):
         if now - self._last_flush >= self._flush_period:
             self._flush()
             self._last_flush = now
-        if self._finished_at is not None and now - self._finished_at >= self._linger:
+        # The end: the hardware said it finished and nothing has arrived for linger_s, so the
+        # backlog the lockstep flow control allows has been written too.
+        if self._finished_at is not None and now - self._finished_at >= self._linger \
+                and now - self._last_msg_at >= self._linger:
             self.done = True
 
     def _flush(self) -> None:
@@ -188,8 +193,14 @@ class RecorderNode(Node):
 
 
 def main(args=None) -> int:
-    """Entry point of ``ros2 run xytable_bag recorder_node``."""
-    return run_node(RecorderNode, args)
+    """Entry point of ``ros2 run xytable_bag recorder_node``.
+
+    The recorder runs on the SingleThreadedExecutor: with the experimental EventsExecutor a
+    reproduction of 30 runs once lost the later messages of the two low-rate topics
+    (reference chunks, diagnostics) while the per-sample topics were complete. The recorder
+    must not lose anything; lockstep's flow control absorbs the slower executor.
+    """
+    return run_node(RecorderNode, args, executor_kind='single')
 
 
 if __name__ == '__main__':

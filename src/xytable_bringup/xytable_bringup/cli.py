@@ -234,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
     rr.add_argument('--seeds', type=int, default=3, help='torque-ripple seeds per case')
     rr.add_argument('--sample-rate', type=float, default=200.0, help='sample rate [Hz]')
     rr.add_argument('--quick', action='store_true', help='one seed, short runs (for the tests)')
-    rr.add_argument('--jobs', type=int, help='parallel runs (default: number of cores)')
+    rr.add_argument('--jobs', type=int, help='parallel runs (default: one per two cores)')
     rr.add_argument('--overwrite', action='store_true', help='replace the bags of an earlier run in --out')
     rr.set_defaults(func=cmd_reproduce)
 

@@ -61,7 +61,9 @@ def reproduce(out: str, seeds: int = 3, rate: float = 200.0, quick: bool = False
     root = os.environ.get('XYTABLE_ROOT', os.getcwd())
     os.makedirs(os.path.join(out, 'figures'), exist_ok=True)
     seeds = 1 if quick else seeds
-    jobs = jobs or max(1, os.cpu_count() or 1)
+    # One run of the graph needs about 2.5 cores (BENCHMARKS.md): parallel runs on fewer cores
+    # than 2 per run starve each other's recorders, so one run per two cores.
+    jobs = jobs or max(1, (os.cpu_count() or 1) // 2)
     plan = []
     for i, case in enumerate(CASES):
         cycles = CASES[case][1]

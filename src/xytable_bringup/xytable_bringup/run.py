@@ -449,7 +449,8 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
                                     f'{emu.log_tail()}')
             # The others finish by themselves on the FINISHED sample; one that missed it (a
             # loaded machine) is stopped with SIGINT, which is an orderly end too.
-            graph.wait_all(['controller', 'trajectory', 'recorder'], timeout_s=5.0)
+            graph.wait_all(['controller', 'trajectory'], timeout_s=5.0)
+            graph.wait_all(['recorder'], timeout_s=60.0)    # it ends once its backlog is written
             graph.stop(order=['board', 'controller', 'injector', 'trajectory', 'recorder'], grace_s=15.0)
             bad = [n for n in graph.nodes if n.returncode not in (0, None)]
             if bad:

@@ -18,8 +18,11 @@ RECORDER_PROGRESS_TOPIC = 'recorder/progress'  # std_msgs/UInt64: last encoder s
 REFERENCE_REQUEST_TOPIC = 'trajectory/request'
 REFERENCE_DONE = 2**64 - 1
 
-# Per-sample streams: reliable, deep enough for ~1 s of lag at 1 kHz.
-STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+# Per-sample streams: reliable and deep. A reader starved of CPU can drop samples at the
+# transport; the writer repairs them from its history only if they are still in it when the
+# reader's negative acknowledgement comes (Fast DDS heartbeats every few seconds), so the
+# history covers several seconds of the fastest lockstep rate.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 # Reference chunks are published ahead of time; late joiners get what was already sent.
@@ -29,6 +32,6 @@ REFERENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)

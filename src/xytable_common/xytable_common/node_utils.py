@@ -115,7 +115,7 @@ def log_info(node: Node, message: str) -> None:
     print(f'[INFO] [{node.get_name()}]: {message}', file=sys.stderr, flush=True)
 
 
-def make_executor():
+def make_executor(kind: str | None = None):
     """The executor of the nodes.
 
     Default: rclpy's experimental EventsExecutor, measured 2-2.5x faster than the
@@ -123,17 +123,19 @@ def make_executor():
     without a timeout in this rclpy build, so :func:`run_node` always spins it with one.
     ``XYTABLE_EXECUTOR=single`` selects the SingleThreadedExecutor instead.
     """
-    if os.environ.get('XYTABLE_EXECUTOR', 'events') == 'events':
+    if (kind or os.environ.get('XYTABLE_EXECUTOR', 'events')) == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     return SingleThreadedExecutor()
 
 
-def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
+             executor_kind: str | None = None) -> int:
     """Initialise rclpy, build the node and spin it until it says it is done.
 
     The node may define ``done`` (bool attribute), ``exit_code`` (int) and ``safe_stop()``
-    (called on every way out: end of run, Ctrl-C, SIGTERM, exception). A
+    (called on every way out: end of run, Ctrl-C, SIGTERM, exception). ``executor_kind``
+    ('events' | 'single') overrides the default executor for this node. A
     :class:`ConfigError` raised while building the node is printed as one line and gives
     exit code 2, before anything moves.
     """
@@ -155,7 +157,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None) -
         except ConfigError as exc:
             print(f'[ERROR] {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
-        executor = make_executor()
+        executor = make_executor(executor_kind)
         executor.add_node(node)
         while rclpy.ok() and not getattr(node, 'done', False) and stop['signal'] is None:
             executor.spin_once(timeout_sec=0.1)

@@ -136,6 +136,9 @@ class XYTableSimNode(Node):
                                   'lockstep: wait for the recorder to be ready, then stay at '
                                   'most this many samples ahead of it (0: do not wait for it) '
                                   '[samples]', 0, 1_000_000)
+        self._recorder_timeout = declare(self, 'recorder_timeout_s', 30.0,
+                                         'lockstep: give up waiting for a silent recorder '
+                                         'after this long (wall) [s]', 0.1, 3600.0)
         self._diag_period = declare(self, 'diagnostics_period_s', 1.0,
                                     '/diagnostics period [s]', 0.05, 60.0)
         self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of the published headers')
@@ -241,9 +244,9 @@ class XYTableSimNode(Node):
         if self._k == 0 and now - self._last_send > 0.2:
             self._publish_sample()   # handshake: repeat sample 0 until the controller answers
         if self._recorder_wait_since is not None:
-            if now - self._recorder_wait_since > self._lockstep_timeout:
+            if now - self._recorder_wait_since > self._recorder_timeout:
                 self.get_logger().error(
-                    f'recorder silent for {self._lockstep_timeout} s at sample {self._k} '
+                    f'recorder silent for {self._recorder_timeout} s at sample {self._k} '
                     '(recorder_lag_limit); continuing without waiting for it')
                 self._lag_limit = 0
                 self._try_advance()
