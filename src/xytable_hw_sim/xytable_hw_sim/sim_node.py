@@ -94,7 +94,10 @@ class XYTableSimNode(Node):
         self._overruns = 0
         self._last_rec = None
         self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
-        self._sample_timer = None
+        # The wall-clock sample timer exists from the start (realtime sampling, and lockstep's
+        # real-time coast-down after a watchdog trip); it idles until it is needed. Timers are
+        # not created inside callbacks: the EventsExecutor was seen to drop such a timer.
+        self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
         self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
         self.get_logger().info(
             f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
@@ -256,9 +259,8 @@ class XYTableSimNode(Node):
                            f'{self._k} (lockstep_timeout_s = {self._lockstep_timeout})')
             self.get_logger().error(f'watchdog: {self._amp.fault_reason}; zero current, fault latched')
             self._publish_diagnostics()
-            self._free_running = True
             self._t_start = now - self._k * self._dt
-            self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
+            self._free_running = True
 
     def _start(self) -> None:
         self._started = True
@@ -268,7 +270,6 @@ class XYTableSimNode(Node):
         self._publish_sample()
         if self._mode == 'realtime':
             self._amp.latch(0)
-            self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
         self.get_logger().info('sampling started')
 
     def _on_sample_tick(self) -> None:
@@ -279,7 +280,8 @@ class XYTableSimNode(Node):
         arrives later is applied from the next instant and counted late). Instants the timer
         missed are integrated and latched too, and counted as overruns.
         """
-        if self._finished:
+        if self._finished or not self._started or (self._mode == 'lockstep'
+                                                    and not self._free_running):
             return
         now = time.monotonic()
         self._tick_times.append(now)
@@ -335,9 +337,6 @@ class XYTableSimNode(Node):
         self._amp.rearm(self._k)
         if self._free_running and self._mode == 'lockstep':
             self._free_running = False
-            if self._sample_timer is not None:
-                self.destroy_timer(self._sample_timer)
-                self._sample_timer = None
             self._wait_since = time.monotonic()
             self._publish_sample()
         response.success = True
