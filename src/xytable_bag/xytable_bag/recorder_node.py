@@ -195,10 +195,10 @@ class RecorderNode(Node):
 def main(args=None) -> int:
     """Entry point of ``ros2 run xytable_bag recorder_node``.
 
-    The recorder runs on the SingleThreadedExecutor: with the experimental EventsExecutor a
-    reproduction of 30 runs once lost the later messages of the two low-rate topics
-    (reference chunks, diagnostics) while the per-sample topics were complete. The recorder
-    must not lose anything; lockstep's flow control absorbs the slower executor.
+    The recorder always runs on the SingleThreadedExecutor, even with XYTABLE_EXECUTOR=events:
+    with the experimental EventsExecutor a reproduction of 30 runs once lost the later
+    messages of the two low-rate topics (reference chunks, diagnostics). The recorder must not
+    lose anything; lockstep's flow control absorbs the slower executor.
     """
     return run_node(RecorderNode, args, executor_kind='single')
 

@@ -118,12 +118,13 @@ def log_info(node: Node, message: str) -> None:
 def make_executor(kind: str | None = None):
     """The executor of the nodes.
 
-    Default: rclpy's experimental EventsExecutor, measured 2-2.5x faster than the
-    SingleThreadedExecutor in the lockstep graph (BENCHMARKS.md). It hangs on any wait
-    without a timeout in this rclpy build, so :func:`run_node` always spins it with one.
-    ``XYTABLE_EXECUTOR=single`` selects the SingleThreadedExecutor instead.
+    Default: the SingleThreadedExecutor. ``XYTABLE_EXECUTOR=events`` selects rclpy's
+    experimental EventsExecutor, measured about 2x faster in the lockstep graph
+    (BENCHMARKS.md) but not the default: in this rclpy build it hangs on waits without a
+    timeout (run_node always gives one), and in our runs it occasionally stopped firing a
+    timer and lost messages of low-rate topics.
     """
-    if (kind or os.environ.get('XYTABLE_EXECUTOR', 'events')) == 'events':
+    if (kind or os.environ.get('XYTABLE_EXECUTOR', 'single')) == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     return SingleThreadedExecutor()
