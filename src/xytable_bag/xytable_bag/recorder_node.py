@@ -4,9 +4,16 @@
 
 Messages are taken from raw subscriptions (CDR bytes, never deserialised) and written with
 ``rosbags.rosbag2.Writer``: metadata.yaml version 9, ros2msg schemas, cdr encoding, offered
-QoS profiles and RIHS01 type hashes, as ``ros2 bag record`` writes them. Log times are the
-sample clock (the node runs with ``use_sim_time`` in lockstep, where the emulator publishes
-/clock; in real time the system clock, which the emulator's sample stamps also use).
+QoS profiles and RIHS01 type hashes, as ``ros2 bag record`` writes them.
+
+Batched taking: the subscriptions live on a second node that no executor waits on; every
+``poll_period_s`` the recorder takes everything queued on every topic (the per-sample topics
+keep 10,000 messages) and writes it in arrival order. One executor wake-up per poll instead of
+one per message is what lets a Python recorder keep up with the 1 kHz rig on two cores. Log
+times are the arrival times: the DDS reception time (system clock, which the emulator's
+realtime sample stamps also use), or with ``log_time: clock`` (lockstep) the sample clock of
+the newest /clock message received before the message (what a recorder with ``use_sim_time``
+would stamp).
 
 Crash resilience: the MCAP writer keeps its current chunk in memory. The recorder closes the
 chunk and flushes the file every ``flush_period_s`` (wall), so a killed recorder loses at most
@@ -19,6 +26,7 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 import time
 
 from rclpy.node import Node
@@ -76,6 +84,8 @@ class RecorderNode(Node):
         self._flush_period = declare(self, 'flush_period_s', 0.25,
                                      'close the MCAP chunk and flush this often (wall) [s]',
                                      0.01, 60.0)
+        poll = declare(self, 'poll_period_s', 0.01,
+                       'take and write every queued message this often (wall) [s]', 0.001, 1.0)
         self._linger = declare(self, 'linger_s', 0.5,
                                'after the hardware finished, stop once no message came for '
                                'this long [s]', 0.0, 60.0)
@@ -113,7 +123,16 @@ class RecorderNode(Node):
         self._last_msg_at = time.monotonic()
         self._subs = {}
         self._ready = False
-        self._progress_every = 50
+        self._sim_time = declare(self, 'log_time', 'arrival',
+                                 'log time of each message: arrival (DDS reception, system '
+                                 'clock) | clock (the newest /clock sample time received)',
+                                 choices=('arrival', 'clock')) == 'clock'
+        self._clock_ns = 0                 # lockstep: the newest sample clock received
+        self._last_progress = -1
+        # The data subscriptions are taken in batches (module docstring): no executor spins
+        # this node, the poll timer empties its queues.
+        self._tap = Node('xytable_recorder_tap', context=self.context,
+                         start_parameter_services=False, enable_rosout=False)
         # Lockstep flow control: the emulator does not run more than its recorder_lag_limit
         # samples ahead of this progress report, so no subscription queue overflows.
         self._progress_pub = self.create_publisher(UInt64, contract.RECORDER_PROGRESS_TOPIC,
@@ -126,35 +145,47 @@ class RecorderNode(Node):
             self._conns[topic] = self._writer.add_connection(
                 topic, msgtype, typestore=store, offered_qos_profiles=[_rosbags_qos(qos)])
             self.counts[topic] = 0
-            self._subs[topic] = self.create_subscription(MSG_CLASSES[msgtype], topic,
-                                                         self._make_cb(topic), qos, raw=True)
+            self._subs[topic] = self._tap.create_subscription(
+                MSG_CLASSES[msgtype], topic, lambda _m: None, qos, raw=True)
         self._last_flush = time.monotonic()
         from rclpy.clock import Clock as RclClock, ClockType
-        self.create_timer(0.05, self._on_timer, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        wall = RclClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(poll, self._take_all, clock=wall)
+        self.create_timer(0.05, self._on_timer, clock=wall)
         self.get_logger().info(f'recording {len(topics)} topics to {self._path}')
 
-    def _make_cb(self, topic: str):
-        conn = self._conns[topic]
-        write = self._writer.write
-        clock = self.get_clock()
-        counts = self.counts
-        is_encoder = topic == '/' + contract.ENCODER_TOPIC
-        is_diag = topic == contract.DIAGNOSTICS_TOPIC
-
-        def cb(data: bytes) -> None:
-            write(conn, clock.now().nanoseconds, data)
+    def _take_all(self) -> None:
+        """Take every queued message of every topic; write them in arrival order."""
+        batch = []
+        for topic, sub in self._subs.items():
+            handle, msg_type = sub.handle, sub.msg_type
+            with handle:
+                while True:
+                    taken = handle.take_message(msg_type, True)
+                    if taken is None:
+                        break
+                    data, info = taken
+                    batch.append((info['received_timestamp'], topic, data))
+        if not batch:
+            return
+        batch.sort(key=lambda item: item[0])
+        self._last_msg_at = time.monotonic()
+        write, conns, counts = self._writer.write, self._conns, self.counts
+        for received_ns, topic, data in batch:
+            if topic == contract.CLOCK_TOPIC:
+                self._clock_ns = _stamp_ns(data)
+            write(conns[topic], self._clock_ns if self._sim_time else received_ns, data)
             counts[topic] += 1
-            self._last_msg_at = time.monotonic()
-            if is_encoder:
-                # Progress for the emulator's flow control: messages written so far (the
-                # sample index up to the handshake's repeats), without deserialising.
-                if counts[topic] % self._progress_every == 0:
-                    self._progress_pub.publish(UInt64(data=counts[topic] - 1))
-            elif is_diag and self._finished_at is None:
+            if topic == contract.DIAGNOSTICS_TOPIC and self._finished_at is None:
                 for st in deserialize_message(data, DiagnosticArray).status:
                     if st.name.startswith('xytable_hw_sim') and st.message == 'finished':
                         self._finished_at = time.monotonic()
-        return cb
+        # Progress for the emulator's flow control: encoder messages written so far (the
+        # sample index up to the handshake's repeats), without deserialising.
+        written = counts.get('/' + contract.ENCODER_TOPIC, 0) - 1
+        if written > self._last_progress:
+            self._last_progress = written
+            self._progress_pub.publish(UInt64(data=written))
 
     def _on_timer(self) -> None:
         now = time.monotonic()
@@ -184,12 +215,23 @@ class RecorderNode(Node):
 
     def safe_stop(self) -> None:
         """Close the bag: write the summary, metadata.yaml and the run's custom data."""
+        try:
+            self._take_all()          # what arrived since the last poll
+        except Exception as exc:  # noqa: BLE001 - a context already shut down: keep closing
+            log_info(self, f'last messages not taken: {exc}')
         for key, value in self._run_info.items():
             self._writer.set_custom_data(str(key), value if isinstance(value, str)
                                          else json.dumps(value))
         self._writer.close()
+        self._tap.destroy_node()
         total = sum(self.counts.values())
         log_info(self, f'bag {self._path} closed: {total} messages')
+
+
+def _stamp_ns(cdr: bytes) -> int:
+    """The builtin_interfaces/Time that opens a CDR message (rosgraph_msgs/Clock) [ns]."""
+    sec, nanosec = struct.unpack_from('<iI', cdr, 4)
+    return sec * 1_000_000_000 + nanosec
 
 
 def main(args=None) -> int:

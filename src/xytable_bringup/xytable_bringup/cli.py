@@ -32,7 +32,7 @@ def cmd_run(args) -> int:
                    sets=args.set or [], domain_id=args.domain_id, ripple=not args.no_ripple,
                    inject=inject, hardware=args.hardware, port=args.port,
                    board_args=(args.board_args or '').split(),
-                   stall_timeout_s=args.stall_timeout)
+                   stall_timeout_s=args.stall_timeout, rt_priority=args.rt_priority)
     try:
         prep = prepare(spec)
     except RunError as exc:
@@ -205,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
                                   'an emulated board on a pseudo-terminal')
     r.add_argument('--board-args', help='driver: extra options of the emulated board, e.g. '
                                         '"--crc-error-rate 0.01"')
+    r.add_argument('--rt-priority', type=int, default=50, metavar='N',
+                   help='realtime: SCHED_FIFO priority (1..99) of the hardware and controller '
+                        'processes; 0 = normal scheduling (default %(default)s)')
     r.add_argument('--stall-timeout', type=float, default=10.0,
                    help='stop the run when the hardware makes no progress this long [s]')
     r.add_argument('--inject', metavar='delay=S,jitter=S,drop=P',

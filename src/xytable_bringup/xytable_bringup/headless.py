@@ -6,6 +6,7 @@ graph (``./xytable run``) is the product.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import time
 
@@ -46,8 +47,10 @@ class HeadlessResult:
 
 
 def run_headless(controller_overrides: dict | None = None, trajectory_overrides: dict | None = None,
-                 seed: int = 1, ripple: bool = True, sample_rate_hz: float = 200.0) -> HeadlessResult:
-    """Run the cores in closed loop; overrides use the nodes' dotted parameter names."""
+                 seed: int = 1, ripple: bool = True, sample_rate_hz: float = 200.0,
+                 plant_overrides: dict | None = None) -> HeadlessResult:
+    """Run the cores in closed loop; overrides use the nodes' dotted parameter names
+    (``plant_overrides`` the emulator's ``plant.`` ones without the prefix: ``x.mass_kg``)."""
     cp = default_controller_params()
     cp.update(controller_overrides or {})
     cp['sample_rate_hz'] = sample_rate_hz
@@ -56,7 +59,11 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     cfg = controller_config_from_params(cp)
     traj = trajectory_params_from_params(tp_flat)
     dt = 1.0 / sample_rate_hz
-    ax, ay = table2_axes()
+    axes = dict(zip('xy', table2_axes()))
+    for key, value in (plant_overrides or {}).items():
+        axis, _, name = key.partition('.')
+        axes[axis] = dataclasses.replace(axes[axis], **{name: float(value)})
+    ax, ay = axes['x'], axes['y']
     plant = XYTablePlant(RigParams(ax, ay, dt, ripple_enabled=ripple), seed, start_position(traj))
     ctrl = XYTableController(cfg)
     n = total_samples(traj, dt)

@@ -39,6 +39,8 @@ RECORDER_READY = {'/table/truth': 1, '/controller/state': 1, '/table/setpoint': 
                   '/trajectory/request': 1}
 EXIT_CONFIG = 2
 EXIT_FAULT = 3
+# The processes of the sample loop: real-time scheduled in realtime mode (RunSpec.rt_priority).
+RT_PROCESSES = ('emulator', 'controller', 'board')
 
 
 class RunError(Exception):
@@ -68,6 +70,9 @@ class RunSpec:
     port: str | None = None                      # driver: board port; None = an emulated board
     board_args: list[str] = field(default_factory=list)   # extra emulated-board options
     stall_timeout_s: float = 10.0                # no hardware progress this long -> stop the run
+    rt_priority: int = 50                        # realtime: SCHED_FIFO priority of hardware and
+    #                                              controller (0: normal scheduling)
+    cpus: dict = field(default_factory=dict)     # realtime: label -> CPU to pin to
 
 
 def repo_root() -> str:
@@ -142,12 +147,15 @@ def prepare(spec: RunSpec) -> PreparedRun:
         raise RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', EXIT_CONFIG)
     if not 100.0 <= spec.sample_rate_hz <= 2000.0:
         raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed 100 .. 2000 Hz', EXIT_CONFIG)
+    if not 0 <= spec.rt_priority <= 99:
+        raise RunError(f'--rt-priority {spec.rt_priority}: allowed 0 (off) .. 99', EXIT_CONFIG)
     if not 1 <= spec.cycles <= 1000:
         raise RunError(f'--cycles {spec.cycles}: allowed 1 .. 1000', EXIT_CONFIG)
     lockstep = spec.clock_mode == 'lockstep'
     ctl = default_controller_params()
     ctl.update(overrides)
-    ctl.update(sample_rate_hz=spec.sample_rate_hz, reference_wait_s=5.0 if lockstep else 0.0)
+    ctl.update(sample_rate_hz=spec.sample_rate_hz, reference_wait_s=5.0 if lockstep else 0.0,
+               clock_mode=spec.clock_mode)
     trj = default_trajectory_params()
     trj.update(sample_rate_hz=spec.sample_rate_hz, cycles=spec.cycles)
     sim = _sim_defaults()
@@ -159,8 +167,8 @@ def prepare(spec: RunSpec) -> PreparedRun:
                              '/trajectory/reference', '/controller/state')
                  if not (t == '/clock' and not lockstep)
                  and not (t == '/table/truth' and spec.hardware == 'driver')]
-    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none',
-           'wait_for_publishers': published}
+    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none', 'poll_period_s': 0.01,
+           'log_time': 'clock' if lockstep else 'arrival', 'wait_for_publishers': published}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
              {'frame_id', 'hardware_timeout_s', 'reference_horizon_s'},
              TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}
@@ -184,10 +192,6 @@ def prepare(spec: RunSpec) -> PreparedRun:
     if 'initial_position_m' not in sets.get(SIM_NODE, {}):
         sim['initial_position_m'] = list(start_position(traj))
     sim['max_samples'] = n
-    if lockstep:
-        # Only the recorder needs the ROS clock (its log times); controller and trajectory
-        # work on sample indices and stamp with the sample clock, so they skip /clock.
-        rec['use_sim_time'] = True
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     bag = spec.bag or os.path.join(repo_root(), 'runs', f'{stamp}_{spec.scenario}_s{spec.seed}')
     if os.path.exists(bag):
@@ -299,7 +303,20 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     def node(label, pkg, exe, node_name, extra=()):
         return graph.add(NodeProcess(label, pkg, exe,
                                      ['--params-file', files[node_name], *extra],
-                                     os.path.join(work, f'{label}.log'), env))
+                                     os.path.join(work, f'{label}.log'), node_env(label)))
+
+    def node_env(label):
+        """Realtime: the sample loop's processes get SCHED_FIFO (and a CPU if asked)."""
+        out = dict(env)
+        if spec.clock_mode == 'realtime' and label in RT_PROCESSES:
+            # The EventsExecutor halves the per-message cost of the sample loop (BENCHMARKS.md);
+            # these nodes create no timers in callbacks and always spin with a timeout.
+            out.setdefault('XYTABLE_EXECUTOR', 'events')
+            if spec.rt_priority:
+                out['XYTABLE_RT_PRIORITY'] = str(spec.rt_priority)
+        if spec.clock_mode == 'realtime' and label in spec.cpus:
+            out['XYTABLE_CPU'] = str(spec.cpus[label])
+        return out
     monitor = None
     code = 0
     message = ''
@@ -322,7 +339,7 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
         if spec.hardware == 'emulator':
             node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
         else:
-            port = spec.port or _start_board(graph, prep, work, env)
+            port = spec.port or _start_board(graph, prep, work, node_env('board'))
             node('emulator', 'xytable_driver', 'driver_node', SIM_NODE, ['-p', f'port:={port}'])
         monitor = _Monitor(domain)
         code, message = _supervise(graph, monitor, prep, interrupted, say)

@@ -35,3 +35,13 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
+# Realtime inputs: the newest sample wins. A controller that falls behind acts on the newest
+# encoder sample, never on a backlog (the dropped ones are bridged by its Kalman prediction);
+# the amplifier stage keeps a few setpoints so that two arriving together are both latched at
+# their instants. Publishers keep their deep history, so the recorder still gets everything.
+REALTIME_ENCODER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.VOLATILE)
+REALTIME_SETPOINT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4,
+                                   reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.VOLATILE)

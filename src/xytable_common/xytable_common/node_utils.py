@@ -2,10 +2,12 @@
 and a uniform ``main()`` that turns configuration errors into one clear line and exit code 2."""
 from __future__ import annotations
 
+import gc
 import math
 import os
 import signal
 import sys
+import time
 from typing import Any, Callable, Sequence
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -81,6 +83,25 @@ def _check(node_name, name, value, low, high, choices, allowed, description) -> 
                           f'{allowed}; {description}')
 
 
+class Throttle:
+    """At most one True per period: guards per-sample log calls.
+
+    rclpy's own ``throttle_duration_sec`` inspects the caller's frame on every call, even a
+    suppressed one (~100 us), which a 1 kHz loop cannot afford; this check costs a clock read.
+    """
+
+    def __init__(self, period_s: float = 1.0) -> None:
+        self.period_s = period_s
+        self._next = 0.0
+
+    def __call__(self) -> bool:
+        now = time.monotonic()
+        if now < self._next:
+            return False
+        self._next = now + self.period_s
+        return True
+
+
 def parse_subscriber_waits(entries) -> list[tuple[str, int]]:
     """``wait_for_subscribers`` entries "topic=count" -> [(topic, count)] (ConfigError if bad)."""
     waits = []
@@ -130,6 +151,43 @@ def make_executor(kind: str | None = None):
     return SingleThreadedExecutor()
 
 
+def _profiler(node: Node):
+    """cProfile of the spin loop when XYTABLE_PROFILE_DIR is set (a <node name>.prof there)."""
+    if not os.environ.get('XYTABLE_PROFILE_DIR'):
+        return None
+    import cProfile
+    profiler = cProfile.Profile(time.process_time)
+    profiler.enable()
+    return profiler
+
+
+def apply_realtime_scheduling() -> str:
+    """Real-time scheduling of this process from the environment, before rclpy starts.
+
+    ``XYTABLE_RT_PRIORITY=N`` (1..99) selects SCHED_FIFO at priority N and
+    ``XYTABLE_CPU=C`` pins the process to CPU C, as ``chrt -f N taskset -c C`` would. Applied
+    before ``rclpy.init()`` so that the DDS threads created afterwards inherit it. Where the OS
+    refuses (no privilege, no such CPU) the node runs on with a warning. Returns what was done.
+    """
+    done = []
+    cpu = os.environ.get('XYTABLE_CPU', '')
+    if cpu:
+        try:
+            os.sched_setaffinity(0, {int(cpu)})
+            done.append(f'pinned to CPU {cpu}')
+        except (OSError, ValueError) as exc:
+            print(f'[WARN] XYTABLE_CPU={cpu}: not pinned ({exc})', file=sys.stderr, flush=True)
+    prio = os.environ.get('XYTABLE_RT_PRIORITY', '')
+    if prio:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(prio)))
+            done.append(f'SCHED_FIFO priority {prio}')
+        except (OSError, ValueError, AttributeError) as exc:
+            print(f'[WARN] XYTABLE_RT_PRIORITY={prio}: normal scheduling ({exc}); run as root '
+                  'or give the user an rtprio limit', file=sys.stderr, flush=True)
+    return ', '.join(done)
+
+
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
              executor_kind: str | None = None) -> int:
     """Initialise rclpy, build the node and spin it until it says it is done.
@@ -143,6 +201,7 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
     # Our own SIGINT/SIGTERM handling: the loop below ends at the next spin timeout (0.1 s)
     # whatever the executor does with signals, and safe_stop() runs with the context alive.
     from rclpy.signals import SignalHandlerOptions
+    scheduling = apply_realtime_scheduling()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = {'signal': None}
 
@@ -158,10 +217,22 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
         except ConfigError as exc:
             print(f'[ERROR] {exc}', file=sys.stderr, flush=True)
             return EXIT_CONFIG_ERROR
+        if scheduling:
+            node.get_logger().info(f'scheduling: {scheduling}')
+        # Garbage collection out of the sample loop: everything built at start-up (rclpy,
+        # numpy, message classes, the node) goes to the permanent generation, so the
+        # collections during the run only walk the young objects of the sample path.
+        gc.collect()
+        gc.freeze()
         executor = make_executor(executor_kind)
         executor.add_node(node)
+        profiler = _profiler(node)
         while rclpy.ok() and not getattr(node, 'done', False) and stop['signal'] is None:
             executor.spin_once(timeout_sec=0.1)
+        if profiler is not None:
+            profiler.disable()
+            profiler.dump_stats(os.path.join(os.environ['XYTABLE_PROFILE_DIR'],
+                                             f'{node.get_name()}.prof'))
         code = int(getattr(node, 'exit_code', 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         code = int(getattr(node, 'exit_code', 0)) if node is not None else 0

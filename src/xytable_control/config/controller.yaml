@@ -19,6 +19,8 @@ xytable_controller:
     da_min: -2048                  # lowest DA code [counts]
     da_max: 2047                   # highest DA code [counts]
     reference_wait_s: 0.0          # lockstep: wait this long (wall) for a missing reference [s]
+    clock_mode: lockstep           # lockstep: every sample in order | realtime: the newest sample wins
+    max_bridged_samples: 3         # missing encoder samples in a row bridged by prediction [samples]
     adaptation:
       convergence_time_s: 1.0      # T_a of the tuning rule [s]
       detune: 1.0                  # divides every gain of the rule [-]
@@ -33,6 +35,7 @@ xytable_controller:
     kalman:
       model: ca                    # ca (constant-acceleration disturbance) | cv (constant velocity)
       process_noise: 200.0         # ca: white jerk std [m/s^3]; cv: white acceleration std [m/s^2]
+      mass_source: nominal         # inertia of the prediction: nominal | adapted
     calibration:                   # data-sheet scaling of the rig
       x:
         encoder_offset_m: 0.28

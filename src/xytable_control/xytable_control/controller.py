@@ -44,6 +44,10 @@ from xytable_control.kalman import (constant_acceleration_model, constant_veloci
                                     SteadyStateKalman)
 
 MODES = ('pd', 'fixed', 'adaptive')
+KALMAN_MASS_SOURCES = ('nominal', 'adapted')
+# With kalman.mass_source = adapted the prediction uses the adapted inertia, kept within this
+# band around the nominal mass (an estimate that starts at 0 % must not divide by zero).
+ADAPTED_MASS_BAND = (0.25, 4.0)
 MODE_CODES = {'pd': 0, 'fixed': 1, 'adaptive': 2}
 
 
@@ -85,6 +89,7 @@ class ControllerConfig:
     kalman_model: str = 'ca'
     kalman_process_noise: float = 200.0             # ca: jerk [m/s^3]; cv: acceleration [m/s^2]
     kalman_mass_kg: tuple[float, float] | None = None   # default: nominal masses
+    kalman_mass_source: str = 'nominal'             # nominal | adapted (theta_1, theta_2)
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid setting and its allowed range."""
@@ -99,6 +104,8 @@ class ControllerConfig:
             bad('mode', self.mode, ' | '.join(MODES))
         if self.kalman_model not in ('ca', 'cv'):
             bad('kalman.model', self.kalman_model, 'ca | cv')
+        if self.kalman_mass_source not in KALMAN_MASS_SOURCES:
+            bad('kalman.mass_source', self.kalman_mass_source, ' | '.join(KALMAN_MASS_SOURCES))
         for name, v, lo, hi in (('omega_c_rad_s', self.omega_c_rad_s, 0.1, 1000.0),
                                 ('beta_c', self.beta_c, 0.05, 5.0),
                                 ('initial_fraction', self.initial_fraction, 0.0, 2.0),
@@ -233,6 +240,8 @@ class XYTableController:
         self._kv = (cfg.kv(0), cfg.kv(1))
         self._freq = (cfg.nominal[0].periodic_freq_radpm, cfg.nominal[1].periodic_freq_radpm)
         masses = cfg.kalman_mass_kg or (cfg.nominal[0].mass_kg, cfg.nominal[1].mass_kg)
+        self._kalman_mass = tuple(masses)
+        self._adapted_mass = cfg.kalman_mass_source == 'adapted' and cfg.kalman_mass_kg is None
         self.filters = []
         for axis in (0, 1):
             cal = cfg.calibration[axis]
@@ -249,19 +258,48 @@ class XYTableController:
         cal = self.cfg.calibration[axis]
         return cal.encoder_offset_m + cal.encoder_scale_m_per_count * counts
 
+    def _prediction_mass(self, axis: int) -> float:
+        """The inertia the Kalman prediction uses [kg]: nominal, or the adapted estimate."""
+        nominal = self._kalman_mass[axis]
+        if not self._adapted_mass:
+            return nominal
+        lo, hi = ADAPTED_MASS_BAND
+        return min(max(self.theta[axis], lo * nominal), hi * nominal)
+
+    def _measure(self, axis: int, counts: int) -> float:
+        """Correct an axis' filter with its encoder reading and predict t_(k+1); return z [m]."""
+        z = self.counts_to_position(axis, int(counts))
+        kf = self.filters[axis]
+        if not self._initialised:
+            kf.reset(z)
+        kf.correct(z)
+        kf.predict(self._applied_force[axis], self._prediction_mass(axis))
+        return z
+
+    def bridge(self, samples: int) -> None:
+        """Samples that never arrived: time updates with the force still applied, no measurement.
+
+        The amplifier holds the last setpoint until a new one comes, so each missing instant
+        advances the prediction with the force already commanded.
+        """
+        if not self._initialised:
+            return
+        for _ in range(samples):
+            for axis in (0, 1):
+                self.filters[axis].predict(self._applied_force[axis], self._prediction_mass(axis))
+
     def update(self, counts: Sequence[int], ref_pos: Sequence[float], ref_vel: Sequence[float],
-               ref_acc: Sequence[float]) -> StepOutput:
-        """One sample: encoder counts at t_k, reference at t_(k+1) -> DA setpoint for k+1."""
+               ref_acc: Sequence[float], adapt: bool = True) -> StepOutput:
+        """One sample: encoder counts at t_k, reference at t_(k+1) -> DA setpoint for k+1.
+
+        ``adapt`` False skips the parameter update of this sample (e.g. right after a bridge).
+        """
         cfg = self.cfg
         lam = self._lambda
         meas, qs, vs, ss, fs, das, sats = [], [], [], [], [], [], []
         for axis in (0, 1):
-            z = self.counts_to_position(axis, int(counts[axis]))
             kf = self.filters[axis]
-            if not self._initialised:
-                kf.reset(z)
-            kf.correct(z)
-            kf.predict(self._applied_force[axis])
+            z = self._measure(axis, counts[axis])
             q, dq = kf.position_m, kf.velocity_mps
             e = ref_pos[axis] - q
             de = ref_vel[axis] - dq
@@ -277,7 +315,7 @@ class XYTableController:
             da = int(math.floor(da_real + 0.5))
             sat = da < cfg.da_min or da > cfg.da_max
             da = min(max(da, cfg.da_min), cfg.da_max)
-            if not (sat and cfg.freeze_on_saturation):
+            if adapt and not (sat and cfg.freeze_on_saturation):
                 self._adapt(axis, positive, ddq_r, yf, s)
             self._applied_force[axis] = da / cfg.calibration[axis].da_gain_counts_per_n
             meas.append(z)
@@ -322,9 +360,24 @@ class XYTableController:
         nan2 = (math.nan, math.nan)
         return StepOutput((0, 0), (0.0, 0.0), (False, False), z, nan2, nan2, nan2, ok=False)
 
-    def hold(self) -> None:
-        """Bad input: the next force applied is zero (the safe output), state is kept."""
+    def hold(self, counts: Sequence[int] | None = None) -> StepOutput | None:
+        """Zero output for this sample (a fault): the next force applied is zero.
+
+        With ``counts`` the filters still take the measurement (and predict with the force
+        applied meanwhile), so that the estimate stays in step with the table; the returned
+        output then carries the measured and predicted positions.
+        """
+        out = None
+        if counts is not None:
+            zs = tuple(self._measure(axis, counts[axis]) for axis in (0, 1))
+            self._initialised = True
+            f = self.filters
+            nan2 = (math.nan, math.nan)
+            out = StepOutput((0, 0), (0.0, 0.0), (False, False), zs,
+                             (f[0].position_m, f[1].position_m),
+                             (f[0].velocity_mps, f[1].velocity_mps), nan2)
         self._applied_force = [0.0, 0.0]
+        return out
 
     @property
     def mode_code(self) -> int:

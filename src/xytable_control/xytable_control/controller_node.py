@@ -5,11 +5,14 @@ publishes ``table/setpoint`` (AmplifierSetpoint, sample k + 1 for encoder sample
 ``controller/state`` (ControllerState) and /diagnostics. The numerics are in
 :mod:`controller`; this node checks its inputs, converts and publishes.
 
-Bad input is never passed to the core: a repeated sample is answered with the setpoint
-already sent (a hardware resend); a sample index that goes backwards is ignored; one that
-jumps, a missing or non-finite reference, a sample period that differs from the configured
-one, or a non-finite result make the controller hold the safe output (0 DA counts) for that
-sample. Everything is counted on /diagnostics.
+What to do with each encoder sample is the pure policy of :mod:`input_gate`: a repeated
+sample is answered with the setpoint already sent (a hardware resend); an older one is
+ignored; samples that never arrived are bridged by the Kalman prediction (up to
+``max_bridged_samples`` in a row, adaptation paused); a hardware fault, a longer gap, a missing
+or non-finite reference, a sample period that differs from the configured one, or a
+non-finite result make the controller hold the safe output (0 DA counts) for that sample. In
+realtime (``clock_mode``) the encoder subscription keeps only the newest sample. Everything is
+counted on /diagnostics.
 """
 from __future__ import annotations
 
@@ -20,13 +23,14 @@ from rclpy.node import Node
 from std_msgs.msg import UInt64
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, log_info,
-                                       run_node)
+                                       run_node, Throttle)
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
                               ReferenceChunk)
 
 from xytable_control import conversions
 from xytable_control.controller import XYTableController
 from xytable_control.friction_model import parameter_names
+from xytable_control.input_gate import EncoderInput, InputGate
 from xytable_control.settings import (CONTROLLER_SPECS, controller_config_from_params,
                                       default_controller_params, save_parameter_vector)
 
@@ -58,25 +62,29 @@ class ControllerNode(Node):
         self._save_file = params['save_parameters_file']
         self._ref_wait = params['reference_wait_s']
         self._period_ns = int(round(self._cfg.sample_period_s * 1e9))
+        self._gate = InputGate(self._period_ns, int(params['max_bridged_samples']))
         self._refs: dict[int, conversions.BufferedRef | None] = {}
         self._total_samples = None
-        self._last_k = -1
         self._last_setpoint: AmplifierSetpoint | None = None
+        self._next_request = 0            # encoder sample at which to ask for more reference
+        self._ref_floor = 0               # no buffered reference below this sample
+        self._warn_held, self._warn_ignored = Throttle(1.0), Throttle(1.0)
         self._pending: tuple[EncoderSample, float] | None = None
         self._last_rx = None
         self._done_at = None
         self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
-        self.counts = {k: 0 for k in ('samples', 'resends', 'backwards', 'jumps',
-                                      'missing_reference', 'bad_reference', 'period_mismatch',
-                                      'non_finite', 'held', 'saturated', 'hardware_fault')}
+        self.counts = {k: 0 for k in ('bad_reference', 'non_finite', 'saturated')}
         qos = contract.STREAM_QOS
+        encoder_qos = (contract.REALTIME_ENCODER_QOS if params['clock_mode'] == 'realtime'
+                       else qos)
         self._sp_pub = self.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC, qos)
         self._req_pub = self.create_publisher(UInt64, contract.REFERENCE_REQUEST_TOPIC, qos)
         self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        self.create_subscription(EncoderSample, contract.ENCODER_TOPIC, self._on_encoder, qos)
+        self.create_subscription(EncoderSample, contract.ENCODER_TOPIC, self._on_encoder,
+                                 encoder_qos)
         self.create_subscription(ReferenceChunk, contract.REFERENCE_TOPIC, self._on_reference,
                                  contract.REFERENCE_QOS)
         from rclpy.clock import Clock as RclClock, ClockType
@@ -88,12 +96,12 @@ class ControllerNode(Node):
             f'{c.mode} control, friction model {c.friction_model}'
             f'{" (direction dependent)" if c.direction_dependent else ""}, '
             f'initial estimate {"file" if c.initial_parameters else f"{c.initial_fraction:g} x nominal"}, '
-            f'{1.0 / c.sample_period_s:g} Hz')
+            f'{1.0 / c.sample_period_s:g} Hz, {params["clock_mode"]} input')
 
     # ------------------------------------------------------------------------ callbacks
     def _on_reference(self, chunk: ReferenceChunk) -> None:
         if chunk.sample_period_ns != self._period_ns:
-            self.counts['period_mismatch'] += 1
+            self._gate.counts['period_mismatch'] += 1
             self.get_logger().error(
                 f'reference generated for {chunk.sample_period_ns} ns, controller runs at '
                 f'{self._period_ns} ns: set the same sample_rate_hz on both nodes',
@@ -103,13 +111,13 @@ class ControllerNode(Node):
         for k, ref in conversions.unpack_chunk(chunk):
             if ref is None:
                 self.counts['bad_reference'] += 1
-            if k > self._last_k:
+            if k > self._gate.last:
                 self._refs[k] = ref
         if self._pending is not None:
             msg, _ = self._pending
             if (int(msg.sample) + 1) in self._refs or self._final_sample(int(msg.sample)):
                 self._pending = None
-                self._on_encoder(msg)
+                self._act(msg)
 
     def _final_sample(self, k: int) -> bool:
         return self._total_samples is not None and k + 1 >= self._total_samples
@@ -126,76 +134,65 @@ class ControllerNode(Node):
             # stay a moment so that the DONE request reaches the trajectory node
             self._done_at = self._done_at or time.monotonic() + 0.3
             return
-        if k % 25 == 0 or k == 0:   # keep the trajectory streaming ahead (low rate)
+        if k >= self._next_request:   # keep the trajectory streaming ahead (low rate)
             horizon = int(round(self._horizon_s / self._cfg.sample_period_s))
             self._req_pub.publish(UInt64(data=k + horizon))
+            self._next_request = k + 25
         if self._pending is not None:
             waiting = self._pending[0]
             if k == int(waiting.sample):
-                self.counts['resends'] += 1   # a repeat of the sample waiting for its reference
+                self._gate.counts['resends'] += 1   # a repeat of the sample waiting for its reference
                 return
-            self._pending = None              # a newer sample: the waiting one is held
-            self._step(waiting)
-        if k == self._last_k and self._last_setpoint is not None:
-            self.counts['resends'] += 1
-            self._sp_pub.publish(self._last_setpoint)
-            return
-        if k < self._last_k:
-            self.counts['backwards'] += 1
-            self.get_logger().warn(f'encoder sample {k} after {self._last_k}: ignored',
-                                   throttle_duration_sec=1.0)
-            return
-        nxt = k + 1
-        if nxt not in self._refs and not self._final_sample(k) and self._ref_wait > 0.0:
+            self._pending = None              # a newer sample: the waiting one is acted on now
+            self._act(waiting)
+        self._gate.push(EncoderInput(k, msg.status, msg.sample_period_ns, msg))
+        msg = self._gate.pop().payload
+        k = int(msg.sample)
+        if (k > self._gate.last and k + 1 not in self._refs and not self._final_sample(k)
+                and self._ref_wait > 0.0):
             self._pending = (msg, time.monotonic() + self._ref_wait)   # lockstep: wait for it
             return
-        self._step(msg)
+        self._act(msg)
 
-    def _step(self, msg: EncoderSample) -> None:
+    def _act(self, msg: EncoderSample) -> None:
+        """Decide (input gate), compute or hold, publish the setpoint and the state."""
         k = int(msg.sample)
-        self._last_stamp = msg.header.stamp
-        jumped = self._last_k >= 0 and k > self._last_k + 1
-        if jumped:
-            self.counts['jumps'] += 1
-            self.get_logger().warn(f'encoder jumped from sample {self._last_k} to {k}',
-                                   throttle_duration_sec=1.0)
-        self._last_k = k
-        self.counts['samples'] += 1
-        ref_now = self._refs.pop(k, None)
         ref_next = self._refs.get(k + 1)
         if ref_next is None and self._final_sample(k):
-            ref_next = ref_now
-        for old in [s for s in self._refs if s < k]:
-            del self._refs[old]
-        reason = None
-        if msg.status == EncoderSample.STATUS_FAULT:
-            self.counts['hardware_fault'] += 1
-            reason = 'hardware fault latched'
-        elif msg.sample_period_ns != self._period_ns:
-            self.counts['period_mismatch'] += 1
-            reason = (f'hardware samples every {msg.sample_period_ns} ns, controller configured '
-                      f'for {self._period_ns} ns')
-        elif ref_next is None:
-            self.counts['missing_reference'] += 1
-            reason = f'no reference for sample {k + 1}'
-        elif jumped:
-            reason = 'sample index jumped'
+            ref_next = self._refs.get(k)
+        d = self._gate.decide(EncoderInput(k, msg.status, msg.sample_period_ns),
+                              ref_next is not None)
+        if d.action == 'resend':
+            if self._last_setpoint is not None:
+                self._sp_pub.publish(self._last_setpoint)
+            return
+        if d.action == 'ignore':
+            if self._warn_ignored():
+                self.get_logger().warn(f'encoder {d.reason}: ignored')
+            return
+        self._last_stamp = msg.header.stamp
+        ref_now = self._refs.pop(k, None)
+        while self._ref_floor < k:          # drop what is behind (keys are sample indices)
+            self._refs.pop(self._ref_floor, None)
+            self._ref_floor += 1
+        counts = (msg.x_counts, msg.y_counts)
+        if d.bridged:
+            self._core.bridge(d.bridged)
         out = None
-        status = ControllerState.STATUS_OK
-        if reason is None:
-            out = self._core.update((msg.x_counts, msg.y_counts), *ref_next[:3])
+        if d.action == 'step':
+            out = self._core.update(counts, *ref_next[:3], adapt=d.adapt)
             if not out.ok:
                 self.counts['non_finite'] += 1
-                reason = 'non-finite control output'
+                d = self._gate.hold(k, 'non-finite control output')
             elif out.saturated[0] or out.saturated[1]:
                 self.counts['saturated'] += 1
-        if reason is not None:
-            self.counts['held'] += 1
-            self._core.hold()
+        status = ControllerState.STATUS_OK
+        if d.action == 'hold':
+            out = self._core.hold(counts if out is None else None) or out
             status = (ControllerState.STATUS_STOPPED if msg.status == EncoderSample.STATUS_FAULT
                       else ControllerState.STATUS_HOLD)
-            self.get_logger().warn(f'sample {k}: holding zero output ({reason})',
-                                   throttle_duration_sec=1.0)
+            if self._warn_held():
+                self.get_logger().warn(f'sample {k}: holding zero output ({d.reason})')
             da = (0, 0)
         else:
             da = out.da
@@ -222,23 +219,25 @@ class ControllerNode(Node):
             self._pending = None
             self.get_logger().error(f'reference for sample {msg.sample + 1} did not arrive within '
                                     f'reference_wait_s = {self._ref_wait} s')
-            self._step(msg)
+            self._act(msg)
         if self._last_rx is not None and not self._hw_lost and now - self._last_rx > self._hw_timeout:
             self._hw_lost = True
             self.get_logger().error(f'no encoder sample for {self._hw_timeout} s after sample '
-                                    f'{self._last_k}: hardware gone? Not commanding.')
+                                    f'{self._gate.last}: hardware gone? Not commanding.')
             self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
-        c = self.counts
+        c = dict(self._gate.counts, **self.counts)
         if self._hw_lost:
             level, message = DiagnosticStatus.ERROR, 'hardware silent: not commanding'
         elif c['held'] or c['backwards'] or c['bad_reference']:
             level, message = DiagnosticStatus.WARN, 'running; some samples held'
+        elif c['bridged']:
+            level, message = DiagnosticStatus.WARN, 'running; some samples bridged'
         else:
-            level, message = DiagnosticStatus.OK, 'running' if self._last_k >= 0 else 'waiting'
-        values = dict(c)
-        values.update(cpu_s=f'{time.process_time():.3f}', sample=self._last_k, mode=self._cfg.mode,
+            level, message = DiagnosticStatus.OK, 'running' if self._gate.last >= 0 else 'waiting'
+        values = c
+        values.update(cpu_s=f'{time.process_time():.3f}', sample=self._gate.last, mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model,
                       buffered_reference=len(self._refs))
         arr = DiagnosticArray()
@@ -252,7 +251,7 @@ class ControllerNode(Node):
             save_parameter_vector(self._save_file, self._core.theta, parameter_names(), {
                 'mode': self._cfg.mode, 'friction_model': self._cfg.friction_model,
                 'direction_dependent': self._cfg.direction_dependent,
-                'last_sample': self._last_k})
+                'last_sample': self._gate.last})
             log_info(self, f'adapted parameters saved to {self._save_file}')
         try:
             self._publish_diagnostics()

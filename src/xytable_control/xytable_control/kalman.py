@@ -57,6 +57,7 @@ class KalmanModel:
     H: np.ndarray
     Q: np.ndarray
     R: float
+    mass_kg: float = 1.0      # the inertia B was built with [kg]
 
 
 def constant_velocity_model(dt_s: float, mass_kg: float, accel_noise_mps2: float,
@@ -65,7 +66,7 @@ def constant_velocity_model(dt_s: float, mass_kg: float, accel_noise_mps2: float
     g = np.array([0.5 * dt_s * dt_s, dt_s])
     return KalmanModel('cv', np.array([[1.0, dt_s], [0.0, 1.0]]), g / mass_kg,
                        np.array([1.0, 0.0]), np.outer(g, g) * accel_noise_mps2 ** 2,
-                       meas_noise_m ** 2)
+                       meas_noise_m ** 2, mass_kg)
 
 
 def constant_acceleration_model(dt_s: float, mass_kg: float, jerk_noise_mps3: float,
@@ -75,7 +76,7 @@ def constant_acceleration_model(dt_s: float, mass_kg: float, jerk_noise_mps3: fl
     b = np.array([0.5 * dt_s * dt_s, dt_s, 0.0]) / mass_kg
     g = np.array([dt_s ** 3 / 6.0, 0.5 * dt_s * dt_s, dt_s])
     return KalmanModel('ca', a, b, np.array([1.0, 0.0, 0.0]), np.outer(g, g) * jerk_noise_mps3 ** 2,
-                       meas_noise_m ** 2)
+                       meas_noise_m ** 2, mass_kg)
 
 
 def steady_state_gain(model: KalmanModel, tol: float = 1e-13, max_iter: int = 200000,
@@ -111,7 +112,9 @@ class SteadyStateKalman:
         self.gain, self.covariance = steady_state_gain(model)
         n = model.A.shape[0]
         self._a = [list(map(float, row)) for row in model.A]
-        self._b = [float(v) for v in model.B]
+        self._b = [float(v) for v in model.B]             # B for the model's mass
+        self._b_unit = [v * model.mass_kg for v in self._b]   # B for 1 kg
+        self._mass = model.mass_kg
         self._l = [float(v) for v in self.gain]
         self._n = n
         self.x = [float(initial_position_m)] + [0.0] * (n - 1)   # prediction x_(k|k-1)
@@ -129,9 +132,17 @@ class SteadyStateKalman:
         for i in range(self._n):
             x[i] += gain[i] * e
 
-    def predict(self, force_n: float) -> None:
-        """Time update over one sample with the force applied over it [N] (in place)."""
-        x, a, b = self.x, self._a, self._b
+    def predict(self, force_n: float, mass_kg: float | None = None) -> None:
+        """Time update over one sample with the force applied over it [N] (in place).
+
+        ``mass_kg`` replaces the model's inertia in the input matrix (B = B_unit / m); the
+        gain does not depend on it.
+        """
+        x, a = self.x, self._a
+        if mass_kg is None or mass_kg == self._mass:
+            b = self._b
+        else:
+            b = [v / mass_kg for v in self._b_unit]
         if self._n == 3:      # the ca model, unrolled (this runs once per axis per sample)
             x0, x1, x2 = x
             r0, r1, r2 = a

@@ -14,7 +14,8 @@ from typing import Any, Mapping
 
 import yaml
 
-from xytable_control.controller import AxisCalibration, ControllerConfig, MODES
+from xytable_control.controller import (AxisCalibration, ControllerConfig, KALMAN_MASS_SOURCES,
+                                        MODES)
 from xytable_control.friction_model import AxisNominal, MODEL_CLASSES, N_PARAMS
 from xytable_control.trajectory import TrajectoryParams
 
@@ -50,6 +51,10 @@ CONTROLLER_SPECS: list[Spec] = [
     Spec('da_min', 'lowest DA code [counts]', -32768, -1),
     Spec('da_max', 'highest DA code [counts]', 1, 32767),
     Spec('reference_wait_s', 'lockstep: wait for a missing reference (wall) [s]', 0.0, 60.0),
+    Spec('clock_mode', 'lockstep (every sample in order, deep queue) | realtime (the newest '
+         'encoder sample wins)', choices=('lockstep', 'realtime')),
+    Spec('max_bridged_samples', 'encoder samples that may be missing in a row and are bridged by '
+         'the Kalman prediction; a longer gap holds zero output for that sample [samples]', 0, 1000),
     Spec('adaptation.convergence_time_s', 'tuning rule convergence time T_a [s]', 0.01, 1e4),
     Spec('adaptation.detune', 'divides all adaptation gains [-]', 1e-3, 1e6),
     Spec('adaptation.design_velocity_rms_mps', 'RMS speed of the design task [m/s]', 1e-4, 10.0),
@@ -62,6 +67,8 @@ CONTROLLER_SPECS: list[Spec] = [
     Spec('adaptation.leakage_per_s', 'sigma-modification leakage [1/s]', 0.0, 100.0),
     Spec('kalman.model', 'ca | cv', choices=('ca', 'cv')),
     Spec('kalman.process_noise', 'ca: jerk std [m/s^3]; cv: acceleration std [m/s^2]', 1e-6, 1e7),
+    Spec('kalman.mass_source', 'inertia of the prediction: nominal | adapted (the adapted '
+         'theta_1, theta_2, kept within 0.25..4 x nominal)', choices=KALMAN_MASS_SOURCES),
 ] + _axis_specs('calibration', [
     ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
     ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
@@ -211,6 +218,7 @@ def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
         leakage_per_s=float(p['adaptation.leakage_per_s']),
         kalman_model=str(p['kalman.model']),
         kalman_process_noise=float(p['kalman.process_noise']),
+        kalman_mass_source=str(p.get('kalman.mass_source', 'nominal')),
     )
     cfg.validate()
     return cfg

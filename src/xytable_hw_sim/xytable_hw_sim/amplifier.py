@@ -11,12 +11,17 @@ Pure logic, no ROS. The hardware contract it implements (see README, "Hardware c
   covers duplicates and out-of-order arrivals), for an instant more than ``max_lead`` samples
   ahead (*wrong sample*), and codes outside the converter's word (|code| > ``word_limit``:
   garbage). Codes inside the word but outside the converter range are saturated by the plant.
+* Arrival time (realtime): a setpoint may carry the wall time it arrived at the rig, and a
+  latch may carry the wall time of its instant. The latch then takes only setpoints that had
+  arrived by that time, as the hardware register would have: a host that processes an instant
+  late does not turn a late setpoint into an on-time one.
 * Watchdog: when no valid setpoint has been accepted for ``timeout_samples`` sample periods, the
   stage latches a fault and outputs zero current until :meth:`rearm` is called.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 
 
 @dataclass
@@ -51,7 +56,7 @@ class AmplifierStage:
     fault: bool = False
     fault_reason: str = ''
     applied: tuple[int, int] = (0, 0)
-    _pending: dict[int, tuple[int, int]] = field(default_factory=dict)
+    _pending: dict[int, tuple[int, int, float]] = field(default_factory=dict)
     _applied_sample: int = -1         # `sample` of the setpoint being applied
     _last_valid_instant: int = 0      # instant at (or before) which the last valid setpoint came
 
@@ -59,10 +64,12 @@ class AmplifierStage:
         if self.timeout_samples < 1:
             raise ValueError(f'setpoint timeout = {self.timeout_samples} samples; must be >= 1 sample')
 
-    def offer(self, sample: int, x_da: int, y_da: int, now_instant: int) -> str:
+    def offer(self, sample: int, x_da: int, y_da: int, now_instant: int,
+              arrival_s: float = -math.inf) -> str:
         """Offer a received setpoint; return 'accepted' or the reason it was rejected.
 
-        ``now_instant`` is the last sample instant that has passed (its setpoint is latched).
+        ``now_instant`` is the last sample instant that has passed (its setpoint is latched);
+        ``arrival_s`` the wall time the setpoint reached the rig (default: long ago).
         """
         if self.fault:
             self.counters.rejected_faulted += 1
@@ -76,12 +83,16 @@ class AmplifierStage:
         if sample > now_instant + self.max_lead:
             self.counters.rejected_wrong_sample += 1
             return 'wrong_sample'
-        self._pending[sample] = (int(x_da), int(y_da))
+        self._pending[sample] = (int(x_da), int(y_da), arrival_s)
         self._last_valid_instant = max(self._last_valid_instant, now_instant)
         return 'accepted'
 
-    def latch(self, instant: int) -> tuple[int, int]:
-        """Latch the setpoint applied from sample instant ``instant`` on; return (x_da, y_da)."""
+    def latch(self, instant: int, at_s: float = math.inf) -> tuple[int, int]:
+        """Latch the setpoint applied from sample instant ``instant`` on; return (x_da, y_da).
+
+        ``at_s`` is the wall time of the instant: setpoints that arrived later wait for the
+        next latch (default: every setpoint received so far counts).
+        """
         self.counters.samples += 1
         if not self.fault and instant - self._last_valid_instant > self.timeout_samples:
             self.trip(f'no valid setpoint for {instant - self._last_valid_instant} samples '
@@ -90,13 +101,13 @@ class AmplifierStage:
             self._pending.clear()
             self.applied = (0, 0)
             return self.applied
-        due = [k for k in self._pending if k <= instant]
+        due = [k for k, v in self._pending.items() if k <= instant and v[2] <= at_s]
         if not due:
             if instant > 0:
                 self.counters.missing += 1
             return self.applied
         newest = max(due)
-        self.applied = self._pending[newest]
+        self.applied = self._pending[newest][:2]
         self._applied_sample = newest
         if newest == instant:
             self.counters.on_time += 1

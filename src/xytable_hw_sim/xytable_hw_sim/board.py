@@ -22,6 +22,7 @@ import tty
 
 from xytable_driver import protocol as P
 
+from xytable_common.node_utils import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.plant import RigParams, XYTablePlant
 from xytable_hw_sim.table2 import table2_axes
@@ -228,6 +229,9 @@ def main(argv=None) -> int:
     if not 100.0 <= args.sample_rate_hz <= 2000.0:
         print(f'--sample-rate-hz {args.sample_rate_hz:g}: allowed 100 .. 2000', file=sys.stderr)
         return 2
+    scheduling = apply_realtime_scheduling()
+    if scheduling:
+        print(f'[board] scheduling: {scheduling}', file=sys.stderr, flush=True)
     link = Link(args.transport, args.port)
     print(link.path, flush=True)
     board = Board(link, args)

@@ -14,12 +14,16 @@ lockstep
     that stays silent for ``lockstep_timeout_s`` (wall clock) trips the watchdog: zero current,
     latched fault, and the emulator then runs on in real time so the coast-down is recorded.
 realtime
-    A wall-clock timer samples at ``sample_rate_hz``. Setpoints are latched at the sample
-    instants as the amplifier stage documents (late ones applied at the next instant, counted);
-    instants the timer missed are integrated and counted as overruns.
+    The wall-clock sample clock (:mod:`sample_clock`) defines the instants t_k = t_0 + k Ts; a
+    timer phased to it wakes the node at each. Every instant produces its encoder sample, in
+    order: when the host is late, the instants it missed are integrated with the setpoints
+    latched for them and published late, and counted as overruns with their lateness. A
+    setpoint counts as arrived at its DDS reception time, so the latch of instant k takes only
+    setpoints received by t_k (late ones are applied at the next instant and counted).
 """
 from __future__ import annotations
 
+from array import array
 import math
 import time
 
@@ -32,13 +36,14 @@ from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
                                        parse_subscriber_waits,
-                                       EXIT_RUNTIME_FAULT, run_node)
+                                       EXIT_RUNTIME_FAULT, run_node, Throttle)
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
 from rosgraph_msgs.msg import Clock
 
 from xytable_hw_sim import conversions
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.plant import AxisParams, RigParams, XYTablePlant
+from xytable_hw_sim.sample_clock import percentiles_of, SampleClock
 from xytable_hw_sim.table2 import table2_axes
 
 AXIS_FIELDS = [f for f in AxisParams.__dataclass_fields__]
@@ -66,18 +71,23 @@ class XYTableSimNode(Node):
         self.exit_code = 0
         self._declare_and_build()
         qos = contract.STREAM_QOS
+        setpoint_qos = qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS
         self._enc_pub = self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos)
         self._truth_pub = self.create_publisher(PlantTruth, contract.TRUTH_TOPIC, qos)
         self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint, qos)
+        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
+                                 setpoint_qos)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
         self.create_subscription(UInt64, contract.RECORDER_PROGRESS_TOPIC, self._on_progress, qos)
         self._recorded = -1               # last sample the recorder reported as written
-        self._tick_times: list[float] = []   # realtime: wall time of each sample tick [s]
-        self._pub_times: dict[int, float] = {}   # wall time encoder sample k was published
-        self._latencies: list[float] = []    # encoder k published -> setpoint k+1 received [s]
+        self._clock = SampleClock(self._dt)     # realtime sampling and the coast-down
+        self._tick_times = array('d')        # wall time of each sample-timer callback [s]
+        self._pub_times: dict[int, float] = {}   # lockstep: wall time sample k was published
+        self._latencies = array('d')         # t_k (realtime) or publication (lockstep) of
+        #                                      sample k -> arrival of setpoint k+1 [s]
+        self._wall_offset_s = time.time() - time.monotonic()   # DDS stamps are system time
         self._answered = False            # lockstep: the setpoint of k + 1 is in
         self._recorder_wait_since = None
         self._k = 0                       # last sample instant published
@@ -90,9 +100,8 @@ class XYTableSimNode(Node):
         self._epoch_ns = 0
         self._last_send = 0.0
         self._free_running = False        # lockstep after a watchdog trip: real-time pacing
-        self._t_start = 0.0
-        self._overruns = 0
         self._last_rec = None
+        self._warn_rejected = Throttle(1.0)
         self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
         # The wall-clock sample timer exists from the start (realtime sampling, and lockstep's
         # real-time coast-down after a watchdog trip); it idles until it is needed. Timers are
@@ -175,7 +184,8 @@ class XYTableSimNode(Node):
         k = self._k
         t_ns = self._t_ns(k)
         # The encoder first: it is what the controller waits for; clock and truth follow.
-        self._pub_times[k] = time.monotonic()
+        if self._mode == 'lockstep':
+            self._pub_times[k] = time.monotonic()
         self._enc_pub.publish(conversions.encoder_msg(self._plant, k, t_ns, self._period_ns,
                                                       self._status(), self._frame))
         if self._mode == 'lockstep':
@@ -259,59 +269,66 @@ class XYTableSimNode(Node):
                            f'{self._k} (lockstep_timeout_s = {self._lockstep_timeout})')
             self.get_logger().error(f'watchdog: {self._amp.fault_reason}; zero current, fault latched')
             self._publish_diagnostics()
-            self._t_start = now - self._k * self._dt
+            self._start_clock(self._k)
             self._free_running = True
 
     def _start(self) -> None:
         self._started = True
         self._epoch_ns = 0 if self._mode == 'lockstep' else time.time_ns()
-        self._t_start = time.monotonic()
-        self._wait_since = self._t_start
+        self._wait_since = time.monotonic()
+        if self._mode == 'realtime':
+            self._start_clock(0)
         self._publish_sample()
         if self._mode == 'realtime':
-            self._amp.latch(0)
+            self._amp.latch(0, self._clock.time_of(0))
         self.get_logger().info('sampling started')
 
+    def _start_clock(self, instant: int) -> None:
+        """Instant ``instant`` is now; the sample timer is re-phased to the clock's instants."""
+        self._wall_offset_s = time.time() - time.monotonic()
+        self._clock.start(time.monotonic(), instant)
+        self._sample_timer.reset()      # fires one period from now, then every period
+
     def _on_sample_tick(self) -> None:
-        """Real-time pacing at the sample instant t_n.
+        """Real-time sampling: every instant t_n that has passed, oldest first.
 
         Integrate [t_(n-1), t_n) with the setpoint latched at t_(n-1), publish encoder sample n,
-        then latch the setpoint that applies from t_n (it must have arrived by now; one that
-        arrives later is applied from the next instant and counted late). Instants the timer
-        missed are integrated and latched too, and counted as overruns.
+        then latch the setpoint that applies from t_n: the newest that had arrived by t_n (one
+        that arrives later is applied from the next instant and counted late). Instants the
+        host missed are integrated, published and latched the same way, late (overruns).
         """
         if self._finished or not self._started or (self._mode == 'lockstep'
                                                     and not self._free_running):
             return
         now = time.monotonic()
         self._tick_times.append(now)
-        due = int((now - self._t_start) / self._dt)
-        if due <= self._k:
-            return
-        self._overruns += due - self._k - 1
-        while self._k < due:
+        for n in self._clock.due(now):
             self._last_rec = self._plant.step(*self._amp.applied)
-            self._k += 1
-            if self._k < due:
-                self._amp.latch(self._k)      # an instant nobody saw: the latch still happens
-        if self._max_samples and self._k >= self._max_samples:
-            self._finish('reached max_samples')
-            return
-        self._publish_sample()
-        self._amp.latch(self._k)
+            self._k = n
+            if self._max_samples and n >= self._max_samples:
+                self._finish('reached max_samples')
+                return
+            self._publish_sample()
+            self._amp.latch(n, self._clock.time_of(n))
 
-    def _on_setpoint(self, msg: AmplifierSetpoint) -> None:
+    def _on_setpoint(self, msg: AmplifierSetpoint, info=None) -> None:
         if not self._started or self._finished:
             return
-        sent = self._pub_times.pop(int(msg.sample) - 1, None)
-        if sent is not None:
-            self._latencies.append(time.monotonic() - sent)
-            if len(self._pub_times) > 1000:
-                self._pub_times = {k: v for k, v in self._pub_times.items() if k > self._k - 100}
-        verdict = self._amp.offer(int(msg.sample), int(msg.x_da), int(msg.y_da), self._k)
+        arrival = self._arrival_s(info)
+        sample = int(msg.sample)
+        if self._mode == 'lockstep' and not self._free_running:
+            sent = self._pub_times.pop(sample - 1, None)
+            if sent is not None:
+                self._latencies.append(arrival - sent)
+                if len(self._pub_times) > 1000:
+                    self._pub_times = {k: v for k, v in self._pub_times.items() if k > self._k - 100}
+        elif 1 <= sample <= self._k + 1:
+            self._latencies.append(arrival - self._clock.time_of(sample - 1))
+        verdict = self._amp.offer(sample, int(msg.x_da), int(msg.y_da), self._k, arrival)
         if verdict != 'accepted':
-            self.get_logger().warn(f'setpoint for sample {msg.sample} rejected ({verdict}) at '
-                                   f'sample {self._k}', throttle_duration_sec=1.0)
+            if self._warn_rejected():
+                self.get_logger().warn(f'setpoint for sample {msg.sample} rejected ({verdict}) '
+                                       f'at sample {self._k}')
             return
         if self._mode == 'lockstep' and not self._free_running and msg.sample == self._k + 1:
             self._answered = True
@@ -333,6 +350,14 @@ class XYTableSimNode(Node):
         self._recorded = max(self._recorded, int(msg.data))
         self._try_advance()
 
+    def _arrival_s(self, info) -> float:
+        """When a message reached this host (DDS reception time), on time.monotonic()'s scale."""
+        received = info.get('received_timestamp') if info else None
+        now = time.monotonic()
+        if not received:
+            return now
+        return min(now, received * 1e-9 - self._wall_offset_s)
+
     def _on_rearm(self, request, response):
         self._amp.rearm(self._k)
         if self._free_running and self._mode == 'lockstep':
@@ -347,7 +372,7 @@ class XYTableSimNode(Node):
     def _publish_diagnostics(self) -> None:
         c = self._amp.counters
         level = DiagnosticStatus.ERROR if self._amp.fault else (
-            DiagnosticStatus.WARN if (c.late or c.missing or c.rejected or self._overruns)
+            DiagnosticStatus.WARN if (c.late or c.missing or c.rejected or self._clock.overruns)
             else DiagnosticStatus.OK)
         if self._finished:
             message = 'finished'
@@ -364,7 +389,7 @@ class XYTableSimNode(Node):
             'rejected': c.rejected, 'rejected_stale': c.rejected_stale,
             'rejected_wrong_sample': c.rejected_wrong_sample,
             'rejected_range': c.rejected_range, 'rejected_faulted': c.rejected_faulted,
-            'overruns': self._overruns, 'faults': c.faults, 'fault': self._amp.fault,
+            'overruns': self._clock.overruns, 'faults': c.faults, 'fault': self._amp.fault,
             'fault_reason': self._amp.fault_reason,
             'applied_x_da': self._amp.applied[0], 'applied_y_da': self._amp.applied[1],
         }
@@ -377,18 +402,28 @@ class XYTableSimNode(Node):
         self._diag_pub.publish(arr)
 
     def _timing_stats(self) -> dict:
-        """Sample-period jitter (realtime) and encoder->setpoint latency percentiles [us]."""
+        """Sample-timer jitter, sampling lateness and encoder->setpoint latency [us].
+
+        Realtime latency runs from the sample instant t_k to the arrival of setpoint k+1: a
+        setpoint is on time exactly when its latency is below one period, so
+        ``latency_over_period`` agrees with the late and missing counters.
+        """
         out = {}
         if len(self._tick_times) > 2:
-            jitter = np.abs(np.diff(np.asarray(self._tick_times)) - self._dt) * 1e6
+            jitter = np.abs(np.diff(np.frombuffer(self._tick_times)) - self._dt) * 1e6
             out.update(period_jitter_p50_us=f'{np.percentile(jitter, 50):.1f}',
                        period_jitter_p99_us=f'{np.percentile(jitter, 99):.1f}',
                        period_jitter_max_us=f'{jitter.max():.1f}')
-        if self._latencies:
-            lat = np.asarray(self._latencies) * 1e6
-            out.update(latency_p50_us=f'{np.percentile(lat, 50):.1f}',
-                       latency_p99_us=f'{np.percentile(lat, 99):.1f}',
-                       latency_max_us=f'{lat.max():.1f}', latency_count=len(lat))
+        if len(self._clock.lateness_s):
+            p50, p99 = self._clock.lateness_percentiles_s(50, 99)
+            out.update(lateness_p50_us=f'{p50 * 1e6:.1f}', lateness_p99_us=f'{p99 * 1e6:.1f}',
+                       lateness_max_us=f'{self._clock.max_lateness_s * 1e6:.1f}')
+        if len(self._latencies):
+            p50, p99, p100 = percentiles_of(self._latencies, 50, 99, 100)
+            over = int(np.count_nonzero(np.frombuffer(self._latencies) > self._dt))
+            out.update(latency_p50_us=f'{p50 * 1e6:.1f}', latency_p99_us=f'{p99 * 1e6:.1f}',
+                       latency_max_us=f'{p100 * 1e6:.1f}', latency_count=len(self._latencies),
+                       latency_over_period=over)
         return out
 
     def safe_stop(self) -> None:

@@ -1,0 +1,126 @@
+"""The controller's input gate: what to do with each encoder sample (pure policy, no ROS).
+
+A real rig samples every instant, but a sample can still fail to reach the controller in time:
+a lost or late message, or a controller host that falls behind. The gate decides, per sample
+received, one of
+
+``step``
+    compute and command. ``bridged`` > 0 says that many samples between the last one acted on
+    and this one never arrived: the controller bridges them with its Kalman prediction (time
+    updates with the force actually commanded, no measurement) and pauses adaptation for this
+    sample, whose prediction rests on the bridge;
+``hold``
+    command zero current for this sample (``reason`` says why). Kept for real faults only: a
+    hardware fault, a sample period that differs from the configured one, no valid reference,
+    or a gap longer than ``max_bridged_samples`` (the filter is still bridged);
+``resend``
+    a repeat of the sample acted on last (a hardware resend): answer with the setpoint sent;
+``ignore``
+    an older sample than the one acted on last (out of order): never acted on.
+
+In realtime the newest sample wins: :meth:`push` keeps only the newest sample waiting to be
+acted on and counts the older ones it replaces as stale (the node's encoder subscription has
+depth 1, so the transport applies the same policy before the gate sees a burst).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+STATUS_OK = 0       # EncoderSample.STATUS_* (the message package is not imported here)
+STATUS_FAULT = 1
+STATUS_FINISHED = 2
+
+COUNTER_NAMES = ('samples', 'resends', 'backwards', 'stale', 'gaps', 'bridged', 'long_gaps',
+                 'hardware_fault', 'period_mismatch', 'missing_reference', 'held')
+
+
+@dataclass(frozen=True)
+class EncoderInput:
+    """The fields of an encoder sample the policy needs (counts travel alongside)."""
+
+    sample: int
+    status: int = STATUS_OK
+    period_ns: int = 0
+    payload: object = None      # the node's message, handed back untouched
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What to do with one sample."""
+
+    action: str                 # step | hold | resend | ignore
+    sample: int
+    bridged: int = 0            # samples to bridge by prediction before this one
+    adapt: bool = True          # adaptation may run on this sample
+    reason: str = ''            # why a sample is held
+
+
+@dataclass
+class InputGate:
+    """Sample-index and input-validity policy of the controller."""
+
+    period_ns: int
+    max_bridged_samples: int = 3
+    last: int = -1                          # last sample acted on (stepped or held)
+    counts: dict = field(default_factory=lambda: dict.fromkeys(COUNTER_NAMES, 0))
+    _waiting: EncoderInput | None = None
+
+    def __post_init__(self) -> None:
+        if self.period_ns <= 0:
+            raise ValueError(f'sample period = {self.period_ns} ns; must be > 0')
+        if not 0 <= self.max_bridged_samples <= 1000:
+            raise ValueError(f'max_bridged_samples = {self.max_bridged_samples}; allowed 0 .. 1000')
+
+    # ----------------------------------------------------------------- newest wins
+    def push(self, sample: EncoderInput) -> None:
+        """A sample arrived; it replaces an older one still waiting (counted stale)."""
+        if self._waiting is not None:
+            self.counts['stale'] += 1           # one of the two is never acted on
+            if sample.sample <= self._waiting.sample:
+                return
+        self._waiting = sample
+
+    def pop(self) -> EncoderInput | None:
+        """The newest sample waiting, or None."""
+        sample, self._waiting = self._waiting, None
+        return sample
+
+    # -------------------------------------------------------------------- policy
+    def decide(self, sample: EncoderInput, have_reference: bool) -> Decision:
+        """The decision for a sample; ``have_reference``: a valid reference for k + 1 exists."""
+        k = sample.sample
+        if self.last >= 0 and k == self.last:
+            self.counts['resends'] += 1
+            return Decision('resend', k)
+        if k < self.last:
+            self.counts['backwards'] += 1
+            return Decision('ignore', k, reason=f'sample {k} after {self.last}')
+        gap = k - self.last - 1 if self.last >= 0 else 0
+        self.last = k
+        self.counts['samples'] += 1
+        if gap:
+            self.counts['gaps'] += 1
+            self.counts['bridged'] += gap
+        reason = ''
+        if sample.status == STATUS_FAULT:
+            self.counts['hardware_fault'] += 1
+            reason = 'hardware fault latched'
+        elif sample.period_ns != self.period_ns:
+            self.counts['period_mismatch'] += 1
+            reason = (f'hardware samples every {sample.period_ns} ns, controller configured '
+                      f'for {self.period_ns} ns')
+        elif not have_reference:
+            self.counts['missing_reference'] += 1
+            reason = f'no reference for sample {k + 1}'
+        elif gap > self.max_bridged_samples:
+            self.counts['long_gaps'] += 1
+            reason = (f'{gap} samples missing before sample {k} (max_bridged_samples = '
+                      f'{self.max_bridged_samples})')
+        if reason:
+            return self.hold(k, reason, gap)
+        return Decision('step', k, bridged=gap, adapt=gap == 0)
+
+    def hold(self, k: int, reason: str, bridged: int = 0) -> Decision:
+        """Count a held sample (also for a non-finite result found after the step)."""
+        self.counts['held'] += 1
+        return Decision('hold', k, bridged=bridged, adapt=False, reason=reason)
