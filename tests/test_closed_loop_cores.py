@@ -51,3 +51,19 @@ def test_ca_kalman_model_predicts_better_than_cv():
         sel = (r.phase == 1) & (r.cycle == 2)
         err[model] = np.sqrt(np.mean(r.prediction_error_m[sel] ** 2))
     assert err['ca'] < 0.5 * err['cv']
+
+
+def test_unknown_parameters_converge_with_the_rig_30_percent_heavier_than_nominal():
+    """The controller's nominal masses (Table 2) are 30 % below the rig's: the 0 % scenario
+    still converges with the default (nominal-mass) prediction, and the adapted-mass option is
+    no worse on this well-excited task (kalman.py has the measurements)."""
+    heavier = {'x.mass_kg': 46.5 * 1.3, 'y.mass_kg': 4.3 * 1.3}
+    rows = {}
+    for source in ('adapted', 'nominal'):
+        r = run_headless({'initial_fraction': 0.0, 'kalman.mass_source': source}, {'cycles': 4},
+                         seed=1, plant_overrides=heavier)
+        rows[source] = r.cycle_stats()
+    for c in rows.values():
+        assert c[3]['y_max_mm'] < 0.15 * c[0]['y_max_mm'] and c[3]['y_max_mm'] < 0.8
+        assert c[3]['x_max_mm'] < 0.4
+    assert rows['adapted'][2]['y_max_mm'] <= rows['nominal'][2]['y_max_mm']

@@ -171,18 +171,21 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
     from xytable_common import contract
     from xytable_control.trajectory import reference_at, TrajectoryParams
     from xytable_control import conversions
-    from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, ReferenceChunk
+    from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
     from xytable_bringup.graph import executable
     ctl = subprocess.Popen([executable('xytable_control', 'controller_node')], env=ros_env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
-    setpoints, diag = {}, {}
+    setpoints, diag, states = {}, {}, {}
     try:
         node = rclpy.create_node('scripted_hardware')
         enc_pub = node.create_publisher(EncoderSample, contract.ENCODER_TOPIC, contract.STREAM_QOS)
         ref_pub = node.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC, contract.REFERENCE_QOS)
         node.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC,
                                  lambda m: setpoints.__setitem__(m.sample, (m.x_da, m.y_da)),
+                                 contract.STREAM_QOS)
+        node.create_subscription(ControllerState, contract.CONTROLLER_STATE_TOPIC,
+                                 lambda m: states.__setitem__(m.sample, m.status),
                                  contract.STREAM_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
             {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), contract.DIAGNOSTICS_QOS)
@@ -200,7 +203,8 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
         x0, y0 = pts[0].position
         cx = round((x0 - 0.28) / 3.5316e-06)
         cy = round((y0 - 1.17) / 1.62999e-05)
-        script = list(range(0, 20)) + [25] + list(range(26, 50)) + [10]    # a jump and a step back
+        # a long jump (5 missing), a short gap (2 missing: bridged) and a step back
+        script = list(range(0, 20)) + [25] + list(range(26, 35)) + list(range(37, 50)) + [10]
         for k in script:
             msg = EncoderSample(sample=k, sample_period_ns=5_000_000, x_counts=cx, y_counts=cy)
             msg.header.stamp.nanosec = k * 5_000_000
@@ -217,10 +221,13 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
         ctl.send_signal(signal.SIGINT)
         out = ctl.communicate(timeout=20)[0]
     c = diag['xytable_controller']
-    assert int(c['jumps']) == 1 and int(c['backwards']) == 1
+    assert int(c['gaps']) == 2 and int(c['long_gaps']) == 1 and int(c['bridged']) == 7
+    assert int(c['backwards']) == 1
     assert int(c['missing_reference']) >= 1 and int(c['bad_reference']) == 1
     assert int(c['held']) >= 3, c
-    assert setpoints[26] == (0, 0)        # the jump 19 -> 25 is held
+    assert setpoints[26] == (0, 0)        # the jump 19 -> 25 (> max_bridged_samples) is held
+    assert states[25] == ControllerState.STATUS_HOLD
+    assert states[37] == ControllerState.STATUS_OK   # the gap 34 -> 37 is bridged, not zeroed
     assert setpoints[31] == (0, 0)        # no reference for sample 31 (computed at 30)
     assert setpoints[41] == (0, 0)        # NaN reference for sample 41
 

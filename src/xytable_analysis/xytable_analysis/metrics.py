@@ -12,16 +12,36 @@ PARAMETER_NAMES = ['theta_1_x_kg', 'theta_2_y_kg'] + [
     for term in ('a_c', 'a_v', 'a_p1', 'a_p2')]
 
 
-def _cycle_rows(cycle: np.ndarray, phase: np.ndarray, err_m: np.ndarray) -> list[dict]:
+ENCODER_STATUS_FAULT = 1       # xytable_msgs/EncoderSample.STATUS_FAULT
+STATE_STATUS_OK = 0            # xytable_msgs/ControllerState.STATUS_OK
+
+
+def _cycle_rows(cycle: np.ndarray, phase: np.ndarray, err_m: np.ndarray,
+                sample: np.ndarray | None = None, faulted: np.ndarray | None = None,
+                held: np.ndarray | None = None) -> list[dict]:
+    """Per path cycle: max/RMS per axis [mm] of the samples that were controlled.
+
+    A cycle during which the hardware had a fault latched (``faulted``) gets no numbers: the
+    table ran at zero current, and a small error there would read as good tracking. Samples
+    the controller held at zero output (``held``) are left out and counted.
+    """
     rows = []
     on_path = phase == PHASE_PATH
     for c in sorted(set(int(v) for v in cycle[on_path])):
         sel = on_path & (cycle == c)
+        if faulted is not None and np.any(faulted[sel]):
+            first = int(sample[sel][np.argmax(faulted[sel])]) if sample is not None else None
+            rows.append({'cycle': c, 'faulted': True,
+                         'note': f'hardware fault latched from sample {first} on: not evaluated'})
+            continue
+        n_held = int(np.count_nonzero(held[sel])) if held is not None else 0
+        if n_held:
+            sel = sel & ~held
         e = err_m[sel] * 1e3
         e = e[np.all(np.isfinite(e), axis=1)]
         if len(e) == 0:
             continue
-        rows.append({'cycle': c, 'samples': int(len(e)),
+        rows.append({'cycle': c, 'samples': int(len(e)), 'held': n_held,
                      'x_max_mm': float(np.max(np.abs(e[:, 0]))),
                      'x_rms_mm': float(math.sqrt(np.mean(e[:, 0] ** 2))),
                      'y_max_mm': float(np.max(np.abs(e[:, 1]))),
@@ -29,9 +49,20 @@ def _cycle_rows(cycle: np.ndarray, phase: np.ndarray, err_m: np.ndarray) -> list
     return rows
 
 
+def fault_mask(run: RunData, samples: np.ndarray) -> np.ndarray:
+    """True where the hardware reported a latched fault (encoder status FAULT) at a sample."""
+    if len(run.encoder_sample) == 0 or len(samples) == 0:
+        return np.zeros(len(samples), dtype=bool)
+    idx = np.clip(np.searchsorted(run.encoder_sample, samples), 0, len(run.encoder_sample) - 1)
+    known = run.encoder_sample[idx] == samples
+    return known & (run.encoder_status[idx] == ENCODER_STATUS_FAULT)
+
+
 def cycles_from_encoder(run: RunData) -> list[dict]:
     """Per-cycle max/RMS of q_d(t_k) - encoder position (what a real rig measures) [mm]."""
-    return _cycle_rows(run.cycle, run.phase, run.tracking_error)
+    held = run.status != STATE_STATUS_OK if len(run.status) else None
+    return _cycle_rows(run.cycle, run.phase, run.tracking_error, run.state_sample,
+                       fault_mask(run, run.state_sample), held)
 
 
 def truth_error(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -45,8 +76,8 @@ def truth_error(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
 
 def cycles_from_truth(run: RunData) -> list[dict]:
     """Per-cycle max/RMS of q_d - true position (emulator runs only) [mm]."""
-    _, phase, cycle, err = truth_error(run)
-    return _cycle_rows(cycle, phase, err)
+    sample, phase, cycle, err = truth_error(run)
+    return _cycle_rows(cycle, phase, err, sample, fault_mask(run, sample))
 
 
 def summary(run: RunData) -> dict:
@@ -73,8 +104,9 @@ def summary(run: RunData) -> dict:
         'final_parameters': dict(zip(PARAMETER_NAMES, final)),
         'hardware': {k: hw.get(k) for k in ('late', 'missing', 'saturated', 'rejected',
                                              'overruns', 'faults', 'fault_reason') if k in hw},
-        'controller': {k: ctl.get(k) for k in ('held', 'missing_reference', 'jumps',
-                                               'backwards', 'resends') if k in ctl},
+        'controller': {k: ctl.get(k) for k in ('held', 'missing_reference', 'gaps', 'bridged',
+                                               'long_gaps', 'stale', 'backwards', 'resends')
+                       if k in ctl},
         'topics': run.topics,
     }
     return out
@@ -82,4 +114,4 @@ def summary(run: RunData) -> dict:
 
 def cycle(rows: list[dict], number: int) -> dict | None:
     """The row of one cycle, or None."""
-    return next((r for r in rows if r['cycle'] == number), None)
+    return next((r for r in rows if r['cycle'] == number and not r.get('faulted')), None)

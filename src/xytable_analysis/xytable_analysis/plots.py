@@ -76,6 +76,7 @@ def plot_cycle_summary(rows_by_label: dict[str, list[dict]], out_png: str) -> st
     """Max |error| per cycle and axis for one or several runs (log scale)."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
     for label, rows in rows_by_label.items():
+        rows = [r for r in rows if not r.get('faulted')]
         c = [r['cycle'] for r in rows]
         axes[0].semilogy(c, [r['x_max_mm'] for r in rows], 'o-', label=label)
         axes[1].semilogy(c, [r['y_max_mm'] for r in rows], 'o-', label=label)

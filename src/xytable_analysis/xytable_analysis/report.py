@@ -14,8 +14,12 @@ def cycle_table(rows: list[dict], title: str = '') -> str:
     out = [title] if title else []
     out.append(f'{"cycle":>5}  {"x max":>8} {"x rms":>8}  {"y max":>8} {"y rms":>8}   [mm]')
     for r in rows:
+        if r.get('faulted'):
+            out.append(f'{r["cycle"]:>5}  faulted: {r["note"]}')
+            continue
+        note = f'   ({r["held"]} held samples left out)' if r.get('held') else ''
         out.append(f'{r["cycle"]:>5}  {r["x_max_mm"]:8.3f} {r["x_rms_mm"]:8.3f}  '
-                   f'{r["y_max_mm"]:8.3f} {r["y_rms_mm"]:8.3f}')
+                   f'{r["y_max_mm"]:8.3f} {r["y_rms_mm"]:8.3f}{note}')
     return '\n'.join(out)
 
 
@@ -26,6 +30,9 @@ def comparison_table(summaries: list[dict], cycle: int = 2) -> str:
     for s in summaries:
         row = next((r for r in s['cycles'] if r['cycle'] == cycle), None)
         name = os.path.basename(os.path.normpath(s['bag']))[:32]
+        if row is not None and row.get('faulted'):
+            lines.append(f'{name:<32} {str(s["scenario"]):<22} (cycle {cycle} faulted)')
+            continue
         if row is None:
             lines.append(f'{name:<32} {str(s["scenario"]):<22} (no cycle {cycle})')
             continue

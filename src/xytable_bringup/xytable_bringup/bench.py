@@ -8,8 +8,14 @@ Measures (and prints as a BENCHMARKS.md-ready table):
 * lockstep: closed-loop samples per second through the full graph (recorder included) at
   200 Hz and 1 kHz, the real-time factor, and the ratio to a raw rclpy two-process ping-pong
   measured in the same run (the figure of merit);
-* realtime: 60 s at 1 kHz and 20 s at 200 Hz: sample-period jitter, late and missing
-  setpoints, encoder-to-setpoint latency, CPU per node;
+* realtime, judged as its user judges it: full-adaptive on the wall clock against the same
+  run in lockstep (same seed), at 200 Hz and 1 kHz — the tracking ratio (y max of the last
+  cycle, realtime / lockstep), late and missing setpoints, the latency from the sample instant
+  t_k to the arrival of setpoint k+1 (p50/p99), checked against the counters: every instant
+  without an on-time setpoint is either a setpoint that arrived after its instant
+  (latency > Ts) or one the controller never sent (a sample it bridged);
+  sample-timer jitter, sampling lateness, CPU per node;
+* ``--realtime-study``: the same ratio for several scenarios, seeds and the driver path;
 * bags: recorder messages per second with no loss; ``analyze`` time of the 60 s 1 kHz bag.
 
 Targets are reported, never asserted.
@@ -109,36 +115,109 @@ def _sampling_window(bag: str) -> float:
     return t_end - t_start
 
 
-def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode: str) -> dict:
-    """One ./xytable run; returns its timing, counters and the bag path."""
+def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode: str,
+              scenario: str | None = None, seed: int = 1, hardware: str = 'emulator') -> dict:
+    """One ./xytable run; returns its timing, counters, tracking and the bag path."""
     from xytable_analysis.bag_io import load_run
+    from xytable_analysis.metrics import cycles_from_truth, cycles_from_encoder
     bag = os.path.join(out_dir, name)
     cmd = [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', str(cycles),
-           '--sample-rate', f'{rate:g}', '--mode', mode, '--bag', bag]
+           '--sample-rate', f'{rate:g}', '--mode', mode, '--bag', bag, '--seed', str(seed),
+           '--hardware', hardware] + (['--scenario', scenario] if scenario else [])
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
     if proc.returncode != 0:
         raise RuntimeError(f'bench run {name} failed:\n{proc.stderr[-2000:]}')
     window = _sampling_window(bag)
     run = load_run(bag)
     hw = run.diagnostics.get('xytable_hw_sim: amplifiers', {})
+    ctl = run.diagnostics.get('xytable_controller', {})
     with open(os.path.join(bag, 'xytable', 'cpu.yaml'), encoding='utf-8') as fh:
         cpu = yaml.safe_load(fh)
     samples = int(hw.get('sample', len(run.encoder_sample)))
     total_msgs = sum(run.topics.values())
+    rows = cycles_from_truth(run) or cycles_from_encoder(run)
     return {'bag': bag, 'samples': samples, 'wall_s': window, 'samples_per_s': samples / window,
             'rtf': samples / rate / window, 'messages': total_msgs,
             'messages_per_s': total_msgs / window,
-            # published samples (every instant but the overruns, which the emulator integrates
-            # without publishing) that are not in the bag
-            'lost_encoder_samples': samples + 1 - int(hw.get('overruns', 0)) - len(run.encoder_sample),
+            # every instant 0..samples is published: those not in the bag are lost
+            'lost_encoder_samples': samples + 1 - len(run.encoder_sample),
+            'last_cycle_y_max_mm': (rows[-1].get('y_max_mm') if rows else None),
+            'faulted': any(r.get('faulted') for r in rows),
             'late': int(hw.get('late', 0)), 'missing': int(hw.get('missing', 0)),
+            'on_time': int(hw.get('on_time', 0)),
+            'latency_over_period': int(hw.get('latency_over_period', 0)),
+            'bridged': int(ctl.get('bridged', 0)), 'held': int(ctl.get('held', 0)),
             'overruns': int(hw.get('overruns', 0)),
+            'lateness_p99_us': float(hw.get('lateness_p99_us', 'nan')),
+            'lateness_max_us': float(hw.get('lateness_max_us', 'nan')),
             'jitter_p50_us': float(hw.get('period_jitter_p50_us', 'nan')),
             'jitter_p99_us': float(hw.get('period_jitter_p99_us', 'nan')),
             'jitter_max_us': float(hw.get('period_jitter_max_us', 'nan')),
             'latency_p50_us': float(hw.get('latency_p50_us', 'nan')),
             'latency_p99_us': float(hw.get('latency_p99_us', 'nan')),
             'cpu_s': cpu, 'cpu_percent': {k: 100.0 * v / window for k, v in cpu.items()}}
+
+
+def tracking_pair(env: dict, out_dir: str, rate: float, cycles: int, scenario: str, seed: int,
+                  hardware: str = 'emulator') -> dict:
+    """The same run in realtime and in lockstep; the ratio of their last-cycle y max."""
+    name = f'{scenario}_{rate:g}hz_s{seed}_{hardware}'
+    rt = graph_run(env, out_dir, f'rt_{name}', rate, cycles, 'realtime', scenario, seed, hardware)
+    ls = graph_run(env, out_dir, f'ls_{name}', rate, cycles, 'lockstep', scenario, seed, hardware)
+    ok = not rt['faulted'] and rt['last_cycle_y_max_mm'] and ls['last_cycle_y_max_mm']
+    return {'realtime': rt, 'lockstep': ls,
+            'ratio': rt['last_cycle_y_max_mm'] / ls['last_cycle_y_max_mm'] if ok else float('inf')}
+
+
+def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
+    """Realtime/lockstep tracking ratio over scenarios, seeds, rates and the driver path."""
+    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('XYTABLE_BENCH_DOMAIN', '88'),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    out_dir = tempfile.mkdtemp(prefix='xytable-rtstudy-')
+    cases = [('full-adaptive', 200.0, 'emulator'), ('full-unknown-adaptive', 200.0, 'emulator'),
+             ('pd', 200.0, 'emulator'), ('full-adaptive', 1000.0, 'emulator'),
+             ('full-adaptive', 200.0, 'driver')]
+    rows = []
+    for scenario, rate, hardware in cases:
+        for seed in seeds:
+            log(f'[xytable] realtime study: {scenario} {rate:g} Hz {hardware} seed {seed} ...')
+            pair = tracking_pair(env, out_dir, rate, 4, scenario, seed, hardware)
+            rt = pair['realtime']
+            rows.append({'scenario': scenario, 'rate_hz': rate, 'hardware': hardware,
+                         'seed': seed, 'ratio': pair['ratio'],
+                         'realtime_y_max_mm': rt['last_cycle_y_max_mm'],
+                         'lockstep_y_max_mm': pair['lockstep']['last_cycle_y_max_mm'],
+                         'late_fraction': rt['late'] / max(rt['samples'], 1),
+                         'missing_fraction': rt['missing'] / max(rt['samples'], 1),
+                         'overruns': rt['overruns'], 'bridged': rt['bridged'],
+                         'held': rt['held'], 'latency_p99_ms': rt['latency_p99_us'] / 1e3})
+    import shutil
+    shutil.rmtree(out_dir, ignore_errors=True)
+    return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores',
+            'date': time.strftime('%Y-%m-%d'), 'cycles': 4, 'rows': rows}
+
+
+def study_markdown(study: dict) -> str:
+    """The realtime study as a BENCHMARKS.md table (one row per case, worst and mean of seeds)."""
+    lines = [f'Machine: {study["machine"]}; {study["date"]}; command: '
+             '`./xytable bench --realtime-study` (4 cycles, seeds '
+             f'{sorted({r["seed"] for r in study["rows"]})})', '',
+             '| case | ratio per seed (realtime / lockstep, y max of the last cycle) | worst | '
+             'late / missing (worst seed) | latency p99 (worst) |', '|---|---|---|---|---|']
+    keys = []
+    for r in study['rows']:
+        k = (r['scenario'], r['rate_hz'], r['hardware'])
+        if k not in keys:
+            keys.append(k)
+    for k in keys:
+        rs = [r for r in study['rows'] if (r['scenario'], r['rate_hz'], r['hardware']) == k]
+        ratios = ', '.join(f'{r["ratio"]:.2f}' for r in rs)
+        late = max(r['late_fraction'] for r in rs)
+        miss = max(r['missing_fraction'] for r in rs)
+        lat = max(r['latency_p99_ms'] for r in rs)
+        lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | {max(r["ratio"] for r in rs):.2f} | '
+                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms |')
+    return '\n'.join(lines)
 
 
 def bench(quick: bool = False, log=print) -> dict:
@@ -165,18 +244,29 @@ def bench(quick: bool = False, log=print) -> dict:
         res[f'lockstep_messages_per_s_{key}'] = g['messages_per_s']
         res[f'lockstep_lost_samples_{key}'] = g['lost_encoder_samples']
         res[f'lockstep_cpu_percent_{key}'] = g['cpu_percent']
-    for rate, key, cycles in ((200.0, '200hz', 1 if quick else 5), (1000.0, '1khz', 2 if quick else 16)):
-        log(f'[xytable] bench: realtime {key} ...')
-        g = graph_run(env, out_dir, f'realtime_{key}', rate, cycles, 'realtime')
+    for rate, key, cycles in ((200.0, '200hz', 2 if quick else 4), (1000.0, '1khz', 2 if quick else 4)):
+        log(f'[xytable] bench: realtime {key} against lockstep ...')
+        pair = tracking_pair(env, out_dir, rate, cycles, 'full-adaptive', 1)
+        g = pair['realtime']
+        res[f'realtime_tracking_ratio_{key}'] = pair['ratio']
         res[f'realtime_duration_s_{key}'] = g['wall_s']
         res[f'realtime_late_fraction_{key}'] = g['late'] / max(g['samples'], 1)
         res[f'realtime_missing_fraction_{key}'] = g['missing'] / max(g['samples'], 1)
         res[f'realtime_overruns_{key}'] = g['overruns']
+        res[f'realtime_lateness_p99_us_{key}'] = g['lateness_p99_us']
+        res[f'realtime_lateness_max_us_{key}'] = g['lateness_max_us']
         res[f'realtime_jitter_p50_us_{key}'] = g['jitter_p50_us']
         res[f'realtime_jitter_p99_us_{key}'] = g['jitter_p99_us']
         res[f'realtime_jitter_max_us_{key}'] = g['jitter_max_us']
         res[f'realtime_latency_p50_ms_{key}'] = g['latency_p50_us'] / 1e3
         res[f'realtime_latency_p99_ms_{key}'] = g['latency_p99_us'] / 1e3
+        # counters against latencies: instants without an on-time setpoint (instant 0 has
+        # none by definition) = setpoints that came after their instant + samples never answered
+        not_on_time = g['samples'] - g['on_time']
+        res[f'realtime_not_on_time_{key}'] = not_on_time
+        res[f'realtime_latency_over_period_{key}'] = g['latency_over_period']
+        res[f'realtime_unanswered_{key}'] = g['bridged']
+        res[f'realtime_counter_mismatch_{key}'] = not_on_time - g['latency_over_period'] - g['bridged']
         res[f'realtime_cpu_percent_{key}'] = g['cpu_percent']
         res[f'recorder_messages_per_s_{key}'] = g['messages_per_s']
         res[f'recorder_lost_samples_{key}'] = g['lost_encoder_samples']
@@ -184,7 +274,7 @@ def bench(quick: bool = False, log=print) -> dict:
             from xytable_analysis.report import analyze
             t0 = time.perf_counter()
             analyze([g['bag']], as_json=True)
-            res['analyze_s_60s_1khz'] = time.perf_counter() - t0
+            res['analyze_s_60s_1khz'] = (time.perf_counter() - t0) * 60.0 / g['wall_s']
             res['analyze_bag_duration_s'] = g['wall_s']
     import shutil
     shutil.rmtree(out_dir, ignore_errors=True)
@@ -196,7 +286,6 @@ def markdown(res: dict) -> str:
     def f(key, fmt='{:.1f}'):
         v = res.get(key)
         return 'n/a' if v is None else fmt.format(v)
-    cpu = res.get('realtime_cpu_percent_1khz', {})
     rows = [
         ('cores: plant step (both axes)', f('plant_step_us', '{:.1f} µs'), ''),
         ('cores: Kalman correct + predict (both axes)', f('kalman_us', '{:.1f} µs'), ''),
@@ -209,16 +298,31 @@ def markdown(res: dict) -> str:
          f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.2f}")} (target ≥ 0.70)'),
         ('lockstep graph 1 kHz (recorder included)', f('lockstep_samples_per_s_1khz', '{:.0f} samples/s'),
          f'RTF {f("lockstep_rtf_1khz", "{:.2f}")}, ratio {f("lockstep_ratio_1khz", "{:.2f}")} (target ≥ 0.70)'),
-        ('realtime 1 kHz: late / missing setpoints',
-         f'{100 * res.get("realtime_late_fraction_1khz", 0):.3f} % / {100 * res.get("realtime_missing_fraction_1khz", 0):.3f} %',
-         'late < 0.1 %'),
-        ('realtime 1 kHz: period jitter p50 / p99 / max',
-         f'{f("realtime_jitter_p50_us_1khz", "{:.0f}")} / {f("realtime_jitter_p99_us_1khz", "{:.0f}")} / {f("realtime_jitter_max_us_1khz", "{:.0f}")} µs', ''),
-        ('realtime 1 kHz: encoder → setpoint latency p50 / p99',
-         f'{f("realtime_latency_p50_ms_1khz", "{:.3f}")} / {f("realtime_latency_p99_ms_1khz", "{:.3f}")} ms', 'p99 < 0.5 ms'),
-        ('realtime 1 kHz: CPU per node', ', '.join(f'{k} {v:.0f} %' for k, v in cpu.items()), ''),
-        ('realtime 200 Hz: late / p99 latency',
-         f'{100 * res.get("realtime_late_fraction_200hz", 0):.3f} % / {f("realtime_latency_p99_ms_200hz", "{:.3f}")} ms', ''),
+        ('realtime 200 Hz: tracking ratio (full-adaptive, y max last cycle, realtime / lockstep)',
+         f('realtime_tracking_ratio_200hz', '{:.2f}'), 'target ≤ 1.25'),
+        ('realtime 1 kHz: tracking ratio', f('realtime_tracking_ratio_1khz', '{:.2f}'), 'target ≤ 1.5'),
+    ]
+    for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz')):
+        rows += [
+            (f'realtime {label}: late / missing setpoints',
+             f'{100 * res.get(f"realtime_late_fraction_{key}", 0):.3f} % / '
+             f'{100 * res.get(f"realtime_missing_fraction_{key}", 0):.3f} %',
+             'late < 0.1 % at 1 kHz'),
+            (f'realtime {label}: t_k → setpoint k+1 arrival, p50 / p99',
+             f'{f(f"realtime_latency_p50_ms_{key}", "{:.3f}")} / '
+             f'{f(f"realtime_latency_p99_ms_{key}", "{:.3f}")} ms',
+             f'not on time {res.get(f"realtime_not_on_time_{key}")} = after their instant '
+             f'{res.get(f"realtime_latency_over_period_{key}")} + never sent '
+             f'{res.get(f"realtime_unanswered_{key}")} (mismatch '
+             f'{res.get(f"realtime_counter_mismatch_{key}")})'),
+            (f'realtime {label}: sampling lateness p99 / max, overruns',
+             f'{f(f"realtime_lateness_p99_us_{key}", "{:.0f}")} / '
+             f'{f(f"realtime_lateness_max_us_{key}", "{:.0f}")} µs, '
+             f'{res.get(f"realtime_overruns_{key}")}', ''),
+            (f'realtime {label}: CPU per node',
+             ', '.join(f'{k} {v:.0f} %' for k, v in res.get(f'realtime_cpu_percent_{key}', {}).items()), ''),
+        ]
+    rows += [
         ('recorder at 1 kHz realtime', f('recorder_messages_per_s_1khz', '{:.0f} msg/s'),
          f'published encoder samples missing from the bag: {res.get("recorder_lost_samples_1khz")}'),
         ('recorder in lockstep 1 kHz (flow-controlled)', f('lockstep_messages_per_s_1khz', '{:.0f} msg/s'),

@@ -41,10 +41,16 @@ def cmd_run(args) -> int:
     code = execute(prep)
     if os.path.isdir(prep.bag) and os.path.exists(os.path.join(prep.bag, 'metadata.yaml')):
         try:
-            print_result(prep)
+            fault = print_result(prep)
         except Exception as exc:  # noqa: BLE001 - report, keep the exit code of the run
             print(f'[xytable] could not analyse {prep.bag}: {exc}', file=sys.stderr)
             code = code or 3
+        else:
+            if fault and code == 0:
+                print(f'[xytable] the hardware latched a fault during the run ({fault}): zero '
+                      'current from then on; the faulted cycles are not evaluated',
+                      file=sys.stderr)
+                code = 3
     elif os.path.isdir(prep.bag):
         print(f'[xytable] bag {prep.bag} was not closed; repair it with ./xytable repair {prep.bag}',
               file=sys.stderr)
@@ -132,9 +138,14 @@ def cmd_reproduce(args) -> int:
 
 def cmd_bench(args) -> int:
     """./xytable bench"""
-    from xytable_bringup.bench import bench, markdown
+    from xytable_bringup.bench import bench, markdown, realtime_study, study_markdown
     log = (lambda *a: print(*a, file=sys.stderr, flush=True))
     try:
+        if args.realtime_study:
+            res = realtime_study(seeds=tuple(range(1, args.seeds + 1)), log=log)
+            import json
+            print(json.dumps(res, indent=2) if args.json else study_markdown(res))
+            return 0
         res = bench(quick=args.quick, log=log)
     except RuntimeError as exc:
         print(f'[xytable] bench: {exc}', file=sys.stderr)
@@ -244,6 +255,10 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser('bench', help='performance: cores, lockstep, realtime, bags')
     b.add_argument('--json', action='store_true', help='print one JSON object')
     b.add_argument('--quick', action='store_true', help='shorter runs (for the tests)')
+    b.add_argument('--realtime-study', action='store_true',
+                   help='realtime/lockstep tracking ratio over scenarios, seeds, 1 kHz and the '
+                        'driver path (about 10 min)')
+    b.add_argument('--seeds', type=int, default=3, help='--realtime-study: seeds 1..N')
     b.set_defaults(func=cmd_bench)
 
     t = sub.add_parser('test', help='run the whole test suite (pytest)')

@@ -489,8 +489,17 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
                                     f'{n.log_tail()}')
 
 
-def print_result(prep: PreparedRun, out=sys.stdout) -> None:
-    """Per-cycle table and the bag's path."""
+def hardware_fault(run) -> str:
+    """The fault the hardware latched during a run ('' if none), from the bag's diagnostics."""
+    hw = next((v for k, v in run.diagnostics.items() if k.startswith('xytable_hw')), {})
+    faults = str(hw.get('faults', '0'))
+    if (faults.isdigit() and int(faults) > 0) or hw.get('fault') == 'True':
+        return hw.get('fault_reason') or hw.get('_message') or 'see /diagnostics'
+    return ''
+
+
+def print_result(prep: PreparedRun, out=sys.stdout) -> str:
+    """Per-cycle table and the bag's path; returns the hardware's latched fault ('' if none)."""
     from xytable_analysis.bag_io import load_run
     from xytable_analysis.metrics import cycles_from_encoder, cycles_from_truth
     from xytable_analysis.report import cycle_table
@@ -500,3 +509,4 @@ def print_result(prep: PreparedRun, out=sys.stdout) -> None:
     if truth:
         print(cycle_table(truth, 'true tracking error (emulator truth), per cycle:'), file=out)
     print(f'bag: {prep.bag}', file=out, flush=True)
+    return hardware_fault(run)

@@ -35,7 +35,7 @@ xytable_controller:
     kalman:
       model: ca                    # ca (constant-acceleration disturbance) | cv (constant velocity)
       process_noise: 200.0         # ca: white jerk std [m/s^3]; cv: white acceleration std [m/s^2]
-      mass_source: nominal         # inertia of the prediction: nominal | adapted
+      mass_source: nominal         # inertia of the prediction: nominal | adapted (measured in kalman.py)
     calibration:                   # data-sheet scaling of the rig
       x:
         encoder_offset_m: 0.28

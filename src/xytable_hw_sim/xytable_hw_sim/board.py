@@ -25,6 +25,7 @@ from xytable_driver import protocol as P
 from xytable_common.node_utils import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
 
 
@@ -118,7 +119,7 @@ class Board:
         self.send(P.COUNTERS, self.parser.crc_errors, self.parser.seq_gaps, c.late, c.missing,
                   c.rejected, self.plant.saturation_count, c.faults)
 
-    def on_frame(self, f: P.Frame) -> None:
+    def on_frame(self, f: P.Frame, arrival_s: float = -float('inf')) -> None:
         if f.type == P.ARM:
             period_us, mode, watchdog = f.fields
             if self.state == P.STATE_IDLE:
@@ -128,12 +129,13 @@ class Board:
                 self.mode = mode
                 self.amp = AmplifierStage(timeout_samples=max(1, watchdog))
                 self.state = P.STATE_RUNNING
-                self.t_start = time.monotonic()
+                self.clock = SampleClock(self.plant.params.sample_period_s)
+                self.clock.start(time.monotonic())
                 self.k = 0
-                self.wait_since = self.t_start
+                self.wait_since = time.monotonic()
                 self.sample_frame()
                 if mode == P.MODE_REALTIME:
-                    self.amp.latch(0)
+                    self.amp.latch(0, self.clock.time_of(0))
             elif self.amp is not None:
                 self.amp.rearm(self.k)
                 self.state = P.STATE_RUNNING
@@ -144,7 +146,7 @@ class Board:
                 self.amp.applied = (0, 0)
         elif f.type == P.SETPOINT and self.amp is not None and self.state != P.STATE_IDLE:
             sample, x, y = f.fields
-            verdict = self.amp.offer(sample, x, y, self.k)
+            verdict = self.amp.offer(sample, x, y, self.k, arrival_s)
             if self.mode == P.MODE_LOCKSTEP and verdict == 'accepted' and sample == self.k + 1:
                 self.answered = True
 
@@ -168,7 +170,6 @@ class Board:
 
     def run(self) -> None:
         """The firmware loop: serve the wire, sample on time, guard the amplifiers."""
-        dt = self.plant.params.sample_period_s
         while True:
             now = time.monotonic()
             lockstep = self.state == P.STATE_RUNNING and self.mode == P.MODE_LOCKSTEP
@@ -179,11 +180,12 @@ class Board:
             elif lockstep:
                 timeout = 0.05
             else:                                   # realtime, or free-running after a fault
-                timeout = max(0.0, self.t_start + (self.k + 1) * dt - now)
+                timeout = max(0.0, self.clock.next_deadline() - now)
             ready, _, _ = select.select([self.link.fd], [], [], timeout)
             if ready:
+                arrival = time.monotonic()
                 for f in self.parser.feed(self.link.recv()):
-                    self.on_frame(f)
+                    self.on_frame(f, arrival)
             if self.state == P.STATE_IDLE:
                 continue
             now = time.monotonic()
@@ -195,19 +197,18 @@ class Board:
                 elif now - self.wait_since > self.args.lockstep_timeout_s:
                     self.amp.trip(f'no setpoint for {now - self.wait_since:.2f} s (lockstep)')
                     self.state = P.STATE_FAULT
-                    self.t_start = now - self.k * dt    # coast on in real time, zero current
+                    self.clock.start(now, self.k)       # coast on in real time, zero current
                 elif now - self.last_sample_tx > 0.05:
                     self.sample_frame()             # repeat: a frame may have been lost
                 continue
-            due = int((now - self.t_start) / dt)
-            advanced = False
-            while self.k < due:
+            # Every instant produces its sample, in order, late ones late (sample_clock).
+            for n in self.clock.due(now):
                 self.plant.step(*self.amp.applied)
-                self.k += 1
-                self.amp.latch(self.k)
-                advanced = True
-            if advanced:
+                self.k = n
+                self.amp.latch(n, self.clock.time_of(n))
                 self.after_sample()
+                if self.state == P.STATE_IDLE:      # rebooted by a fault injection
+                    break
 
 
 def main(argv=None) -> int:
@@ -230,10 +231,10 @@ def main(argv=None) -> int:
         print(f'--sample-rate-hz {args.sample_rate_hz:g}: allowed 100 .. 2000', file=sys.stderr)
         return 2
     scheduling = apply_realtime_scheduling()
-    if scheduling:
-        print(f'[board] scheduling: {scheduling}', file=sys.stderr, flush=True)
     link = Link(args.transport, args.port)
-    print(link.path, flush=True)
+    print(link.path, flush=True)          # the first line: the supervisor reads it
+    if scheduling:
+        print(f'[board] scheduling: {scheduling}', flush=True)
     board = Board(link, args)
     try:
         board.run()
