@@ -181,7 +181,14 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
     for scenario, rate, hardware in cases:
         for seed in seeds:
             log(f'[xytable] realtime study: {scenario} {rate:g} Hz {hardware} seed {seed} ...')
-            pair = tracking_pair(env, out_dir, rate, 4, scenario, seed, hardware)
+            try:
+                pair = tracking_pair(env, out_dir, rate, 4, scenario, seed, hardware)
+            except RuntimeError as exc:          # a run that failed (e.g. a watchdog trip)
+                rows.append({'scenario': scenario, 'rate_hz': rate, 'hardware': hardware,
+                             'seed': seed, 'ratio': float('inf'), 'error': str(exc)[-300:],
+                             'late_fraction': 0.0, 'missing_fraction': 0.0,
+                             'latency_p99_ms': float('nan')})
+                continue
             rt = pair['realtime']
             rows.append({'scenario': scenario, 'rate_hz': rate, 'hardware': hardware,
                          'seed': seed, 'ratio': pair['ratio'],
@@ -333,4 +340,50 @@ def markdown(res: dict) -> str:
     lines = [f'Machine: {res.get("machine")}; {res.get("date")}; command: `./xytable bench`', '',
              '| measurement | result | note / target |', '|---|---|---|']
     lines += [f'| {a} | {b} | {c} |' for a, b, c in rows]
+    return '\n'.join(lines)
+
+
+def realtime_prose(res: dict, study: dict | None = None) -> str:
+    """BENCHMARKS.md's realtime paragraph, its numbers taken from the results it describes."""
+    def pct(key):
+        return 100.0 * res.get(key, float('nan'))
+    lines = [
+        f'**Realtime tracking.** Full-adaptive on the wall clock tracks like the same run in '
+        f'lockstep: ratio {res["realtime_tracking_ratio_200hz"]:.2f} at 200 Hz and '
+        f'{res["realtime_tracking_ratio_1khz"]:.2f} at 1 kHz (below 1 means realtime happened to '
+        f'end lower; a single late or bridged sample changes the adaptation\'s path, and the last '
+        f'cycle\'s y max varies by tens of percent between such paths). With nothing late a '
+        f'realtime run is the lockstep run, bit for bit in the encoder stream.',
+        '',
+        f'**Latency and counters.** From the sample instant t_k to the arrival of setpoint k+1: '
+        f'p50 {res["realtime_latency_p50_ms_200hz"]:.2f} / p99 '
+        f'{res["realtime_latency_p99_ms_200hz"]:.2f} ms at 200 Hz (a 5 ms period), p50 '
+        f'{res["realtime_latency_p50_ms_1khz"]:.2f} / p99 {res["realtime_latency_p99_ms_1khz"]:.2f} '
+        f'ms at 1 kHz (a 1 ms period). The counters agree with the latencies: at 1 kHz '
+        f'{res["realtime_not_on_time_1khz"]} instants had no on-time setpoint = '
+        f'{res["realtime_latency_over_period_1khz"]} setpoints that arrived after their instant '
+        f'+ {res["realtime_unanswered_1khz"]} samples the controller never answered (it acted on '
+        f'a newer one and bridged them), mismatch {res["realtime_counter_mismatch_1khz"]} '
+        f'(instant 0, which has no setpoint by definition). Late setpoints at 1 kHz: '
+        f'{pct("realtime_late_fraction_1khz"):.2f} %, missing {pct("realtime_missing_fraction_1khz"):.2f} % '
+        f'(target: late < 0.1 %, not met). What bounds it: the round trip emulator → controller '
+        f'→ emulator costs about {res["realtime_latency_p50_ms_1khz"]:.2f} ms at the median in '
+        f'Python over DDS on two shared cores (sampling lateness of the emulator\'s own timer '
+        f'p99 {res["realtime_lateness_p99_us_1khz"]:.0f} µs, controller and emulator each '
+        f'{res["realtime_cpu_percent_1khz"].get("controller", 0):.0f} % and '
+        f'{res["realtime_cpu_percent_1khz"].get("emulator", 0):.0f} % of a core), so the tail '
+        f'of the distribution crosses the 1 ms period; a late setpoint is applied one sample '
+        f'later, which the tracking ratio shows the loop tolerates.',
+    ]
+    if study:
+        worst = {}
+        for r in study['rows']:
+            k = (r['scenario'], r['rate_hz'], r['hardware'])
+            worst[k] = max(worst.get(k, 0.0), r['ratio'])
+        failed = [r for r in study['rows'] if r.get('error')]
+        lines += ['', '**Over seeds** (`--realtime-study`, table above): worst ratio ' + '; '.join(
+            f'{s} {rate:g} Hz {hw} {w:.2f}' for (s, rate, hw), w in worst.items()) + '.'
+            + (f' {len(failed)} run(s) failed: ' + '; '.join(
+                f'{r["scenario"]} seed {r["seed"]}: {r["error"][-160:]}' for r in failed)
+               if failed else ' No run failed or faulted.')]
     return '\n'.join(lines)

@@ -131,7 +131,8 @@ class Graph:
         """The node with this label."""
         return next((n for n in self.nodes if n.label == label), None)
 
-    def stop(self, order: list[str] | None = None, grace_s: float = 5.0) -> None:
+    def stop(self, order: list[str] | None = None, grace_s: float = 5.0,
+             kill_rest: bool = True) -> None:
         """SIGINT in order (waiting for each), SIGKILL what is left after the grace period."""
         labels = order or [n.label for n in self.nodes]
         for label in labels:
@@ -144,6 +145,8 @@ class Graph:
                 if not node.wait(1.0):
                     node.signal(signal.SIGKILL)
                     node.wait(2.0)
+        if not kill_rest:
+            return                  # a partial stop: a later call stops the rest
         for node in self.nodes:
             if node.returncode is None:
                 node.signal(signal.SIGKILL)

@@ -346,7 +346,11 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     except RunError as exc:
         code, message = exc.code, str(exc)
     finally:
-        graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory', 'recorder'])
+        # The recorder last, and given time: it writes what is queued and closes the bag
+        # (metadata.yaml); only a recorder that does not end in 30 s is killed.
+        graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory'],
+                   kill_rest=False)
+        graph.stop(order=['recorder'], grace_s=30.0)
         if monitor is not None:
             monitor.close()
         for s, h in old.items():

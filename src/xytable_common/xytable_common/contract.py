@@ -35,13 +35,17 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                        reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
-# Realtime inputs: the newest sample wins. A controller that falls behind acts on the newest
-# encoder sample, never on a backlog (the dropped ones are bridged by its Kalman prediction);
-# the amplifier stage keeps a few setpoints so that two arriving together are both latched at
-# their instants. Publishers keep their deep history, so the recorder still gets everything.
+# Realtime inputs of the control loop: the newest sample wins, best effort (as sensor data
+# QoS). A controller that falls behind acts on the newest encoder sample, never on a backlog
+# (the dropped ones are bridged by its Kalman prediction), and a sample lost in transport is
+# lost, never repaired late: a reliable reader holds back newer samples until a lost one is
+# repaired, which stalled the loop for 50 ms in our runs and tripped the watchdog. The
+# amplifier stage keeps a few setpoints so that two arriving together are both latched at
+# their instants. Publishers stay reliable with their deep history: the recorder's reliable
+# subscriptions still get everything.
 REALTIME_ENCODER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                                  reliability=ReliabilityPolicy.RELIABLE,
+                                  reliability=ReliabilityPolicy.BEST_EFFORT,
                                   durability=DurabilityPolicy.VOLATILE)
 REALTIME_SETPOINT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4,
-                                   reliability=ReliabilityPolicy.RELIABLE,
+                                   reliability=ReliabilityPolicy.BEST_EFFORT,
                                    durability=DurabilityPolicy.VOLATILE)
