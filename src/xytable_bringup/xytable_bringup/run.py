@@ -309,9 +309,9 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
         """Realtime: the sample loop's processes get SCHED_FIFO (and a CPU if asked)."""
         out = dict(env)
         if spec.clock_mode == 'realtime' and label in RT_PROCESSES:
-            # The EventsExecutor halves the per-message cost of the sample loop (BENCHMARKS.md);
-            # these nodes create no timers in callbacks and always spin with a timeout.
-            out.setdefault('XYTABLE_EXECUTOR', 'events')
+            # SingleThreadedExecutor unless XYTABLE_EXECUTOR=events: the EventsExecutor halves
+            # the per-message cost, but with it the emulator once went 55 ms without taking a
+            # setpoint at 200 Hz and the watchdog tripped (1 run in 5; see BENCHMARKS.md).
             if spec.rt_priority:
                 out['XYTABLE_RT_PRIORITY'] = str(spec.rt_priority)
         if spec.clock_mode == 'realtime' and label in spec.cpus:
