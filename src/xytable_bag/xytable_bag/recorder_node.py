@@ -171,21 +171,24 @@ class RecorderNode(Node):
         batch.sort(key=lambda item: item[0])
         self._last_msg_at = time.monotonic()
         write, conns, counts = self._writer.write, self._conns, self.counts
+        encoder = '/' + contract.ENCODER_TOPIC
+        newest = self._last_progress
         for received_ns, topic, data in batch:
             if topic == contract.CLOCK_TOPIC:
                 self._clock_ns = _stamp_ns(data)
+            elif topic == encoder:
+                newest = max(newest, _encoder_sample(data))
             write(conns[topic], self._clock_ns if self._sim_time else received_ns, data)
             counts[topic] += 1
             if topic == contract.DIAGNOSTICS_TOPIC and self._finished_at is None:
                 for st in deserialize_message(data, DiagnosticArray).status:
                     if st.name.startswith('xytable_hw_sim') and st.message == 'finished':
                         self._finished_at = time.monotonic()
-        # Progress for the emulator's flow control: encoder messages written so far (the
-        # sample index up to the handshake's repeats), without deserialising.
-        written = counts.get('/' + contract.ENCODER_TOPIC, 0) - 1
-        if written > self._last_progress:
-            self._last_progress = written
-            self._progress_pub.publish(UInt64(data=written))
+        # Progress for the hardware's flow control and its end of run: the newest encoder
+        # sample written (everything that arrived before it is written too).
+        if newest > self._last_progress:
+            self._last_progress = newest
+            self._progress_pub.publish(UInt64(data=newest))
 
     def _on_timer(self) -> None:
         now = time.monotonic()
@@ -232,6 +235,13 @@ def _stamp_ns(cdr: bytes) -> int:
     """The builtin_interfaces/Time that opens a CDR message (rosgraph_msgs/Clock) [ns]."""
     sec, nanosec = struct.unpack_from('<iI', cdr, 4)
     return sec * 1_000_000_000 + nanosec
+
+
+def _encoder_sample(cdr: bytes) -> int:
+    """The ``sample`` field of an xytable_msgs/EncoderSample in CDR, without deserialising:
+    after the header (Time, then frame_id as uint32 length + characters) at 8-byte alignment."""
+    end = 16 + struct.unpack_from('<I', cdr, 12)[0]
+    return struct.unpack_from('<Q', cdr, 4 + ((end - 4 + 7) // 8) * 8)[0]
 
 
 def main(args=None) -> int:

@@ -47,9 +47,8 @@ def cmd_run(args) -> int:
             code = code or 3
         else:
             if fault and code == 0:
-                print(f'[xytable] the hardware latched a fault during the run ({fault}): zero '
-                      'current from then on; the faulted cycles are not evaluated',
-                      file=sys.stderr)
+                print(f'[xytable] tripped during the run: {fault}. Zero current from then '
+                      'on; the faulted cycles are not evaluated', file=sys.stderr)
                 code = 3
     elif os.path.isdir(prep.bag):
         print(f'[xytable] bag {prep.bag} was not closed; repair it with ./xytable repair {prep.bag}',

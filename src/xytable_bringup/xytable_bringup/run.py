@@ -21,7 +21,7 @@ from xytable_control.settings import (CONTROLLER_NODE, CONTROLLER_SPECS,
                                       controller_config_from_params, default_controller_params,
                                       default_trajectory_params, TRAJECTORY_NODE,
                                       TRAJECTORY_SPECS, trajectory_params_from_params)
-from xytable_control.trajectory import start_position, total_samples
+from xytable_control.trajectory import extent, start_position, total_samples
 
 from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
 from xytable_bringup.scenarios import DEFAULT_SCENARIO, scenario_overrides
@@ -39,6 +39,7 @@ RECORDER_READY = {'/table/truth': 1, '/controller/state': 1, '/table/setpoint': 
                   '/trajectory/request': 1}
 EXIT_CONFIG = 2
 EXIT_FAULT = 3
+SOFT_LIMIT_MARGIN_M = 0.05      # soft travel limits: the trajectory's extent +- this [m]
 # The processes of the sample loop: real-time scheduled in realtime mode (RunSpec.rt_priority).
 RT_PROCESSES = ('emulator', 'controller', 'board')
 
@@ -162,7 +163,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
                ripple_enabled=spec.ripple, required_subscribers=2,
                wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()],
-               recorder_lag_limit=400 if lockstep else 0)
+               recorder_lag_limit=400)      # realtime: only the recorder's readiness
     published = [t for t in ('/clock', '/table/encoder', '/table/setpoint', '/table/truth',
                              '/trajectory/reference', '/controller/state')
                  if not (t == '/clock' and not lockstep)
@@ -189,6 +190,12 @@ def prepare(spec: RunSpec) -> PreparedRun:
         raise RunError(f'configuration refused: {exc}', EXIT_CONFIG) from None
     dt = 1.0 / float(spec.sample_rate_hz)
     n = total_samples(traj, dt)
+    lo, hi = extent(traj, dt)     # the controller's soft travel limits: the task + a margin
+    given = sets.get(CONTROLLER_NODE, {})
+    if 'safety.travel_min_m' not in given:
+        ctl['safety.travel_min_m'] = [v - SOFT_LIMIT_MARGIN_M for v in lo]
+    if 'safety.travel_max_m' not in given:
+        ctl['safety.travel_max_m'] = [v + SOFT_LIMIT_MARGIN_M for v in hi]
     if 'initial_position_m' not in sets.get(SIM_NODE, {}):
         sim['initial_position_m'] = list(start_position(traj))
     sim['max_samples'] = n
@@ -494,12 +501,16 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
 
 
 def hardware_fault(run) -> str:
-    """The fault the hardware latched during a run ('' if none), from the bag's diagnostics."""
+    """What tripped during a run ('' if nothing), from the bag's diagnostics: the controller's
+    safety trip (following error, soft travel limit) and the fault the hardware latched."""
     hw = next((v for k, v in run.diagnostics.items() if k.startswith('xytable_hw')), {})
+    trip = run.diagnostics.get('xytable_controller', {}).get('safety_trip', '')
     faults = str(hw.get('faults', '0'))
+    parts = [f'controller safety trip, {trip}'] if trip else []
     if (faults.isdigit() and int(faults) > 0) or hw.get('fault') == 'True':
-        return hw.get('fault_reason') or hw.get('_message') or 'see /diagnostics'
-    return ''
+        parts.append('hardware: ' + (hw.get('fault_reason') or hw.get('_message')
+                                     or 'see /diagnostics'))
+    return '; '.join(parts)
 
 
 def print_result(prep: PreparedRun, out=sys.stdout) -> str:

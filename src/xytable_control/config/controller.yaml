@@ -36,6 +36,10 @@ xytable_controller:
       model: ca                    # ca (constant-acceleration disturbance) | cv (constant velocity)
       process_noise: 200.0         # ca: white jerk std [m/s^3]; cv: white acceleration std [m/s^2]
       mass_source: nominal         # inertia of the prediction: nominal | adapted (measured in kalman.py)
+    safety:                        # trips to zero current, latched (xytable_control/safety.py)
+      following_error_m: [0.03, 0.03]   # |q_d - q| per axis [m]: PD peaks at ~11 mm, adaptive from 0 % at ~5 mm, R_d = 200 mm
+      travel_min_m: [0.55, 0.55]   # soft limits [m]: the default task's extent +- 0.05 m
+      travel_max_m: [1.05, 1.05]   #   (./xytable run sets them from the trajectory it runs)
     calibration:                   # data-sheet scaling of the rig
       x:
         encoder_offset_m: 0.28

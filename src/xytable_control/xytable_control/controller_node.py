@@ -32,7 +32,8 @@ from xytable_control.controller import XYTableController
 from xytable_control.friction_model import parameter_names
 from xytable_control.input_gate import EncoderInput, InputGate
 from xytable_control.settings import (CONTROLLER_SPECS, controller_config_from_params,
-                                      default_controller_params, save_parameter_vector)
+                                      default_controller_params, safety_from_params,
+                                      save_parameter_vector)
 
 
 class ControllerNode(Node):
@@ -57,6 +58,7 @@ class ControllerNode(Node):
         try:
             self._cfg = controller_config_from_params(params)
             self._core = XYTableController(self._cfg)
+            self._safety = safety_from_params(params)
         except (ValueError, OSError) as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
         self._save_file = params['save_parameters_file']
@@ -176,6 +178,8 @@ class ControllerNode(Node):
             self._refs.pop(self._ref_floor, None)
             self._ref_floor += 1
         counts = (msg.x_counts, msg.y_counts)
+        if self._safety_tripped(k, msg, counts, ref_now):
+            return
         if d.bridged:
             self._core.bridge(d.bridged)
         out = None
@@ -208,6 +212,28 @@ class ControllerNode(Node):
             k, t_ns, self._frame, self._core.mode_code, status, self._cfg.friction_model,
             self._cfg.direction_dependent, out, ref_now, self._core.theta))
 
+    def _safety_tripped(self, k: int, msg: EncoderSample, counts, ref_now) -> bool:
+        """Following error and soft travel limits (safety.py): on a trip, zero current once,
+        then no more commands, so that the hardware's watchdog latches its fault too."""
+        if self._safety.trip:
+            return True
+        if msg.status != EncoderSample.STATUS_OK:
+            return False
+        measured = (self._core.counts_to_position(0, counts[0]),
+                    self._core.counts_to_position(1, counts[1]))
+        if not self._safety.check(k, measured, ref_now[0] if ref_now is not None else None):
+            return False
+        self.get_logger().error(f'SAFETY TRIP, {self._safety.trip}: zero current, not '
+                                'commanding any more (restart the controller to clear it)')
+        sp = AmplifierSetpoint(sample=k + 1, x_da=0, y_da=0)
+        sp.header.stamp = msg.header.stamp
+        sp.header.frame_id = self._frame
+        self._sp_pub.publish(sp)
+        self._last_setpoint = sp
+        self._core.hold()
+        self._publish_diagnostics()
+        return True
+
     def _on_watch(self) -> None:
         now = time.monotonic()
         if self._done_at is not None:
@@ -228,7 +254,9 @@ class ControllerNode(Node):
 
     def _publish_diagnostics(self) -> None:
         c = dict(self._gate.counts, **self.counts)
-        if self._hw_lost:
+        if self._safety.trip:
+            level, message = DiagnosticStatus.ERROR, f'SAFETY TRIP, {self._safety.trip}'
+        elif self._hw_lost:
             level, message = DiagnosticStatus.ERROR, 'hardware silent: not commanding'
         elif c['held'] or c['backwards'] or c['bad_reference']:
             level, message = DiagnosticStatus.WARN, 'running; some samples held'
@@ -237,7 +265,7 @@ class ControllerNode(Node):
         else:
             level, message = DiagnosticStatus.OK, 'running' if self._gate.last >= 0 else 'waiting'
         values = c
-        values.update(cpu_s=f'{time.process_time():.3f}', sample=self._gate.last, mode=self._cfg.mode,
+        values.update(safety_trip=self._safety.trip, cpu_s=f'{time.process_time():.3f}', sample=self._gate.last, mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model,
                       buffered_reference=len(self._refs))
         arr = DiagnosticArray()

@@ -69,6 +69,10 @@ CONTROLLER_SPECS: list[Spec] = [
     Spec('kalman.process_noise', 'ca: jerk std [m/s^3]; cv: acceleration std [m/s^2]', 1e-6, 1e7),
     Spec('kalman.mass_source', 'inertia of the prediction: nominal | adapted (the adapted '
          'theta_1, theta_2, kept within 0.25..4 x nominal)', choices=KALMAN_MASS_SOURCES),
+    Spec('safety.following_error_m', '[x, y] following-error trip |q_d - q| (0: off) [m]',
+         0.0, 1.0),
+    Spec('safety.travel_min_m', '[x, y] soft travel limit, lower: trip below it [m]', -1.0, 3.0),
+    Spec('safety.travel_max_m', '[x, y] soft travel limit, upper: trip above it [m]', -1.0, 3.0),
 ] + _axis_specs('calibration', [
     ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
     ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
@@ -222,6 +226,18 @@ def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
     )
     cfg.validate()
     return cfg
+
+
+def safety_from_params(p: Mapping[str, Any]):
+    """Dotted parameters -> MotionSafety (raises ValueError naming the culprit)."""
+    from xytable_control.safety import MotionSafety
+    vals = {}
+    for name in ('following_error_m', 'travel_min_m', 'travel_max_m'):
+        v = [float(x) for x in p[f'safety.{name}']]
+        if len(v) != 2:
+            raise ValueError(f'safety.{name} = {v!r} needs 2 values [x, y] (m)')
+        vals[name] = tuple(v)
+    return MotionSafety(**vals)
 
 
 def trajectory_params_from_params(p: Mapping[str, Any]) -> TrajectoryParams:

@@ -142,3 +142,10 @@ def total_samples(p: TrajectoryParams, sample_period_s: float) -> int:
 def start_position(p: TrajectoryParams) -> tuple[float, float]:
     """The rest position at t = 0 (where the rig should start) [m]."""
     return reference_at(p, 0.0).position
+
+
+def extent(p: TrajectoryParams, sample_period_s: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """(min, max) of the desired position over the whole trajectory, per axis [m]."""
+    n = total_samples(p, sample_period_s)
+    xs, ys = zip(*(reference_at(p, k * sample_period_s).position for k in range(n)))
+    return (min(xs), min(ys)), (max(xs), max(ys))

@@ -29,6 +29,7 @@ from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
                                        parse_subscriber_waits,
                                        EXIT_RUNTIME_FAULT, log_info, run_node)
+from std_msgs.msg import UInt64
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time
 
@@ -65,8 +66,16 @@ class DriverNode(Node):
         self._frame_id = declare(self, 'frame_id', 'xytable', 'frame_id of published headers')
         self._diag_period = declare(self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]',
                                     0.05, 60.0)
+        self._lag_limit = declare(self, 'recorder_lag_limit', 0,
+                                  'lockstep: wait for the recorder to be ready, then stay at '
+                                  'most this many samples ahead of it (0: do not wait for it) '
+                                  '[samples]', 0, 1_000_000)
+        self._recorder_timeout = declare(self, 'recorder_timeout_s', 30.0,
+                                         'give up waiting for a silent recorder after this '
+                                         'long (wall) [s]', 0.1, 3600.0)
         for name, default in (('seed', 1), ('ripple_enabled', True), ('lockstep_timeout_s', 2.0),
-                              ('recorder_lag_limit', 0), ('initial_position_m', [0.8, 0.8])):
+                              ('initial_position_m', [0.8, 0.8]),
+                              ('travel_limits_m', [0.3, 1.3, 0.3, 1.3])):
             # emulator-only parameters: accepted so one parameter file serves both, unused
             declare(self, name, default, f'unused by the driver (the board owns {name})')
         if not self._port:
@@ -99,7 +108,13 @@ class DriverNode(Node):
         self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint, qos)
+        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
+                                 qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS)
+        # The recorder's progress: readiness and flow control in lockstep, and the end of run.
+        self._recorded = -1
+        self._held_setpoint = None        # lockstep: waiting for the recorder to catch up
+        self._recorder_wait_since = None
+        self.create_subscription(UInt64, contract.RECORDER_PROGRESS_TOPIC, self._on_progress, qos)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self._created = time.monotonic()
@@ -179,6 +194,22 @@ class DriverNode(Node):
         if not (-32768 <= msg.x_da <= 32767 and -32768 <= msg.y_da <= 32767):
             self.counts['rejected_range'] += 1
             return
+        if self._mode == 'lockstep' and self._lag_limit and \
+                self._last_k - self._recorded > self._lag_limit:
+            # the board waits for this setpoint: holding it paces the run to the recorder
+            self._held_setpoint = msg
+            self._recorder_wait_since = self._recorder_wait_since or time.monotonic()
+            return
+        self._forward(msg)
+
+    def _on_progress(self, msg: UInt64) -> None:
+        self._recorded = max(self._recorded, int(msg.data))
+        held = self._held_setpoint
+        if held is not None and self._last_k - self._recorded <= self._lag_limit:
+            self._held_setpoint = self._recorder_wait_since = None
+            self._forward(held)
+
+    def _forward(self, msg: AmplifierSetpoint) -> None:
         self._send(P.SETPOINT, int(msg.sample) & 0xFFFFFFFF, int(msg.x_da), int(msg.y_da))
         self.counts['setpoints_sent'] += 1
 
@@ -192,9 +223,18 @@ class DriverNode(Node):
     def _on_poll(self) -> None:
         now = time.monotonic()
         if self._finished:
-            if now >= self._finish_deadline:
+            # stay until the recorder has written the FINISHED sample (bounded)
+            waiting = self._recorded >= 0 and self._recorded < self._last_k and \
+                now < self._finish_deadline + min(self._recorder_timeout, 10.0)
+            if now >= self._finish_deadline and not waiting:
                 self.done = True
             return
+        if self._held_setpoint is not None and now - self._recorder_wait_since > self._recorder_timeout:
+            self.get_logger().error(f'recorder silent for {self._recorder_timeout} s at sample '
+                                    f'{self._last_k}; continuing without waiting for it')
+            self._lag_limit = 0
+            held, self._held_setpoint = self._held_setpoint, None
+            self._forward(held)
         if self._boot_id is None and now - self._last_probe > 0.2:
             # Announce ourselves (a UDP board learns its peer from the first datagram); STOP
             # is harmless to an idle board.
@@ -203,7 +243,8 @@ class DriverNode(Node):
         if not self._armed and not self._fault:
             subs = self._enc_pub.get_subscription_count()
             ready = (self._boot_id is not None and subs >= self._required
-                     and all(self.count_subscribers(t) >= c for t, c in self._extra_waits))
+                     and all(self.count_subscribers(t) >= c for t, c in self._extra_waits)
+                     and (not self._lag_limit or self._recorded >= 0))
             if ready:
                 self._ready_since = self._ready_since or now
                 if now - self._ready_since > 0.3:

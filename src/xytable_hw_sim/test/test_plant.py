@@ -174,3 +174,19 @@ def test_invalid_parameters_are_refused_by_name(field, value):
 def test_sample_rate_range():
     with pytest.raises(ValueError, match='sample_rate_hz'):
         XYTablePlant(RigParams(X, Y, sample_period_s=1.0 / 50.0), 0)
+
+
+def test_end_stops_stop_the_axis_on_the_stop_and_say_so():
+    from xytable_hw_sim.plant import RigParams, WORKING_AREA_M, XYTablePlant
+    from xytable_hw_sim.table2 import table2_axes
+    x, y = table2_axes()
+    plant = XYTablePlant(RigParams(x, y, 0.005, ripple_enabled=False), 1, (1.29, 0.8))
+    hits = []
+    for _ in range(200):                       # full positive current on x: into the stop
+        plant.step(2047, 0)
+        hits = plant.hit_end_stops(WORKING_AREA_M)
+        if hits:
+            break
+    assert hits and hits[0].startswith('x = 1.3') and 'end stop at 1.3 m' in hits[0]
+    assert plant.position_m[0] == 1.3 and plant.velocity_mps[0] == 0.0
+    assert plant.hit_end_stops(WORKING_AREA_M) == []     # on the stop, not beyond it

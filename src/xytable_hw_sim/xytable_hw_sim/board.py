@@ -24,7 +24,7 @@ from xytable_driver import protocol as P
 
 from xytable_common.node_utils import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
-from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.plant import RigParams, WORKING_AREA_M, XYTablePlant
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
 
@@ -154,8 +154,15 @@ class Board:
         """Lockstep: latch k, integrate [t_k, t_(k+1)), send sample k+1."""
         self.amp.latch(self.k)
         self.plant.step(*self.amp.applied)
+        self.end_stops()
         self.k += 1
         self.after_sample()
+
+    def end_stops(self) -> None:
+        """The table's travel limit: an axis on an end stop trips the amplifiers."""
+        hits = self.plant.hit_end_stops(tuple(self.args.travel_limits))
+        if hits and not self.amp.fault:
+            self.amp.trip('travel limit: ' + '; '.join(hits))
 
     def after_sample(self) -> None:
         if self.args.reset_at_sample is not None and self.k == self.args.reset_at_sample:
@@ -204,6 +211,7 @@ class Board:
             # Every instant produces its sample, in order, late ones late (sample_clock).
             for n in self.clock.due(now):
                 self.plant.step(*self.amp.applied)
+                self.end_stops()
                 self.k = n
                 self.amp.latch(n, self.clock.time_of(n))
                 self.after_sample()
@@ -219,6 +227,8 @@ def main(argv=None) -> int:
     ap.add_argument('--sample-rate-hz', type=float, default=200.0)
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--no-ripple', action='store_true')
+    ap.add_argument('--travel-limits', type=float, nargs=4, default=WORKING_AREA_M,
+                    metavar=('X_MIN', 'X_MAX', 'Y_MIN', 'Y_MAX'), help='end stops [m]')
     ap.add_argument('--initial-position', type=float, nargs=2, default=(0.8445041867912629, 0.6050144175636353))
     ap.add_argument('--lockstep-timeout-s', type=float, default=2.0)
     ap.add_argument('--crc-error-rate', type=float, default=0.0)

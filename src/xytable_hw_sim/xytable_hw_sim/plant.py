@@ -227,6 +227,11 @@ class SampleRecord:
     axes: tuple[AxisStep, AxisStep]
 
 
+# The table's travel (end stops) x_min, x_max, y_min, y_max [m]: the 1 x 1 m working area of
+# Section 2.1 around its centre (0.8, 0.8), where eq. (8) puts the task.
+WORKING_AREA_M = (0.3, 1.3, 0.3, 1.3)
+
+
 @dataclass
 class XYTablePlant:
     """The emulated XY-table: holds both axes and the seeded torque-ripple generator."""
@@ -279,6 +284,23 @@ class XYTablePlant:
         sy.motor_force_n, sy.disturbance_n = fy, ry
         self.sample += 1
         return SampleRecord((ux, uy), (sat_x, sat_y), (sx, sy))
+
+    def hit_end_stops(self, limits_m: tuple[float, float, float, float]) -> list[str]:
+        """The table's end stops (x_min, x_max, y_min, y_max) [m], the hardware travel limit.
+
+        An axis found beyond a stop at the end of a sample is stopped on it (a rigid stop:
+        position on the stop, velocity zero). Returns what was hit, e.g. "x = 1.3021 m beyond
+        the end stop at 1.3 m" (empty when nothing was).
+        """
+        hits = []
+        for name, state, lo, hi in (('x', self._x, limits_m[0], limits_m[1]),
+                                    ('y', self._y, limits_m[2], limits_m[3])):
+            z = state.position_m
+            if z < lo or z > hi:
+                stop = lo if z < lo else hi
+                hits.append(f'{name} = {z:.4f} m beyond the end stop at {stop:g} m')
+                state.position_m, state.velocity_mps = stop, 0.0
+        return hits
 
     def encoder_counts(self) -> tuple[int, int]:
         """Measured output pos = round((z - off) / fac) per axis [counts]."""

@@ -34,6 +34,7 @@ class SampleClock:
     last: int = -1                 # last instant handed out by due() (-1: not started)
     overruns: int = 0              # instants handed out with lateness >= Ts
     max_lateness_s: float = 0.0
+    max_lateness_instant: int = -1   # the instant handed out the latest
     lateness_s: array = field(default_factory=lambda: array('d'))   # per instant handed out
     started: bool = False
 
@@ -68,20 +69,30 @@ class SampleClock:
             self.lateness_s.append(late)
             if late > self.max_lateness_s:
                 self.max_lateness_s = late
+                self.max_lateness_instant = k
             if late >= self.period_s - _EPS_S:
                 self.overruns += 1
         self.last = newest
         return instants
 
-    def lateness_percentiles_s(self, *percentiles: float) -> list[float]:
+    def lateness_percentiles_s(self, *percentiles: float, window: int | None = None) -> list[float]:
         """Percentiles of the lateness of the instants handed out so far [s] (nan if none)."""
-        return percentiles_of(self.lateness_s, *percentiles)
+        return percentiles_of(self.lateness_s, *percentiles, window=window)
 
 
-def percentiles_of(values: array, *percentiles: float) -> list[float]:
-    """Percentiles of an array('d') without copying it (nan if it is empty)."""
+def percentiles_of(values: array, *percentiles: float, window: int | None = None) -> list[float]:
+    """Percentiles of an array('d') without copying it (nan if it is empty); ``window``: of
+    the newest entries only (a bounded cost inside a sample loop)."""
     if len(values) == 0:
         return [math.nan for _ in percentiles]
     import numpy as np
     data = np.frombuffer(values, dtype=np.float64)
+    if window is not None:
+        data = data[-window:]
     return [float(v) for v in np.percentile(data, percentiles)]
+
+
+def warm_up() -> None:
+    """Run the statistics once before sampling: numpy's first percentile costs ~7 ms (lazy
+    imports), which inside the sample loop was a 10 ms stall 0.4 s into every realtime run."""
+    percentiles_of(array('d', [0.0, 1.0]), 50.0, 99.0, window=1)

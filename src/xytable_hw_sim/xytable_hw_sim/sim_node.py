@@ -42,8 +42,12 @@ from rosgraph_msgs.msg import Clock
 
 from xytable_hw_sim import conversions
 from xytable_hw_sim.amplifier import AmplifierStage
-from xytable_hw_sim.plant import AxisParams, RigParams, XYTablePlant
-from xytable_hw_sim.sample_clock import percentiles_of, SampleClock
+from xytable_hw_sim.plant import AxisParams, RigParams, WORKING_AREA_M, XYTablePlant
+from xytable_hw_sim.sample_clock import percentiles_of, SampleClock, warm_up
+
+# Periodic diagnostics summarise the newest samples only (a bounded cost at 1 kHz); the final
+# report at the end of the run covers all of them.
+STATS_WINDOW = 5000
 from xytable_hw_sim.table2 import table2_axes
 
 AXIS_FIELDS = [f for f in AxisParams.__dataclass_fields__]
@@ -97,6 +101,7 @@ class XYTableSimNode(Node):
         self._created = self._wait_since
         self._ready_since = None
         self._finish_deadline = None
+        self._recorder_deadline = None
         self._epoch_ns = 0
         self._last_send = 0.0
         self._free_running = False        # lockstep after a watchdog trip: real-time pacing
@@ -108,6 +113,7 @@ class XYTableSimNode(Node):
         # not created inside callbacks: the EventsExecutor was seen to drop such a timer.
         self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
         self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
+        warm_up()
         self.get_logger().info(
             f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
             f'{"on" if self._rig.ripple_enabled else "off"}; waiting for '
@@ -128,6 +134,13 @@ class XYTableSimNode(Node):
                        'initial [x, y] position at rest [m]', -0.5, 2.5)
         if len(init) != 2:
             raise ConfigError(f'parameter initial_position_m = {list(init)!r} needs exactly 2 values [m]')
+        travel = declare(self, 'travel_limits_m', list(WORKING_AREA_M),
+                         'end stops [x_min, x_max, y_min, y_max] of the table [m]: an axis that '
+                         'reaches one stops on it and the amplifiers trip', -1.0, 3.0)
+        if len(travel) != 4 or not (travel[0] < travel[1] and travel[2] < travel[3]):
+            raise ConfigError(f'parameter travel_limits_m = {list(travel)!r} needs 4 values '
+                              '[x_min, x_max, y_min, y_max] with min < max [m]')
+        self._travel = tuple(float(v) for v in travel)
         self._max_samples = declare(self, 'max_samples', 0,
                                     'stop after this many samples (0: never)', 0, 2**40)
         timeout_s = declare(self, 'setpoint_timeout_s', 0.05,
@@ -145,9 +158,9 @@ class XYTableSimNode(Node):
         da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
         da_max = declare(self, 'da_max', 2047, 'highest DA code [counts]', 1, 32767)
         self._lag_limit = declare(self, 'recorder_lag_limit', 0,
-                                  'lockstep: wait for the recorder to be ready, then stay at '
-                                  'most this many samples ahead of it (0: do not wait for it) '
-                                  '[samples]', 0, 1_000_000)
+                                  'wait for the recorder to be ready before sampling; in '
+                                  'lockstep stay at most this many samples ahead of it (0: do '
+                                  'not wait for it) [samples]', 0, 1_000_000)
         self._recorder_timeout = declare(self, 'recorder_timeout_s', 30.0,
                                          'lockstep: give up waiting for a silent recorder '
                                          'after this long (wall) [s]', 0.1, 3600.0)
@@ -198,12 +211,20 @@ class XYTableSimNode(Node):
         """Latch the setpoint of instant k, integrate [t_k, t_(k+1)), publish sample k+1."""
         ux, uy = self._amp.latch(self._k)
         self._last_rec = self._plant.step(ux, uy)
+        self._end_stops()
         self._k += 1
         if self._max_samples and self._k >= self._max_samples:
             self._finish('reached max_samples')
             return
         self._publish_sample()
         self._wait_since = time.monotonic()
+
+    def _end_stops(self) -> None:
+        """The hardware travel limit: an axis on an end stop trips the amplifiers."""
+        hits = self._plant.hit_end_stops(self._travel)
+        if hits and not self._amp.fault:
+            self._amp.trip('travel limit: ' + '; '.join(hits))
+            self.get_logger().error(f'{self._amp.fault_reason}; zero current, fault latched')
 
     def _finish(self, why: str) -> None:
         # Zero current, tell every subscriber, and stay up a moment so that the last messages
@@ -214,22 +235,34 @@ class XYTableSimNode(Node):
         self._publish_diagnostics()
         self.get_logger().info(f'finished after {self._k} samples ({why})')
         self._finish_deadline = time.monotonic() + 0.5
+        # A recorder that reports progress gets the whole run: the hardware stays until it
+        # has written the FINISHED sample (bounded), so no sample is lost with its writer.
+        self._recorder_deadline = (time.monotonic() + min(self._recorder_timeout, 10.0)
+                                   if self._recorded >= 0 else None)
 
     # ------------------------------------------------------------------------- callbacks
     def _on_poll(self) -> None:
         now = time.monotonic()
         if self._finish_deadline is not None:
-            if now >= self._finish_deadline:
+            waiting = (self._recorder_deadline is not None and self._recorded < self._k
+                       and now < self._recorder_deadline)
+            if now >= self._finish_deadline and not waiting:
+                if self._recorder_deadline is not None and self._recorded < self._k:
+                    self.get_logger().error(
+                        f'recorder reported sample {self._recorded} of {self._k} at the end; '
+                        'stopping anyway (its bag may lack the tail)')
                 self._publish_sample()   # a second FINISHED sample for late subscribers
                 self.done = True
             return
         if not self._started:
             subs = self._enc_pub.get_subscription_count()
+            # Both modes: the controller's setpoint publisher is matched (a realtime run must
+            # not lose its first setpoints to discovery) and, with a recorder_lag_limit, the
+            # recorder has said it is ready (nothing of the run is lost at its start).
             ready = subs >= self._required and (
-                self._mode == 'realtime' or self._required == 0
-                or self.count_publishers(contract.SETPOINT_TOPIC) > 0) and all(
+                self._required == 0 or self.count_publishers(contract.SETPOINT_TOPIC) > 0) and all(
                 self.count_subscribers(t) >= c for t, c in self._extra_waits) and (
-                self._mode == 'realtime' or not self._lag_limit or self._recorded >= 0)
+                not self._lag_limit or self._recorded >= 0)
             if ready:
                 if self._ready_since is None:
                     self._ready_since = now
@@ -241,7 +274,7 @@ class XYTableSimNode(Node):
                     f'waiting: {subs}/{self._required} subscribers on {contract.ENCODER_TOPIC}, '
                     f'{self.count_publishers(contract.SETPOINT_TOPIC)} setpoint publisher(s), '
                     + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits)
-                    + ('' if self._mode == 'realtime' or not self._lag_limit or self._recorded >= 0
+                    + ('' if not self._lag_limit or self._recorded >= 0
                        else ', recorder not ready'),
                     throttle_duration_sec=0.5)
                 if now - self._created > self._start_timeout:
@@ -304,6 +337,7 @@ class XYTableSimNode(Node):
         self._tick_times.append(now)
         for n in self._clock.due(now):
             self._last_rec = self._plant.step(*self._amp.applied)
+            self._end_stops()
             self._k = n
             if self._max_samples and n >= self._max_samples:
                 self._finish('reached max_samples')
@@ -369,7 +403,7 @@ class XYTableSimNode(Node):
         self.get_logger().info(response.message)
         return response
 
-    def _publish_diagnostics(self) -> None:
+    def _publish_diagnostics(self, final: bool = False) -> None:
         c = self._amp.counters
         level = DiagnosticStatus.ERROR if self._amp.fault else (
             DiagnosticStatus.WARN if (c.late or c.missing or c.rejected or self._clock.overruns)
@@ -393,7 +427,7 @@ class XYTableSimNode(Node):
             'fault_reason': self._amp.fault_reason,
             'applied_x_da': self._amp.applied[0], 'applied_y_da': self._amp.applied[1],
         }
-        values.update(self._timing_stats())
+        values.update(self._timing_stats(None if final or self._finished else STATS_WINDOW))
         values['cpu_s'] = f'{time.process_time():.3f}'
         arr = DiagnosticArray()
         arr.header.stamp = conversions.stamp(self._t_ns(self._k))   # the sample clock
@@ -401,7 +435,7 @@ class XYTableSimNode(Node):
                                         message, values)]
         self._diag_pub.publish(arr)
 
-    def _timing_stats(self) -> dict:
+    def _timing_stats(self, window: int | None = None) -> dict:
         """Sample-timer jitter, sampling lateness and encoder->setpoint latency [us].
 
         Realtime latency runs from the sample instant t_k to the arrival of setpoint k+1: a
@@ -410,16 +444,18 @@ class XYTableSimNode(Node):
         """
         out = {}
         if len(self._tick_times) > 2:
-            jitter = np.abs(np.diff(np.frombuffer(self._tick_times)) - self._dt) * 1e6
+            ticks = np.frombuffer(self._tick_times)
+            jitter = np.abs(np.diff(ticks if window is None else ticks[-window:]) - self._dt) * 1e6
             out.update(period_jitter_p50_us=f'{np.percentile(jitter, 50):.1f}',
                        period_jitter_p99_us=f'{np.percentile(jitter, 99):.1f}',
                        period_jitter_max_us=f'{jitter.max():.1f}')
         if len(self._clock.lateness_s):
-            p50, p99 = self._clock.lateness_percentiles_s(50, 99)
+            p50, p99 = self._clock.lateness_percentiles_s(50, 99, window=window)
             out.update(lateness_p50_us=f'{p50 * 1e6:.1f}', lateness_p99_us=f'{p99 * 1e6:.1f}',
-                       lateness_max_us=f'{self._clock.max_lateness_s * 1e6:.1f}')
+                       lateness_max_us=f'{self._clock.max_lateness_s * 1e6:.1f}',
+                       lateness_max_at=self._clock.max_lateness_instant)
         if len(self._latencies):
-            p50, p99, p100 = percentiles_of(self._latencies, 50, 99, 100)
+            p50, p99, p100 = percentiles_of(self._latencies, 50, 99, 100, window=window)
             over = int(np.count_nonzero(np.frombuffer(self._latencies) > self._dt))
             out.update(latency_p50_us=f'{p50 * 1e6:.1f}', latency_p99_us=f'{p99 * 1e6:.1f}',
                        latency_max_us=f'{p100 * 1e6:.1f}', latency_count=len(self._latencies),

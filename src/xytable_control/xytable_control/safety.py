@@ -1,0 +1,56 @@
+"""Motion safety of the controller, as a servo drive has it (pure, no ROS).
+
+Two checks per sample on the measured (encoder) position, each a latched trip:
+
+* following error: |q_d(t_k) - q(t_k)| above ``following_error_m`` on an axis;
+* soft travel limits: q(t_k) outside [``travel_min_m``, ``travel_max_m``] on an axis (the
+  trajectory's extent plus a margin; the table's end stops in the hardware are the hard limit
+  beyond them).
+
+After a trip the controller commands zero current once and then stops commanding, so that the
+hardware's watchdog latches its fault as well (encoder status FAULT): the trip holds until the
+controller is restarted, as a drive's fault holds until it is reset.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class MotionSafety:
+    """Following-error and soft-travel-limit trips per axis (a limit of 0 disables a check)."""
+
+    following_error_m: tuple[float, float]
+    travel_min_m: tuple[float, float]
+    travel_max_m: tuple[float, float]
+    trip: str = ''
+    tripped_at: int = -1
+
+    def __post_init__(self) -> None:
+        for axis, name in enumerate('xy'):
+            if self.following_error_m[axis] < 0.0:
+                raise ValueError(f'safety.following_error_m[{axis}] = '
+                                 f'{self.following_error_m[axis]} m; must be >= 0 (0: off)')
+            if not self.travel_min_m[axis] < self.travel_max_m[axis]:
+                raise ValueError(f'safety travel limits of {name}: min {self.travel_min_m[axis]} '
+                                 f'm must be below max {self.travel_max_m[axis]} m')
+
+    def check(self, sample: int, measured_m, desired_m=None) -> str:
+        """The trip reason ('' while none): latched at the first violation."""
+        if self.trip:
+            return self.trip
+        for axis, name in enumerate('xy'):
+            q = measured_m[axis]
+            lo, hi = self.travel_min_m[axis], self.travel_max_m[axis]
+            if not lo <= q <= hi:
+                self.trip = (f'travel limit: {name} = {q:.4f} m outside the soft limits '
+                             f'[{lo:g}, {hi:g}] m at sample {sample}')
+                break
+            limit = self.following_error_m[axis]
+            if desired_m is not None and limit > 0.0 and abs(desired_m[axis] - q) > limit:
+                self.trip = (f'following error: {name} = {1e3 * (desired_m[axis] - q):.1f} mm '
+                             f'exceeds {1e3 * limit:g} mm at sample {sample}')
+                break
+        if self.trip:
+            self.tripped_at = sample
+        return self.trip

@@ -1,0 +1,123 @@
+"""Nothing lost, nothing runs away: closed bags on every death, motion-safety trips."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from helpers.cli import ROOT, xytable
+
+
+def _start_run(args, env):
+    return subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', *args], cwd=ROOT,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _children(run):
+    """{pid: command line} of the run's node processes."""
+    out = {}
+    for pid in subprocess.run(['pgrep', '-P', str(run.pid)], capture_output=True,
+                              text=True).stdout.split():
+        try:
+            with open(f'/proc/{pid}/cmdline', 'rb') as fh:
+                out[int(pid)] = fh.read()
+        except OSError:
+            pass
+    return out
+
+
+def _kill_when(run, exe, ready, timeout=60):
+    """SIGKILL the run's process `exe` once ready() holds; True if it was killed."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and run.poll() is None:
+        if ready():
+            for pid, cmd in _children(run).items():
+                if exe.encode() in cmd:
+                    os.kill(pid, signal.SIGKILL)
+                    return True
+        time.sleep(0.02)
+    return False
+
+
+def _mcap_over(bag, size):
+    mcap = os.path.join(bag, os.path.basename(bag) + '.mcap')
+    return lambda: os.path.exists(mcap) and os.path.getsize(mcap) > size
+
+
+def _started(run, exe, since=0.4):
+    t0 = time.monotonic()
+    return lambda: time.monotonic() - t0 > since and any(exe.encode() in c for c in _children(run).values())
+
+
+PROCESSES = [('controller', 'controller_node', []), ('trajectory', 'trajectory_node', []),
+             ('emulator', 'sim_node', []), ('driver', 'driver_node', ['--hardware', 'driver'])]
+# coast-down: the table's end stop at x = 0.9 m trips the hardware in the first quarter circle;
+# the run goes on at zero current with the fault latched
+COAST = ['--set', 'hw_sim.travel_limits_m=[0.3,0.9,0.3,1.3]']
+
+
+@pytest.mark.parametrize('phase', ['start', 'run', 'coast'])
+@pytest.mark.parametrize('label,exe,extra', PROCESSES, ids=[p[0] for p in PROCESSES])
+def test_any_node_killed_in_any_phase_leaves_a_closed_complete_bag(label, exe, extra, phase,
+                                                                    ros_env, tmp_path):
+    from xytable_analysis.bag_io import load_run
+    if phase == 'coast' and label == 'driver':
+        extra = extra + ['--board-args', '--travel-limits 0.3 0.9 0.3 1.3']
+    elif phase == 'coast':
+        extra = extra + COAST
+    bag = str(tmp_path / f'{label}_{phase}')
+    run = _start_run(['--cycles', '3', '--bag', bag, *extra], ros_env)
+    ready = {'start': _started(run, exe), 'run': _mcap_over(bag, 150_000),
+             'coast': _mcap_over(bag, 450_000)}[phase]
+    assert _kill_when(run, exe, ready), f'{exe} not seen in phase {phase}'
+    out, _ = run.communicate(timeout=120)
+    assert run.returncode == 3, out
+    assert os.path.exists(os.path.join(bag, 'metadata.yaml')), out   # closed, no repair needed
+    data = load_run(bag)
+    s = data.encoder_sample
+    if len(s):
+        # every encoder sample up to the death is in the bag
+        assert np.array_equal(s, np.arange(s[0], s[-1] + 1)), (s[:5], np.flatnonzero(np.diff(s) != 1))
+    if phase == 'coast':
+        assert np.any(data.encoder_status == 1), 'the hardware had tripped on the end stop'
+
+
+def test_following_error_trips_to_zero_current_and_the_run_says_so(ros_env, tmp_path):
+    """PD peaks at about 11 mm of error; a 4 mm following-error limit trips it in cycle 1."""
+    from xytable_analysis.bag_io import load_run
+    bag = str(tmp_path / 'fe')
+    proc = xytable(['run', '--scenario', 'pd', '--cycles', '1', '--bag', bag,
+                    '--set', 'controller.safety.following_error_m=[0.004,0.004]'], ros_env,
+                   timeout=180)
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert 'following error' in proc.stderr and 'mm exceeds 4 mm' in proc.stderr
+    data = load_run(bag)
+    ctl = data.diagnostics['xytable_controller']
+    assert ctl['safety_trip'].startswith('following error:')
+    hw = data.diagnostics['xytable_hw_sim: amplifiers']
+    assert hw['fault'] == 'True'                    # the amplifiers latched it too
+    first = int(data.encoder_sample[data.encoder_status == 1].min())
+    trip = int(ctl['safety_trip'].rsplit(' ', 1)[1])
+    sp = dict(zip(data.state_sample.tolist(), map(tuple, data.da_command.tolist())))
+    assert first > trip
+    assert all(v == (0, 0) for k, v in sp.items() if k >= trip)   # zero current from the trip
+    js = json.loads(xytable(['analyze', bag, '--json'], ros_env, check=True).stdout)
+    assert all(r.get('faulted') for r in js['cycles_truth'])
+
+
+def test_table_end_stop_trips_the_hardware_with_the_axis_and_value(ros_env, tmp_path):
+    bag = str(tmp_path / 'endstop')
+    proc = xytable(['run', '--cycles', '1', '--bag', bag, *COAST], ros_env, timeout=180)
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert 'travel limit' in proc.stderr and 'x = 0.9' in proc.stderr and 'end stop at 0.9 m' in proc.stderr
+
+
+def test_soft_travel_limit_trips_the_controller(ros_env, tmp_path):
+    bag = str(tmp_path / 'soft')
+    proc = xytable(['run', '--cycles', '1', '--bag', bag,
+                    '--set', 'controller.safety.travel_max_m=[0.95,1.05]'], ros_env, timeout=180)
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert 'travel limit: x = 0.95' in proc.stderr and 'soft limits [0.55, 0.95] m' in proc.stderr
