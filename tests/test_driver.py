@@ -82,6 +82,8 @@ def test_pulled_cable_and_board_reset_go_to_a_safe_state(ros_env, tmp_path, faul
     assert 1 in _encoder_statuses(bag)                    # a FAULT sample went out
     ctl = run.diagnostics['xytable_controller']
     assert int(ctl['hardware_fault']) >= 1 or ctl['_message'].startswith('hardware silent')
-    # after the fault the controller commanded nothing but zero
+    # after the fault the controller commanded nothing but zero, and the driver forwarded
+    # nothing more to the board (one setpoint per sample up to the fault at sample 300)
     after = run.state_sample >= 300
     assert np.all(run.da_command[after & (run.status != 0)] == 0)
+    assert int(hw['setpoints_sent']) <= 305, hw['setpoints_sent']

@@ -236,10 +236,16 @@ def test_realtime_with_injected_latency_jitter_and_drops_is_counted(ros_env, tmp
     bag = str(tmp_path / 'inj')
     proc = xytable(['run', '--mode', 'realtime', '--cycles', '1', '--bag', bag,
                     '--inject', 'delay=0.004,jitter=0.003,drop=0.05'], ros_env, timeout=120)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    # it ends tracking within the following-error limit (30 mm), or tripped on it: never
+    # beyond (before the limit existed, one such run left the 200 mm circle by 237 mm)
+    tripped = proc.returncode == 3 and 'following error' in proc.stderr
+    assert proc.returncode == 0 or tripped, proc.stdout + proc.stderr
     js = json.loads(xytable(['analyze', bag, '--json'], ros_env, check=True).stdout)
     assert int(js['hardware']['late']) > 50 and int(js['hardware']['missing']) > 20
-    assert js['cycles'][0]['x_max_mm'] < 200.0        # degraded but bounded, no runaway
+    evaluated = [r for r in js['cycles_truth'] if not r.get('faulted')]
+    assert tripped or evaluated
+    for r in evaluated:
+        assert r['x_max_mm'] < 30.0 and r['y_max_mm'] < 30.0, r
 
 
 def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env):

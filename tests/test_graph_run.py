@@ -113,8 +113,8 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
     assert proc.returncode != 0
     assert 'recorder node died' in out and 'repair' in out
     assert not os.path.exists(os.path.join(bag, 'metadata.yaml'))
-    with pytest.raises(Exception):
-        from xytable_analysis.bag_io import load_run
+    from xytable_analysis.bag_io import BagError, load_run
+    with pytest.raises(BagError, match=r'no metadata.yaml.*the recorder was killed.*repair'):
         load_run(bag)
     rep = xytable(['repair', bag], ros_env, check=True).stdout
     assert 'recovered' in rep and 'at most one flush_period_s' in rep

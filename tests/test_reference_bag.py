@@ -30,13 +30,13 @@ def test_rerun_reproduces_the_reference_encoder_stream(ros_env, tmp_path):
     xytable(['run', '--cycles', '2', '--sample-rate', '100', '--seed', '7', '--bag', bag],
             ros_env, check=True)
     ref, new = load_run(REF), load_run(bag)
-    # Compared on the samples both bags hold: a loaded machine has been seen to leave a few
-    # samples out of a bag (see the session note); the control stream itself must be identical.
+    # Every sample of the committed bag is in the rerun's (the hardware now ends a run only
+    # once the recorder has written its last sample), and the streams are identical.
     common, ir, inew = np.intersect1d(ref.encoder_sample, new.encoder_sample, return_indices=True)
-    assert len(common) >= 0.95 * len(ref.encoder_sample)
+    assert len(common) == len(ref.encoder_sample) == len(new.encoder_sample)
     np.testing.assert_array_equal(ref.encoder_counts[ir], new.encoder_counts[inew])
     common, ir, inew = np.intersect1d(ref.state_sample, new.state_sample, return_indices=True)
-    assert len(common) >= 0.95 * len(ref.state_sample)
+    assert len(common) == len(ref.state_sample) == len(new.state_sample)
     np.testing.assert_array_equal(ref.parameters[ir], new.parameters[inew])
 
 

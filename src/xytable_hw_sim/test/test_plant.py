@@ -3,11 +3,22 @@ import math
 import random
 
 import pytest
-from xytable_hw_sim.plant import (AxisParams, AxisState, coulomb_periodic_level, RigParams,
+from xytable_hw_sim.plant import (AxisParams, AxisState, RigParams,
                                   round_half_away, step_axis, XYTablePlant)
 from xytable_hw_sim.table2 import table2_axes
 
 X, Y = table2_axes()
+
+
+def appendix_level(p: AxisParams, z, sgn):
+    """W of the Appendix, written out here from its formula (not the code under test):
+    a_c + b_p sin(w_p z + (phi+ + phi-)/2 + (phi+ - phi-)/2 sgn(dz)), with the + or - parameter
+    set for a direction and their mean at rest (sgn 0)."""
+    a_c = {1.0: p.coulomb_pos_n, -1.0: p.coulomb_neg_n}.get(sgn, 0.5 * (p.coulomb_pos_n + p.coulomb_neg_n))
+    b_p = {1.0: p.periodic_pos_n, -1.0: p.periodic_neg_n}.get(sgn, 0.5 * (p.periodic_pos_n + p.periodic_neg_n))
+    mean = 0.5 * (p.periodic_phase_pos_rad + p.periodic_phase_neg_rad)
+    half = 0.5 * (p.periodic_phase_pos_rad - p.periodic_phase_neg_rad)
+    return a_c + b_p * math.sin(p.periodic_freq_radpm * z + mean + half * sgn)
 
 
 def fine_step_reference(p: AxisParams, z, v, force, dt, n_sub=4000):
@@ -23,14 +34,14 @@ def fine_step_reference(p: AxisParams, z, v, force, dt, n_sub=4000):
     d = 0.0
     while t < dt - 1e-15:
         if v == 0.0:
-            w_rest = coulomb_periodic_level(p, z, 0.0)
+            w_rest = appendix_level(p, z, 0.0)
             if abs(force) <= w_rest:
                 return z, 0.0
             d = 1.0 if force > 0 else -1.0
             w_held = w_rest
         elif w_held is None:
             d = 1.0 if v > 0 else -1.0
-            w_held = coulomb_periodic_level(p, z, d)
+            w_held = appendix_level(p, z, d)
         a_v = p.viscous_pos_nspm if d > 0 else p.viscous_neg_nspm
         def acc(vv):
             return (force - d * w_held - a_v * vv) / p.mass_kg
@@ -74,7 +85,7 @@ def test_agrees_with_fine_step_integration(params):
 
 def test_sticks_when_force_below_breakaway():
     s = AxisState(0.8, 0.0)
-    w_rest = coulomb_periodic_level(Y, 0.8, 0.0)
+    w_rest = appendix_level(Y, 0.8, 0.0)
     rec = step_axis(Y, s, 0.999 * w_rest, 0.005)
     assert s.position_m == 0.8 and s.velocity_mps == 0.0
     assert rec.stuck and rec.friction_n == pytest.approx(0.999 * w_rest)
@@ -82,7 +93,7 @@ def test_sticks_when_force_below_breakaway():
 
 def test_breakaway_closed_form():
     s = AxisState(0.8, 0.0)
-    w_rest = coulomb_periodic_level(Y, 0.8, 0.0)
+    w_rest = appendix_level(Y, 0.8, 0.0)
     force = w_rest + 5.0
     dt = 0.005
     step_axis(Y, s, force, dt)
@@ -101,12 +112,12 @@ def test_reversal_inside_a_sample_closed_form():
     # phase 1: moving +, W held at z0 with the + phase, until v = 0
     m, av = Y.mass_kg, Y.viscous_pos_nspm
     tau = m / av
-    w1 = coulomb_periodic_level(Y, z0, 1.0)
+    w1 = appendix_level(Y, z0, 1.0)
     vss1 = (force - w1) / av
     t1 = tau * math.log((v0 - vss1) / (-vss1))
     z1 = z0 + vss1 * t1 + (v0 - vss1) * tau * (1 - math.exp(-t1 / tau))
     # phase 2: from rest, breakaway level at z1 (mean phase), moving -
-    w2 = coulomb_periodic_level(Y, z1, 0.0)
+    w2 = appendix_level(Y, z1, 0.0)
     vss2 = (force + w2) / Y.viscous_neg_nspm
     t2 = dt - t1
     z2 = z1 + vss2 * t2 - vss2 * tau * (1 - math.exp(-t2 / tau))

@@ -121,8 +121,8 @@ class AmplifierStage:
         """Latch a fault: zero current until re-armed."""
         if not self.fault:
             self.counters.faults += 1
+            self.fault_reason = reason      # the first cause is kept until re-armed
         self.fault = True
-        self.fault_reason = reason
         self.applied = (0, 0)
         self._pending.clear()
 

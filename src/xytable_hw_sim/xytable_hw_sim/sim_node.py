@@ -359,6 +359,13 @@ class XYTableSimNode(Node):
         elif 1 <= sample <= self._k + 1:
             self._latencies.append(arrival - self._clock.time_of(sample - 1))
         verdict = self._amp.offer(sample, int(msg.x_da), int(msg.y_da), self._k, arrival)
+        lockstep = self._mode == 'lockstep' and not self._free_running
+        if verdict == 'faulted' and lockstep and msg.sample == self._k + 1:
+            # a latched fault (e.g. an end stop) with the controller still answering: lockstep
+            # goes on, deterministically, at zero current (the coast-down is recorded)
+            self._answered = True
+            self._try_advance()
+            return
         if verdict != 'accepted':
             if self._warn_rejected():
                 self.get_logger().warn(f'setpoint for sample {msg.sample} rejected ({verdict}) '
