@@ -73,7 +73,6 @@ class RunSpec:
     stall_timeout_s: float = 10.0                # no hardware progress this long -> stop the run
     rt_priority: int = 50                        # realtime: SCHED_FIFO priority of hardware and
     #                                              controller (0: normal scheduling)
-    cpus: dict = field(default_factory=dict)     # realtime: label -> CPU to pin to
 
 
 def repo_root() -> str:
@@ -313,7 +312,7 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
                                      os.path.join(work, f'{label}.log'), node_env(label)))
 
     def node_env(label):
-        """Realtime: the sample loop's processes get SCHED_FIFO (and a CPU if asked)."""
+        """Realtime: the sample loop's processes get SCHED_FIFO."""
         out = dict(env)
         if spec.clock_mode == 'realtime' and label in RT_PROCESSES:
             # SingleThreadedExecutor unless XYTABLE_EXECUTOR=events: the EventsExecutor halves
@@ -321,8 +320,6 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
             # setpoint at 200 Hz and the watchdog tripped (1 run in 5; see BENCHMARKS.md).
             if spec.rt_priority:
                 out['XYTABLE_RT_PRIORITY'] = str(spec.rt_priority)
-        if spec.clock_mode == 'realtime' and label in spec.cpus:
-            out['XYTABLE_CPU'] = str(spec.cpus[label])
         return out
     monitor = None
     code = 0
