@@ -488,9 +488,17 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             if n.returncode == 0:
                 continue   # a node exits 0 only once it saw the end of the run
             if n.returncode is not None:
-                # Let the emulator's watchdog trip and the recorder capture the fault.
+                # Let the hardware's watchdog trip and record a second of the coast-down at
+                # zero current. The trip comes when the hardware notices the silence, which
+                # can be later than the death (e.g. while it waited for a slow recorder), so
+                # wait for the fault itself, bounded.
                 timeout = float(prep.params[SIM_NODE].get('lockstep_timeout_s', 2.0))
-                monitor.spin(timeout + 1.0)
+                deadline = time.monotonic() + timeout + 10.0
+                while time.monotonic() < deadline and graph.get('emulator').returncode is None:
+                    monitor.spin(0.1)
+                    if monitor.last.get('xytable_hw_sim: amplifiers', {}).get('fault') == 'True':
+                        monitor.spin(1.0)
+                        break
                 hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
                 return EXIT_FAULT, (f'{label} node died ({n.describe_exit()}) at sample '
                                     f'{hw.get("sample")}; emulator: {hw.get("_message")}.\n'
