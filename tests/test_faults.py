@@ -236,9 +236,11 @@ def test_realtime_with_injected_latency_jitter_and_drops_is_counted(ros_env, tmp
     bag = str(tmp_path / 'inj')
     proc = xytable(['run', '--mode', 'realtime', '--cycles', '1', '--bag', bag,
                     '--inject', 'delay=0.004,jitter=0.003,drop=0.05'], ros_env, timeout=120)
-    # it ends tracking within the following-error limit (30 mm), or tripped on it: never
-    # beyond (before the limit existed, one such run left the 200 mm circle by 237 mm)
-    tripped = proc.returncode == 3 and 'following error' in proc.stderr
+    # it ends tracking within the following-error limit (30 mm), or tripped: on the limit,
+    # or by the amplifier watchdog when the injected delays (plus a loaded host) leave it
+    # without a setpoint for 50 ms; never beyond (before the limit existed, one such run left
+    # the 200 mm circle by 237 mm)
+    tripped = proc.returncode == 3 and 'tripped during the run' in proc.stderr
     assert proc.returncode == 0 or tripped, proc.stdout + proc.stderr
     js = json.loads(xytable(['analyze', bag, '--json'], ros_env, check=True).stdout)
     assert int(js['hardware']['late']) > 50 and int(js['hardware']['missing']) > 20
