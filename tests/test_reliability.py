@@ -71,7 +71,7 @@ def test_any_node_killed_in_any_phase_leaves_a_closed_complete_bag(label, exe, e
     bag = str(tmp_path / f'{label}_{phase}')
     run = _start_run(['--cycles', '3', '--bag', bag, *extra], ros_env)
     ready = {'start': _started(run, exe), 'run': _mcap_over(bag, 150_000),
-             'coast': _mcap_over(bag, 450_000)}[phase]
+             'coast': _mcap_over(bag, 1_200_000)}[phase]   # well after the trip (~sample 370)
     assert _kill_when(run, exe, ready), f'{exe} not seen in phase {phase}'
     out, _ = run.communicate(timeout=120)
     assert run.returncode == 3, out

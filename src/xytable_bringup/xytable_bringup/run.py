@@ -512,9 +512,13 @@ def hardware_fault(run) -> str:
     trip = run.diagnostics.get('xytable_controller', {}).get('safety_trip', '')
     faults = str(hw.get('faults', '0'))
     parts = [f'controller safety trip, {trip}'] if trip else []
+    faulted = run.encoder_sample[run.encoder_status == 1]      # EncoderSample.STATUS_FAULT
     if (faults.isdigit() and int(faults) > 0) or hw.get('fault') == 'True':
         parts.append('hardware: ' + (hw.get('fault_reason') or hw.get('_message')
                                      or 'see /diagnostics'))
+    elif len(faulted):   # the encoder stream says so even where no diagnostics were recorded
+        parts.append(f'hardware: encoder samples report a latched FAULT from sample '
+                     f'{int(faulted.min())} on')
     return '; '.join(parts)
 
 
