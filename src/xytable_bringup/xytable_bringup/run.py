@@ -514,8 +514,10 @@ def hardware_fault(run) -> str:
     parts = [f'controller safety trip, {trip}'] if trip else []
     faulted = run.encoder_sample[run.encoder_status == 1]      # EncoderSample.STATUS_FAULT
     if (faults.isdigit() and int(faults) > 0) or hw.get('fault') == 'True':
-        parts.append('hardware: ' + (hw.get('fault_reason') or hw.get('_message')
-                                     or 'see /diagnostics'))
+        message = hw.get('_message', '')
+        parts.append('hardware: ' + (hw.get('fault_reason') or (
+            message if message.startswith('FAULT') else
+            'a latched fault (the hardware gave no reason; a board reports counts only)')))
     elif len(faulted):   # the encoder stream says so even where no diagnostics were recorded
         parts.append(f'hardware: encoder samples report a latched FAULT from sample '
                      f'{int(faulted.min())} on')
