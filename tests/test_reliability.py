@@ -115,6 +115,26 @@ def test_table_end_stop_trips_the_hardware_with_the_axis_and_value(ros_env, tmp_
     assert 'travel limit' in proc.stderr and 'x = 0.9' in proc.stderr and 'end stop at 0.9 m' in proc.stderr
 
 
+def test_board_end_stop_reaches_the_driver_with_the_axis(ros_env, tmp_path):
+    """The driver path: the emulated board trips on its end stop and says why over the wire
+    (protocol FAULT); the run exits 3 naming the travel limit and the axis."""
+    bag = str(tmp_path / 'board_endstop')
+    proc = xytable(['run', '--cycles', '1', '--hardware', 'driver', '--bag', bag, *COAST],
+                   ros_env, timeout=180)
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert 'travel limit (end stop)' in proc.stderr and 'x = ' in proc.stderr, proc.stderr
+    from xytable_analysis.bag_io import load_run
+    data = load_run(bag)
+    hw = data.diagnostics['xytable_hw_sim: amplifiers']
+    assert hw['fault_reason'].startswith('travel limit (end stop)'), hw
+    # the board stopped the axis on its stop at 0.9 m, and the driver reported that count
+    from xytable_hw_sim.table2 import table2_axes
+    x_axis = table2_axes()[0]
+    stop = round((0.9 - x_axis.encoder_offset_m) / x_axis.encoder_scale_m_per_count)
+    assert f'x = {stop} counts' in hw['fault_reason'], (stop, hw['fault_reason'])
+    assert data.encoder_counts[data.encoder_status == 1][0, 0] == stop
+
+
 def test_soft_travel_limit_trips_the_controller(ros_env, tmp_path):
     bag = str(tmp_path / 'soft')
     proc = xytable(['run', '--cycles', '1', '--bag', bag,

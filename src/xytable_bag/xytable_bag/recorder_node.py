@@ -73,6 +73,21 @@ def topic_qos(topic: str):
     return contract.STREAM_QOS
 
 
+def _parse_expect(entries) -> dict:
+    """``['/table/encoder', '/diagnostics=2']`` -> {topic: publishers required}."""
+    expect = {}
+    for entry in entries:
+        if not entry:
+            continue
+        topic, _, count = entry.partition('=')
+        try:
+            expect[topic] = int(count) if count else 1
+        except ValueError:
+            raise ConfigError(f'xytable_recorder: wait_for_publishers entry {entry!r}: COUNT must '
+                              'be an integer, e.g. /diagnostics=2') from None
+    return expect
+
+
 class RecorderNode(Node):
     """Writes every rig topic to a rosbag2 MCAP bag with bounded loss on a crash."""
 
@@ -93,9 +108,10 @@ class RecorderNode(Node):
                               choices=('none', 'zstd'))
         info_file = declare(self, 'run_info_file', '', 'YAML describing the run ("" = none)')
         topics = declare(self, 'topics', list(RIG_TOPICS), 'topics to record')
-        self._expect = [t for t in declare(
+        self._expect = _parse_expect(declare(
             self, 'wait_for_publishers', [''],
-            'topics that must have a matched publisher before the recorder reports ready') if t]
+            'topics that must have matched publishers before the recorder reports ready: '
+            'TOPIC or TOPIC=COUNT'))
         if not self._path:
             raise ConfigError('xytable_recorder: parameter bag_path is empty; set it to a new '
                               'directory, e.g. -p bag_path:=runs/my_run')
@@ -196,7 +212,8 @@ class RecorderNode(Node):
             # Ready once every expected topic has a matched publisher; said (as progress 0)
             # until the first encoder sample arrives, so the emulator cannot miss it.
             self._ready = self._ready or all(
-                self._subs[t].get_publisher_count() > 0 for t in self._expect if t in self._subs)
+                self._subs[t].get_publisher_count() >= n
+                for t, n in self._expect.items() if t in self._subs)
             if self._ready and self._expect:
                 self._progress_pub.publish(UInt64(data=0))
         if now - self._last_flush >= self._flush_period:

@@ -35,7 +35,7 @@ NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE}
 # The recorder's (and controller's) subscriptions the emulator waits for before sampling.
 RECORDER_READY = {'/table/truth': 1, '/controller/state': 1, '/table/setpoint': 2,
-                  '/trajectory/reference': 2, '/clock': 1, '/diagnostics': 1,
+                  '/trajectory/reference': 2, '/clock': 1, '/diagnostics': 2,
                   '/trajectory/request': 1}
 EXIT_CONFIG = 2
 EXIT_FAULT = 3
@@ -167,6 +167,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
                              '/trajectory/reference', '/controller/state')
                  if not (t == '/clock' and not lockstep)
                  and not (t == '/table/truth' and spec.hardware == 'driver')]
+    published.append('/diagnostics=2')      # the hardware's and the controller's
     rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none', 'poll_period_s': 0.01,
            'log_time': 'clock' if lockstep else 'arrival', 'wait_for_publishers': published}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
@@ -372,7 +373,8 @@ def _start_board(graph: Graph, prep: PreparedRun, work: str, env: dict) -> str:
     sim = prep.params[SIM_NODE]
     args = ['--transport', 'pty', '--sample-rate-hz', f'{float(sim["sample_rate_hz"]):g}',
             '--seed', str(sim['seed']), '--lockstep-timeout-s', str(sim['lockstep_timeout_s']),
-            '--initial-position', *[repr(float(v)) for v in sim['initial_position_m']]]
+            '--initial-position', *[repr(float(v)) for v in sim['initial_position_m']],
+            '--travel-limits', *[repr(float(v)) for v in sim['travel_limits_m']]]
     if not sim['ripple_enabled']:
         args.append('--no-ripple')
     board = graph.add(NodeProcess('board', 'xytable_hw_sim', 'emulated_board',

@@ -12,7 +12,8 @@ def test_crc_check_value():
 @pytest.mark.parametrize('ftype,fields', [(P.SETPOINT, (17, -2048, 2047)), (P.ARM, (5000, 1, 10)),
                                           (P.STOP, ()), (P.SAMPLE, (3, -123456, 99, 1)),
                                           (P.HELLO, (0xDEADBEEF, 1, 0)),
-                                          (P.COUNTERS, (1, 2, 3, 4, 5, 6, 7))])
+                                          (P.COUNTERS, (1, 2, 3, 4, 5, 6, 7)),
+                                          (P.FAULT, (812, P.FAULT_TRAVEL_LIMIT, 1, 131072, -5))])
 def test_round_trip(ftype, fields):
     frames = P.FrameParser().feed(P.encode(ftype, 42, *fields))
     assert frames == [P.Frame(ftype, 42, fields)]

@@ -98,6 +98,7 @@ class DriverNode(Node):
         self._boot_id = None
         self._armed = False
         self._fault = ''
+        self._board_fault = ''      # the board's latched amplifier fault (protocol FAULT)
         self._last_rx = time.monotonic()
         self._last_counts = (0, 0)
         self._last_k = -1
@@ -172,6 +173,14 @@ class DriverNode(Node):
         elif f.type == P.COUNTERS:
             names = ('crc_errors', 'seq_gaps', 'late', 'missing', 'rejected', 'saturated', 'faults')
             self._board = dict(zip(names, f.fields))
+        elif f.type == P.FAULT:
+            k, cause, axes, cx, cy = f.fields
+            if not self._board_fault:
+                where = ', '.join(f'{a} = {c} counts' for i, (a, c) in enumerate((('x', cx), ('y', cy)))
+                                  if axes & (1 << i)) or f'x = {cx}, y = {cy} counts'
+                self._board_fault = (f'{P.FAULT_CAUSES.get(cause, f"cause {cause}")} at sample '
+                                     f'{k}: {where}')
+                self.get_logger().error(f'board tripped: {self._board_fault}')
 
     def _publish_sample(self, k: int, cx: int, cy: int, status: int) -> None:
         t_ns = k * self._period_ns
@@ -218,6 +227,7 @@ class DriverNode(Node):
         self._send(P.ARM, self._period_ns // 1000, mode, self._watchdog_samples)
         self._armed = True
         self._fault = ''
+        self._board_fault = ''
         self._last_rx = time.monotonic()
 
     def _on_poll(self) -> None:
@@ -284,8 +294,9 @@ class DriverNode(Node):
         p = self._parser
         if self._finished:
             level, message = DiagnosticStatus.OK, 'finished'
-        elif self._fault:
-            level, message = DiagnosticStatus.ERROR, f'FAULT latched: {self._fault}'
+        elif self._fault or self._board_fault:
+            level, message = (DiagnosticStatus.ERROR,
+                              f'FAULT latched: {self._fault or self._board_fault}')
         elif not self._armed:
             level, message = DiagnosticStatus.OK, 'waiting for the graph'
         else:
@@ -293,7 +304,7 @@ class DriverNode(Node):
         values = dict(self.counts, sample=max(self._last_k, 0), clock_mode=self._mode,
                       port=self._port, crc_errors_host=p.crc_errors, lost_frames_host=p.seq_gaps,
                       bad_frames_host=p.bad_frames, fault=bool(self._fault) or bool(self._board.get('faults')),
-                      fault_reason=self._fault, max_samples=self._max_samples)
+                      fault_reason=self._fault or self._board_fault, max_samples=self._max_samples)
         values.update({f'board_{k}': v for k, v in self._board.items()})
         for key in ('late', 'missing', 'saturated', 'rejected', 'faults'):
             values[key] = self._board.get(key, 0)

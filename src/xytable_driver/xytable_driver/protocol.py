@@ -23,6 +23,9 @@ SAMPLE       0x20   u32 sample, i32 x_counts, i32 y_counts, u8 status (EncoderSa
 HELLO        0x21   u32 boot_id, u16 firmware, u8 state (0 idle, 1 running, 2 fault): sent by
                     an idle board every 0.2 s and once after every (re)boot
 COUNTERS     0x22   u32 x 7: crc_errors, seq_gaps, late, missing, rejected, saturated, faults
+FAULT        0x23   u32 sample, u8 cause (FAULT_*), u8 axes (bit 0 x, bit 1 y), i32 x_counts,
+                    i32 y_counts: why the amplifiers tripped, and where the table was; sent when
+                    the fault latches and with every COUNTERS frame while it stays latched
 ===========  =====  ==========================================================================
 
 Board behaviour: it samples at t_k = k * period and sends SAMPLE k; a SETPOINT for k + 1
@@ -44,9 +47,16 @@ STOP = 0x12
 SAMPLE = 0x20
 HELLO = 0x21
 COUNTERS = 0x22
+FAULT = 0x23
 MODE_REALTIME = 0
 MODE_LOCKSTEP = 1
 STATE_IDLE, STATE_RUNNING, STATE_FAULT = 0, 1, 2
+# FAULT causes
+FAULT_WATCHDOG, FAULT_TRAVEL_LIMIT, FAULT_LOCKSTEP_TIMEOUT, FAULT_OTHER = 1, 2, 3, 4
+FAULT_CAUSES = {FAULT_WATCHDOG: 'watchdog (no valid setpoint)',
+                FAULT_TRAVEL_LIMIT: 'travel limit (end stop)',
+                FAULT_LOCKSTEP_TIMEOUT: 'no setpoint (lockstep timeout)',
+                FAULT_OTHER: 'amplifier fault'}
 
 _PAYLOAD = {
     SETPOINT: struct.Struct('<Ihh'),
@@ -55,6 +65,7 @@ _PAYLOAD = {
     SAMPLE: struct.Struct('<IiiB'),
     HELLO: struct.Struct('<IHB'),
     COUNTERS: struct.Struct('<7I'),
+    FAULT: struct.Struct('<IBBii'),
 }
 _HEAD = struct.Struct('<BHB')
 MAX_FRAME = 2 + _HEAD.size + 255 + 2

@@ -86,6 +86,8 @@ class Board:
         self.last_hello = 0.0
         self.amp = None
         self.answered = False
+        self.fault_axes = 0             # the axes of a travel-limit fault (protocol FAULT)
+        self.fault_reported = False
         if not hasattr(self, 'plant'):
             x, y = table2_axes()
             rig = RigParams(x, y, 1.0 / self.args.sample_rate_hz,
@@ -118,6 +120,22 @@ class Board:
         c = self.amp.counters
         self.send(P.COUNTERS, self.parser.crc_errors, self.parser.seq_gaps, c.late, c.missing,
                   c.rejected, self.plant.saturation_count, c.faults)
+        if self.amp.fault:
+            self.fault_frame()
+
+    def fault_frame(self) -> None:
+        """Why the amplifiers tripped and where the table was (protocol FAULT)."""
+        reason = self.amp.fault_reason
+        if reason.startswith('travel limit'):
+            cause = P.FAULT_TRAVEL_LIMIT
+        elif reason.startswith('no valid setpoint'):
+            cause = P.FAULT_WATCHDOG
+        elif reason.startswith('no setpoint'):
+            cause = P.FAULT_LOCKSTEP_TIMEOUT
+        else:
+            cause = P.FAULT_OTHER
+        self.send(P.FAULT, self.k, cause, self.fault_axes, *self.plant.encoder_counts())
+        self.fault_reported = True
 
     def on_frame(self, f: P.Frame, arrival_s: float = -float('inf')) -> None:
         if f.type == P.ARM:
@@ -138,6 +156,7 @@ class Board:
                     self.amp.latch(0, self.clock.time_of(0))
             elif self.amp is not None:
                 self.amp.rearm(self.k)
+                self.fault_axes, self.fault_reported = 0, False
                 self.state = P.STATE_RUNNING
                 self.wait_since = time.monotonic()
         elif f.type == P.STOP:
@@ -162,6 +181,7 @@ class Board:
         """The table's travel limit: an axis on an end stop trips the amplifiers."""
         hits = self.plant.hit_end_stops(tuple(self.args.travel_limits))
         if hits and not self.amp.fault:
+            self.fault_axes = sum(1 << 'xy'.index(h[0]) for h in hits)
             self.amp.trip('travel limit: ' + '; '.join(hits))
 
     def after_sample(self) -> None:
@@ -172,6 +192,8 @@ class Board:
         self.sample_frame()
         if self.amp.fault:
             self.state = P.STATE_FAULT
+            if not self.fault_reported:
+                self.fault_frame()
         if self.k % 50 == 0:
             self.counters()
 
@@ -204,6 +226,7 @@ class Board:
                 elif now - self.wait_since > self.args.lockstep_timeout_s:
                     self.amp.trip(f'no setpoint for {now - self.wait_since:.2f} s (lockstep)')
                     self.state = P.STATE_FAULT
+                    self.fault_frame()
                     self.clock.start(now, self.k)       # coast on in real time, zero current
                 elif now - self.last_sample_tx > 0.05:
                     self.sample_frame()             # repeat: a frame may have been lost
