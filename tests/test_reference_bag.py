@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 from helpers.cli import ROOT, xytable
 
 REF = os.path.join(ROOT, 'bags', 'reference_full_unknown_adaptive_100hz')
@@ -46,7 +47,8 @@ def test_replay_publishes_the_bag_with_clock(ros_env):
     from xytable_msgs.msg import EncoderSample
     from xytable_common import contract
     proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'replay', REF,
-                             '--rate', '20', '--topics', '/table/encoder', '/clock'],
+                             '--rate', '20', '--topics', '/table/encoder', '/clock',
+                             '--wait-for-subscribers', '1'],
                             cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
@@ -67,5 +69,9 @@ def test_replay_publishes_the_bag_with_clock(ros_env):
         rclpy.shutdown()
     out = proc.communicate(timeout=30)[0]
     assert proc.returncode == 0, out
-    assert len(got) > 900 and got == sorted(got)
+    with open(os.path.join(REF, 'metadata.yaml')) as fh:
+        meta = yaml.safe_load(fh)['rosbag2_bagfile_information']
+    n_enc = {t['topic_metadata']['name']: t['message_count']
+             for t in meta['topics_with_message_count']}['/table/encoder']
+    assert len(got) == n_enc and got == sorted(got), (len(got), n_enc)   # every message
     assert len(clocks) > 900 and np.all(np.diff(clocks) >= 0)

@@ -32,7 +32,11 @@ class ReplayNode(Node):
         self._loop = declare(self, 'loop', False, 'repeat the bag forever')
         topics = declare(self, 'topics', [''], 'topics to replay ([""] = all)')
         self._wait = declare(self, 'wait_for_subscribers_s', 1.0,
-                             'wait this long for subscribers before playing (wall) [s]', 0.0, 60.0)
+                             'wait this long before playing (wall) [s]; with '
+                             'wait_for_subscribers, the longest wait for them', 0.0, 600.0)
+        self._wait_subs = declare(self, 'wait_for_subscribers', 0,
+                                  'play once every replayed topic has this many subscribers '
+                                  '(0: just wait wait_for_subscribers_s)', 0, 1000)
         if not path:
             raise ConfigError('xytable_replay: parameter bag_path is empty; give a bag directory')
         try:
@@ -73,7 +77,16 @@ class ReplayNode(Node):
 
     def _tick(self) -> None:
         if self._iter is None:
-            if time.monotonic() - self._start < self._wait:
+            waited = time.monotonic() - self._start
+            if self._wait_subs:
+                short = [t for t, p in self._pubs.items()
+                         if p.get_subscription_count() < self._wait_subs]
+                if short and waited < self._wait:
+                    return
+                if short:
+                    self.get_logger().warn(f'playing without {self._wait_subs} subscriber(s) on '
+                                           f'{short} after {self._wait:g} s')
+            elif waited < self._wait:
                 return
             self._restart()
         now = time.monotonic()

@@ -100,6 +100,9 @@ def cmd_replay(args) -> int:
     """./xytable replay"""
     exe_args = ['--ros-args', '-p', f'bag_path:={os.path.abspath(args.bag)}',
                 '-p', f'rate:={args.rate}', '-p', f'loop:={"true" if args.loop else "false"}']
+    if args.wait_for_subscribers:
+        exe_args += ['-p', f'wait_for_subscribers:={args.wait_for_subscribers}',
+                     '-p', 'wait_for_subscribers_s:=30.0']
     if args.topics:
         exe_args += ['-p', 'topics:=[' + ','.join(f'"{t}"' for t in args.topics) + ']']
     from xytable_bringup.graph import executable
@@ -236,6 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument('--rate', type=float, default=1.0, help='playback rate factor')
     rp.add_argument('--loop', action='store_true', help='repeat forever')
     rp.add_argument('--topics', nargs='+', help='only these topics')
+    rp.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                    help='start once every replayed topic has N subscribers (at most 30 s)')
     rp.set_defaults(func=cmd_replay)
 
     rep = sub.add_parser('repair', help='make a bag readable again after a crash')

@@ -13,7 +13,10 @@ from typing import Any, Callable, Sequence
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.callback_groups import CallbackGroup
+from rclpy.executors import (ExternalShutdownException, ShutdownException,
+                             SingleThreadedExecutor, TimeoutException)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 EXIT_CONFIG_ERROR = 2
@@ -151,6 +154,111 @@ def make_executor(kind: str | None = None):
     return SingleThreadedExecutor()
 
 
+class _Unserved(CallbackGroup):
+    """A callback group that no executor serves: its subscriptions belong to a HotPath."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def _never_called(_msg) -> None:   # pragma: no cover - the HotPath takes these messages
+    raise AssertionError('a HotPath subscription was served by an executor')
+
+
+class HotPath:
+    """The sample path of a node, served without the executor.
+
+    rclpy's executors rebuild their wait set from every entity of the node (parameter
+    services, QoS event handlers, timers, subscriptions) in Python for each callback they run:
+    measured here, about 0.25 ms a callback, so the emulator spent 88 % of a core at 1 kHz and
+    set points came late. A HotPath's subscriptions sit in a callback group no executor serves;
+    it waits on them directly (the way rclpy's own ``wait_for_message`` does), takes every
+    queued message with its MessageInfo and calls ``handler(msg, info)``; an optional deadline
+    (the next sample instant of a real-time clock) wakes it on time. Everything else of the
+    node (parameters, services, diagnostics and watchdog timers) is served by the executor
+    every ``housekeeping_s``, and never when a deadline is closer than ``margin_s``.
+    """
+
+    def __init__(self, node: Node, housekeeping_s: float = 0.01, margin_s: float = 0.0004,
+                 max_callbacks: int = 8) -> None:
+        self._node = node
+        self._group = _Unserved()
+        self._entries: list = []
+        self._wait_set = None
+        self._deadline: Callable[[], float | None] = lambda: None
+        self._on_deadline: Callable[[], None] = lambda: None
+        self._housekeeping_s = housekeeping_s
+        self._margin_s = margin_s
+        self._max_callbacks = max_callbacks
+        self._next_housekeeping = 0.0
+
+    def subscribe(self, msg_type, topic: str, handler: Callable[[Any, dict], None], qos,
+                  raw: bool = False):
+        """A subscription of the sample path: ``handler(msg, message_info)`` per message."""
+        sub = self._node.create_subscription(msg_type, topic, _never_called, qos,
+                                             callback_group=self._group, raw=raw)
+        self._entries.append((sub, sub.handle, sub.msg_type, raw, handler))
+        self._wait_set = None
+        return sub
+
+    def set_deadline(self, deadline: Callable[[], float | None],
+                     on_deadline: Callable[[], None]) -> None:
+        """``deadline()``: the next time.monotonic() instant to act at (None: none);
+        ``on_deadline()`` is called once it has passed."""
+        self._deadline, self._on_deadline = deadline, on_deadline
+
+    def _housekeeping(self, executor) -> None:
+        for _ in range(self._max_callbacks):
+            try:
+                handler, _entity, _node = executor.wait_for_ready_callbacks(timeout_sec=0)
+            except (TimeoutException, ShutdownException):
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
+
+    def spin_once(self, executor, timeout_s: float = 0.1) -> None:
+        """Serve what is due: housekeeping, arrived messages, a passed deadline."""
+        now = time.monotonic()
+        deadline = self._deadline()
+        if now >= self._next_housekeeping and (deadline is None
+                                               or deadline - now > self._margin_s):
+            self._next_housekeeping = now + self._housekeeping_s
+            self._housekeeping(executor)
+            now = time.monotonic()
+            deadline = self._deadline()
+        wake = min(now + timeout_s, self._next_housekeeping)
+        if deadline is not None:
+            wake = min(wake, deadline)
+        ws = self._wait_set
+        if ws is None:
+            ws = self._wait_set = _rclpy.WaitSet(len(self._entries), 0, 0, 0, 0, 0,
+                                                 self._node.context.handle)
+        ws.clear_entities()
+        for entry in self._entries:
+            ws.add_subscription(entry[1])
+        ws.wait(max(0, int((wake - now) * 1e9)))
+        ready = ws.get_ready_entities('subscription')
+        if ready:
+            for _sub, handle, msg_type, raw, handler in self._entries:
+                if handle.pointer in ready:
+                    with handle:
+                        while True:
+                            taken = handle.take_message(msg_type, raw)
+                            if taken is None:
+                                break
+                            handler(*taken)
+        deadline = self._deadline()
+        if deadline is not None and time.monotonic() >= deadline:
+            self._on_deadline()
+
+
 def _profiler(node: Node):
     """cProfile of the spin loop when XYTABLE_PROFILE_DIR is set (a <node name>.prof there)."""
     if not os.environ.get('XYTABLE_PROFILE_DIR'):
@@ -224,11 +332,19 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
         # collections during the run only walk the young objects of the sample path.
         gc.collect()
         gc.freeze()
-        executor = make_executor(executor_kind)
+        hot = getattr(node, 'hot_path', None)
+        # A node with a HotPath: the executor serves only its housekeeping, and is the
+        # SingleThreadedExecutor, whose documented wait_for_ready_callbacks() skips the
+        # HotPath's callback group (the EventsExecutor dispatches from C++ and is not relied
+        # on to).
+        executor = SingleThreadedExecutor() if hot is not None else make_executor(executor_kind)
         executor.add_node(node)
         profiler = _profiler(node)
         while rclpy.ok() and not getattr(node, 'done', False) and stop['signal'] is None:
-            executor.spin_once(timeout_sec=0.1)
+            if hot is not None:
+                hot.spin_once(executor, timeout_s=0.1)
+            else:
+                executor.spin_once(timeout_sec=0.1)
         if profiler is not None:
             profiler.disable()
             profiler.dump_stats(os.path.join(os.environ['XYTABLE_PROFILE_DIR'],

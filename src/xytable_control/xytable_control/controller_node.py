@@ -20,10 +20,11 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt64
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, log_info,
-                                       run_node, Throttle)
+from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, HotPath,
+                                       log_info, run_node, Throttle)
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
                               ReferenceChunk)
 
@@ -85,10 +86,15 @@ class ControllerNode(Node):
         self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        self.create_subscription(EncoderSample, contract.ENCODER_TOPIC, self._on_encoder,
-                                 encoder_qos)
-        self.create_subscription(ReferenceChunk, contract.REFERENCE_TOPIC, self._on_reference,
-                                 contract.REFERENCE_QOS)
+        # The sample path is served by a HotPath (the reference first, so that a chunk taken
+        # in the same wait as an encoder sample is in before the sample is acted on); the
+        # executor serves timers, parameters and services between samples.
+        self.hot_path = HotPath(self)
+        self.hot_path.subscribe(ReferenceChunk, contract.REFERENCE_TOPIC,
+                                lambda raw, _info: self._on_reference(raw),
+                                contract.REFERENCE_QOS, raw=True)
+        self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
+                                lambda msg, _info: self._on_encoder(msg), encoder_qos)
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._on_watch, clock=wall)
@@ -101,19 +107,26 @@ class ControllerNode(Node):
             f'{1.0 / c.sample_period_s:g} Hz, {params["clock_mode"]} input')
 
     # ------------------------------------------------------------------------ callbacks
-    def _on_reference(self, chunk: ReferenceChunk) -> None:
-        if chunk.sample_period_ns != self._period_ns:
+    def _on_reference(self, raw: bytes) -> None:
+        decoded = conversions.decode_reference_chunk(raw)
+        if decoded is None:                     # not little-endian CDR: the slow path
+            chunk = deserialize_message(raw, ReferenceChunk)
+            decoded = (int(chunk.sample_period_ns), int(chunk.total_samples),
+                       conversions.samples_array(chunk))
+        period_ns, total, samples = decoded
+        if period_ns != self._period_ns:
             self._gate.counts['period_mismatch'] += 1
             self.get_logger().error(
-                f'reference generated for {chunk.sample_period_ns} ns, controller runs at '
+                f'reference generated for {period_ns} ns, controller runs at '
                 f'{self._period_ns} ns: set the same sample_rate_hz on both nodes',
                 throttle_duration_sec=5.0)
             return
-        self._total_samples = int(chunk.total_samples)
-        for k, ref in conversions.unpack_chunk(chunk):
+        self._total_samples = total
+        last = self._gate.last
+        for k, ref in conversions.unpack_samples(samples):
             if ref is None:
                 self.counts['bad_reference'] += 1
-            if k > self._gate.last:
+            if k > last:
                 self._refs[k] = ref
         if self._pending is not None:
             msg, _ = self._pending
@@ -136,10 +149,16 @@ class ControllerNode(Node):
             # stay a moment so that the DONE request reaches the trajectory node
             self._done_at = self._done_at or time.monotonic() + 0.3
             return
-        if k >= self._next_request:   # keep the trajectory streaming ahead (low rate)
-            horizon = int(round(self._horizon_s / self._cfg.sample_period_s))
-            self._req_pub.publish(UInt64(data=k + horizon))
-            self._next_request = k + 25
+        try:
+            self._on_sample(msg, k)
+        finally:
+            if k >= self._next_request:   # keep the trajectory streaming ahead (low rate),
+                # after the setpoint is out
+                horizon = int(round(self._horizon_s / self._cfg.sample_period_s))
+                self._req_pub.publish(UInt64(data=k + horizon))
+                self._next_request = k + 25
+
+    def _on_sample(self, msg: EncoderSample, k: int) -> None:
         if self._pending is not None:
             waiting = self._pending[0]
             if k == int(waiting.sample):

@@ -1,7 +1,8 @@
 """Conversions between the controller/trajectory cores and xytable_msgs (the only such module)."""
 from __future__ import annotations
 
-import math
+
+import numpy as np
 
 from builtin_interfaces.msg import Time
 from xytable_msgs.msg import ControllerState, ReferenceChunk, ReferenceSample
@@ -39,18 +40,59 @@ def reference_chunk(first: int, points: list[ReferencePoint], period_ns: int, to
     return chunk
 
 
-def unpack_chunk(chunk: ReferenceChunk) -> list[tuple[int, BufferedRef | None]]:
-    """ReferenceChunk -> [(sample, buffered reference)]; None where a value is NaN or Inf."""
-    out: list[tuple[int, BufferedRef | None]] = []
-    for m in chunk.samples:
-        pos = (float(m.position[0]), float(m.position[1]))
-        vel = (float(m.velocity[0]), float(m.velocity[1]))
-        acc = (float(m.acceleration[0]), float(m.acceleration[1]))
-        if not all(math.isfinite(v) for v in pos + vel + acc):
-            out.append((int(m.sample), None))
-            continue
-        out.append((int(m.sample), (pos, vel, acc, int(m.phase), int(m.cycle))))
+def samples_array(chunk: ReferenceChunk):
+    """The samples of a ReferenceChunk message as a REFERENCE_SAMPLE_CDR record array."""
+    out = np.zeros(len(chunk.samples), REFERENCE_SAMPLE_CDR)
+    for i, m in enumerate(chunk.samples):
+        out[i] = (m.sample, m.position, m.velocity, m.acceleration, m.phase, b'', m.cycle)
     return out
+
+
+# ReferenceSample in CDR (XCDR1): u64 sample, f64[2] position, velocity, acceleration,
+# u8 phase, 3 bytes of padding, u32 cycle; 64 bytes, so every element stays 8-byte aligned.
+REFERENCE_SAMPLE_CDR = np.dtype([('sample', '<u8'), ('position', '<f8', 2),
+                                 ('velocity', '<f8', 2), ('acceleration', '<f8', 2),
+                                 ('phase', 'u1'), ('_pad', 'V3'), ('cycle', '<u4')])
+_CDR_LE = b'\x00\x01'
+
+
+def _align(offset: int, n: int) -> int:
+    return (offset + n - 1) // n * n
+
+
+def decode_reference_chunk(raw: bytes):
+    """A serialised ReferenceChunk -> (sample_period_ns, total_samples, samples), the samples a
+    numpy record array of REFERENCE_SAMPLE_CDR, decoded without building a Python object per
+    sample (the controller takes chunks on its sample path). None if ``raw`` is not
+    little-endian CDR; the layout is checked against rclpy's deserialisation in the tests."""
+    if raw[:2] != _CDR_LE:
+        return None
+    body = memoryview(raw)[4:]             # CDR alignment counts from after the header
+    (name_len,) = np.frombuffer(body, '<u4', 1, 8)
+    off = _align(12 + int(name_len), 4)
+    (period_ns,) = np.frombuffer(body, '<u4', 1, off)
+    off = _align(off + 4, 8)
+    (total,) = np.frombuffer(body, '<u8', 1, off)
+    (count,) = np.frombuffer(body, '<u4', 1, off + 8)
+    if not count:
+        return int(period_ns), int(total), np.zeros(0, REFERENCE_SAMPLE_CDR)
+    samples = np.frombuffer(body, REFERENCE_SAMPLE_CDR, int(count), _align(off + 12, 8))
+    return int(period_ns), int(total), samples
+
+
+def unpack_samples(samples) -> list[tuple[int, BufferedRef | None]]:
+    """Decoded reference samples -> [(sample, buffered reference)]; None where a value is NaN
+    or Inf."""
+    finite = (np.isfinite(samples['position']).all(axis=1)
+              & np.isfinite(samples['velocity']).all(axis=1)
+              & np.isfinite(samples['acceleration']).all(axis=1)).tolist()
+    pos = samples['position'].tolist()
+    vel = samples['velocity'].tolist()
+    acc = samples['acceleration'].tolist()
+    phase = samples['phase'].tolist()
+    cycle = samples['cycle'].tolist()
+    return [(k, (pos[i], vel[i], acc[i], phase[i], cycle[i]) if finite[i] else None)
+            for i, k in enumerate(samples['sample'].tolist())]
 
 
 def controller_state(sample: int, t_ns: int, frame_id: str, mode: int, status: int,

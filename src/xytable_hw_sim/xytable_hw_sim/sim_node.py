@@ -34,7 +34,7 @@ from rclpy.node import Node
 from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
+from xytable_common.node_utils import (ConfigError, declare, HotPath, diagnostic_status,
                                        parse_subscriber_waits,
                                        EXIT_RUNTIME_FAULT, run_node, Throttle)
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
@@ -45,9 +45,10 @@ from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.plant import AxisParams, RigParams, WORKING_AREA_M, XYTablePlant
 from xytable_hw_sim.sample_clock import percentiles_of, SampleClock, warm_up
 
-# Periodic diagnostics summarise the newest samples only (a bounded cost at 1 kHz); the final
-# report at the end of the run covers all of them.
-STATS_WINDOW = 5000
+# Periodic diagnostics summarise the newest samples only: their percentiles cost about 0.5 ms
+# over 5000 samples, 0.15 ms over 1000, and run between two samples. The final report at the
+# end of the run covers all of them.
+STATS_WINDOW = 1000
 from xytable_hw_sim.table2 import table2_axes
 
 AXIS_FIELDS = [f for f in AxisParams.__dataclass_fields__]
@@ -81,10 +82,17 @@ class XYTableSimNode(Node):
         self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
-                                 setpoint_qos)
+        # The sample path (setpoints, the recorder's lockstep flow control, the real-time
+        # sample instants) is served by a HotPath; the executor does the rest between samples.
+        # Housekeeping (diagnostics, services) only right after an instant, with more than
+        # 60 % of the period left before the next one.
+        self.hot_path = HotPath(self, margin_s=0.6 * self._dt)
+        self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
+                                setpoint_qos)
+        self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
+                                lambda msg, _info: self._on_progress(msg), qos)
+        self.hot_path.set_deadline(self._next_instant, self._on_sample_tick)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
-        self.create_subscription(UInt64, contract.RECORDER_PROGRESS_TOPIC, self._on_progress, qos)
         self._recorded = -1               # last sample the recorder reported as written
         self._clock = SampleClock(self._dt)     # realtime sampling and the coast-down
         self._tick_times = array('d')        # wall time of each sample-timer callback [s]
@@ -108,10 +116,6 @@ class XYTableSimNode(Node):
         self._last_rec = None
         self._warn_rejected = Throttle(1.0)
         self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
-        # The wall-clock sample timer exists from the start (realtime sampling, and lockstep's
-        # real-time coast-down after a watchdog trip); it idles until it is needed. Timers are
-        # not created inside callbacks: the EventsExecutor was seen to drop such a timer.
-        self._sample_timer = self.create_timer(self._dt, self._on_sample_tick, clock=self._wall)
         self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
         warm_up()
         self.get_logger().info(
@@ -317,13 +321,20 @@ class XYTableSimNode(Node):
         self.get_logger().info('sampling started')
 
     def _start_clock(self, instant: int) -> None:
-        """Instant ``instant`` is now; the sample timer is re-phased to the clock's instants."""
+        """Instant ``instant`` is now: real-time sampling (or the coast-down) starts."""
         self._wall_offset_s = time.time() - time.monotonic()
         self._clock.start(time.monotonic(), instant)
-        self._sample_timer.reset()      # fires one period from now, then every period
+
+    def _next_instant(self) -> float | None:
+        """The HotPath's deadline: the next sample instant while sampling in real time."""
+        if not self._started or self._finished or (self._mode == 'lockstep'
+                                                   and not self._free_running):
+            return None
+        return self._clock.next_deadline()
 
     def _on_sample_tick(self) -> None:
-        """Real-time sampling: every instant t_n that has passed, oldest first.
+        """Real-time sampling (the HotPath's deadline): every instant t_n that has passed,
+        oldest first.
 
         Integrate [t_(n-1), t_n) with the setpoint latched at t_(n-1), publish encoder sample n,
         then latch the setpoint that applies from t_n: the newest that had arrived by t_n (one

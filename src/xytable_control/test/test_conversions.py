@@ -1,0 +1,54 @@
+"""The controller's fast ReferenceChunk decoding against rclpy's own (de)serialisation."""
+import math
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from xytable_msgs.msg import ReferenceChunk
+
+from xytable_control import conversions
+from xytable_control.trajectory import ReferencePoint
+
+
+def _chunk(frame_id: str, n: int, bad: int | None = None) -> ReferenceChunk:
+    rng = np.random.default_rng(len(frame_id) * 31 + n)
+    points = []
+    for i in range(n):
+        v = rng.normal(size=6).tolist()
+        if i == bad:
+            v[3] = math.nan
+        points.append(ReferencePoint((v[0], v[1]), (v[2], v[3]), (v[4], v[5]),
+                                     phase=i % 3, cycle=7 * i))
+    msg = conversions.reference_chunk(2**33 + 5, points, 1_000_000, 2**40 + 3, 123_456_789)
+    msg.header.frame_id = frame_id
+    return msg
+
+
+@pytest.mark.parametrize('frame_id', ['', 'x', 'xy', 'xyt', 'xytable', 'xytable_frame'])
+@pytest.mark.parametrize('n', [0, 1, 2, 25, 100])
+def test_decode_matches_rclpy(frame_id, n):
+    msg = _chunk(frame_id, n, bad=1 if n > 1 else None)
+    raw = serialize_message(msg)
+    period, total, samples = conversions.decode_reference_chunk(raw)
+    assert (period, total) == (1_000_000, 2**40 + 3)
+    back = deserialize_message(raw, ReferenceChunk)
+    want = conversions.samples_array(back)
+    assert samples.tobytes() == want.tobytes() or np.array_equal(
+        samples[['sample', 'phase', 'cycle']], want[['sample', 'phase', 'cycle']])
+    fast, slow = conversions.unpack_samples(samples), conversions.unpack_samples(want)
+    assert len(fast) == n
+    for (k1, r1), (k2, r2) in zip(fast, slow):
+        assert k1 == k2
+        assert (r1 is None) == (r2 is None)
+        if r1 is not None:
+            assert r1 == r2
+    if n > 1:
+        assert fast[1][1] is None                        # the NaN sample is flagged bad
+        assert fast[0][1][0] == list(msg.samples[0].position)
+        assert fast[0][1][3:] == (0, 0) and fast[n - 1][0] == 2**33 + 5 + n - 1
+
+
+def test_not_little_endian_cdr_falls_back():
+    raw = bytearray(serialize_message(_chunk('xy', 3)))
+    raw[:2] = b'\x00\x00'                    # big-endian CDR header
+    assert conversions.decode_reference_chunk(bytes(raw)) is None
