@@ -36,10 +36,12 @@ def reference_runs(tmp_path_factory):
     base = tmp_path_factory.mktemp('runs')
     env = dict(os.environ, ROS_DOMAIN_ID='59', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     runs = {}
-    for name, scenario in (('pd', 'pd'), ('adaptive', 'full-unknown-adaptive'),
-                           ('adaptive_again', 'full-unknown-adaptive')):
+    for name, scenario, extra in (('pd', 'pd', []), ('adaptive', 'full-unknown-adaptive', []),
+                                  ('adaptive_again', 'full-unknown-adaptive', []),
+                                  ('adaptive_composed', 'full-unknown-adaptive', ['--compose'])):
         bag = str(base / name)
-        xytable(['run', '--scenario', scenario, '--cycles', '2', '--seed', '5', '--bag', bag],
-                env, check=True)
+        proc = xytable(['run', '--scenario', scenario, '--cycles', '2', '--seed', '5', '--bag', bag,
+                        *extra], env, check=True)
         runs[name] = bag
+        runs[name + '_stdout'] = proc.stdout
     return runs

@@ -39,6 +39,27 @@ def test_same_seed_gives_identical_encoder_streams(reference_runs):
     np.testing.assert_array_equal(np.arange(len(a.encoder_sample)), a.encoder_sample)
 
 
+def test_composed_rig_is_bit_identical_to_the_process_graph(reference_runs):
+    """`--compose` (every node in one process) gives the same run, message for message, and
+    prints the same per-cycle table."""
+    from xytable_analysis.bag_io import load_run
+    a = load_run(reference_runs['adaptive'])
+    c = load_run(reference_runs['adaptive_composed'])
+    np.testing.assert_array_equal(a.encoder_sample, c.encoder_sample)
+    np.testing.assert_array_equal(a.encoder_counts, c.encoder_counts)
+    np.testing.assert_array_equal(a.state_sample, c.state_sample)
+    np.testing.assert_array_equal(a.parameters, c.parameters)
+    np.testing.assert_array_equal(a.da_command, c.da_command)
+    np.testing.assert_array_equal(a.truth_position, c.truth_position)
+    for topic in ('/table/encoder', '/table/setpoint', '/controller/state', '/table/truth'):
+        assert a.topics[topic] == c.topics[topic], topic
+
+    def table(out):
+        return out[out.index('tracking error (encoder)'):out.index('bag:')]
+    assert table(reference_runs['adaptive_stdout']) == table(reference_runs['adaptive_composed_stdout'])
+    assert 'rig.log' in os.listdir(os.path.join(reference_runs['adaptive_composed'], 'xytable'))
+
+
 def test_bag_is_rosbag2_mcap_and_readable_by_rosbags_and_mcap(reference_runs):
     bag = reference_runs['adaptive']
     with open(os.path.join(bag, 'metadata.yaml')) as fh:

@@ -10,6 +10,7 @@
   <exec_depend>xytable_hw_sim</exec_depend>
   <exec_depend>xytable_control</exec_depend>
   <exec_depend>xytable_bag</exec_depend>
+  <exec_depend>xytable_driver</exec_depend>
   <exec_depend>xytable_analysis</exec_depend>
   <exec_depend>xytable_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>

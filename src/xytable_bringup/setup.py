@@ -23,7 +23,7 @@ setup(
     entry_points={
         'console_scripts': [
             'fault_injector = xytable_bringup.fault_injector_node:main',
-
+            'rig_container = xytable_bringup.rig_container:main',
         ],
     },
 )

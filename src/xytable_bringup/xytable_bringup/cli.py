@@ -32,7 +32,8 @@ def cmd_run(args) -> int:
                    sets=args.set or [], domain_id=args.domain_id, ripple=not args.no_ripple,
                    inject=inject, hardware=args.hardware, port=args.port,
                    board_args=(args.board_args or '').split(),
-                   stall_timeout_s=args.stall_timeout, rt_priority=args.rt_priority)
+                   stall_timeout_s=args.stall_timeout, rt_priority=args.rt_priority,
+                   compose=args.compose)
     try:
         prep = prepare(spec)
     except RunError as exc:
@@ -131,7 +132,8 @@ def cmd_reproduce(args) -> int:
               file=sys.stderr)
         return 2
     try:
-        reproduce(out, seeds=args.seeds, rate=args.sample_rate, quick=args.quick, jobs=args.jobs)
+        reproduce(out, seeds=args.seeds, rate=args.sample_rate, quick=args.quick, jobs=args.jobs,
+                  compose=not args.processes)
     except RuntimeError as exc:
         print(f'[xytable] reproduce: {exc}', file=sys.stderr)
         return 3
@@ -221,6 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument('--rt-priority', type=int, default=50, metavar='N',
                    help='realtime: SCHED_FIFO priority (1..99) of the hardware and controller '
                         'processes; 0 = normal scheduling (default %(default)s)')
+    r.add_argument('--compose', action='store_true',
+                   help='all nodes in one process on one executor (rig_container); the same '
+                        'topics and bags, faster')
     r.add_argument('--stall-timeout', type=float, default=10.0,
                    help='stop the run when the hardware makes no progress this long [s]')
     r.add_argument('--inject', metavar='delay=S,jitter=S,drop=P',
@@ -253,6 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     rr.add_argument('--sample-rate', type=float, default=200.0, help='sample rate [Hz]')
     rr.add_argument('--quick', action='store_true', help='one seed, short runs (for the tests)')
     rr.add_argument('--jobs', type=int, help='parallel runs (default: one per two cores)')
+    rr.add_argument('--processes', action='store_true',
+                    help='one process per node instead of the composed rig (same results, slower)')
     rr.add_argument('--overwrite', action='store_true', help='replace the bags of an earlier run in --out')
     rr.set_defaults(func=cmd_reproduce)
 

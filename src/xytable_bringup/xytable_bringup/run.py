@@ -41,7 +41,7 @@ EXIT_CONFIG = 2
 EXIT_FAULT = 3
 SOFT_LIMIT_MARGIN_M = 0.05      # soft travel limits: the trajectory's extent +- this [m]
 # The processes of the sample loop: real-time scheduled in realtime mode (RunSpec.rt_priority).
-RT_PROCESSES = ('emulator', 'controller', 'board')
+RT_PROCESSES = ('emulator', 'controller', 'board', 'rig')
 
 
 class RunError(Exception):
@@ -73,6 +73,7 @@ class RunSpec:
     stall_timeout_s: float = 10.0                # no hardware progress this long -> stop the run
     rt_priority: int = 50                        # realtime: SCHED_FIFO priority of hardware and
     #                                              controller (0: normal scheduling)
+    compose: bool = False                        # all nodes in one process (rig_container)
 
 
 def repo_root() -> str:
@@ -168,7 +169,12 @@ def prepare(spec: RunSpec) -> PreparedRun:
                  if not (t == '/clock' and not lockstep)
                  and not (t == '/table/truth' and spec.hardware == 'driver')]
     published.append('/diagnostics=2')      # the hardware's and the controller's
-    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none', 'poll_period_s': 0.01,
+    # Composed, the recorder and the hardware share a process: what was published at the end
+    # is in the recorder's queues at once, so neither needs to linger.
+    linger = 0.1 if spec.compose else 0.5
+    if spec.compose:
+        sim['finish_linger_s'] = linger
+    rec = {'flush_period_s': 0.25, 'linger_s': linger, 'compression': 'none', 'poll_period_s': 0.01,
            'log_time': 'clock' if lockstep else 'arrival', 'wait_for_publishers': published}
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
              {'frame_id', 'hardware_timeout_s', 'reference_horizon_s'},
@@ -328,24 +334,12 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     try:
         say(f'[xytable] run {spec.scenario}: {spec.cycles} cycles, {spec.clock_mode}, '
             f'{spec.sample_rate_hz:g} Hz, seed {spec.seed}, ROS domain {domain}')
-        node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE,
-             ['-p', f'bag_path:={os.path.abspath(prep.bag)}', '-p', f'run_info_file:={info_path}'])
-        node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
-        if spec.inject:
-            graph.add(NodeProcess('injector', 'xytable_bringup', 'fault_injector',
-                                  [arg for k, v in spec.inject.items() for arg in ('-p', f'{k}:={v}')],
-                                  os.path.join(work, 'injector.log'), env))
-            node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE,
-                 ['-r', 'table/setpoint:=table/setpoint_raw'])
+        recorder_args = ['-p', f'bag_path:={os.path.abspath(prep.bag)}',
+                         '-p', f'run_info_file:={info_path}']
+        if spec.compose:
+            _start_composed(graph, spec, prep, files, recorder_args, work, node_env('rig'))
         else:
-            node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
-        # All nodes start together: a DDS participant that joins later is discovered only at
-        # the others' next periodic announcement (~3 s). The emulator waits for the graph.
-        if spec.hardware == 'emulator':
-            node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
-        else:
-            port = spec.port or _start_board(graph, prep, work, node_env('board'))
-            node('emulator', 'xytable_driver', 'driver_node', SIM_NODE, ['-p', f'port:={port}'])
+            _start_processes(node, graph, spec, prep, work, env, node_env, recorder_args)
         monitor = _Monitor(domain)
         code, message = _supervise(graph, monitor, prep, interrupted, say)
     except RunError as exc:
@@ -353,6 +347,8 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     finally:
         # The recorder last, and given time: it writes what is queued and closes the bag
         # (metadata.yaml); only a recorder that does not end in 30 s is killed.
+        # (composed: the rig stops its nodes in that order itself)
+        graph.stop(order=['rig'], grace_s=30.0, kill_rest=False)
         graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory'],
                    kill_rest=False)
         graph.stop(order=['recorder'], grace_s=30.0)
@@ -366,6 +362,52 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     if message:
         print(f'[xytable] {message}', file=sys.stderr, flush=True)
     return code
+
+
+def _start_processes(node, graph: Graph, spec: RunSpec, prep: PreparedRun, work: str,
+                     env: dict, node_env, recorder_args: list[str]) -> None:
+    """The graph as one process per node."""
+    node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE, recorder_args)
+    node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
+    if spec.inject:
+        _start_injector(graph, spec, work, env)
+        node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE,
+             ['-r', 'table/setpoint:=table/setpoint_raw'])
+    else:
+        node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
+    # All nodes start together: a DDS participant that joins later is discovered only at
+    # the others' next periodic announcement (~3 s). The emulator waits for the graph.
+    if spec.hardware == 'emulator':
+        node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
+    else:
+        port = spec.port or _start_board(graph, prep, work, node_env('board'))
+        node('emulator', 'xytable_driver', 'driver_node', SIM_NODE, ['-p', f'port:={port}'])
+
+
+def _start_injector(graph: Graph, spec: RunSpec, work: str, env: dict) -> None:
+    graph.add(NodeProcess('injector', 'xytable_bringup', 'fault_injector',
+                          [arg for k, v in spec.inject.items() for arg in ('-p', f'{k}:={v}')],
+                          os.path.join(work, 'injector.log'), env))
+
+
+def _start_composed(graph: Graph, spec: RunSpec, prep: PreparedRun, files: dict,
+                    recorder_args: list[str], work: str, env: dict) -> None:
+    """The graph's nodes in one process (rig_container), labelled 'rig'; the emulated board
+    and the fault injector stay processes of their own (they are not ROS nodes of the rig)."""
+    hardware = 'emulator' if spec.hardware == 'emulator' else 'driver'
+    args = ['--nodes', f'recorder,trajectory,controller,{hardware}', '--ros-args']
+    for name in (RECORDER_NODE, TRAJECTORY_NODE, CONTROLLER_NODE, SIM_NODE):
+        args += ['--params-file', files[name]]
+    # node-scoped parameters and remaps: in one process a plain -p or -r reaches every node
+    args += [a if a.startswith('-') else f'{RECORDER_NODE}:{a}' for a in recorder_args]
+    if spec.inject:
+        _start_injector(graph, spec, work, env)
+        args += ['-r', f'{CONTROLLER_NODE}:table/setpoint:=table/setpoint_raw']
+    if spec.hardware == 'driver':
+        port = spec.port or _start_board(graph, prep, work, env)
+        args += ['-p', f'{SIM_NODE}:port:={port}']
+    graph.add(NodeProcess('rig', 'xytable_bringup', 'rig_container', args,
+                          os.path.join(work, 'rig.log'), env, plain=True))
 
 
 def _start_board(graph: Graph, prep: PreparedRun, work: str, env: dict) -> str:
@@ -416,7 +458,12 @@ def _emulator_started(graph: Graph, monitor: _Monitor) -> bool:
     hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
     if hw and hw.get('_message') != 'waiting for the graph':
         return True
-    return 'sampling started' in graph.get('emulator').log_tail(40)
+    return 'sampling started' in _hardware_process(graph).log_tail(40)
+
+
+def _hardware_process(graph: Graph) -> NodeProcess:
+    """The process of the hardware side: the emulator or driver, or the composed rig."""
+    return graph.get('emulator') or graph.get('rig')
 
 
 def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: dict, say) -> tuple[int, str]:
@@ -434,7 +481,8 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             # configuration); the emulator gives up by itself after start_timeout_s.
             if interrupted['flag']:
                 return 130, 'interrupted before the run started'
-            _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector', 'emulator'])
+            _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector', 'emulator',
+                                 'rig'])
             started = _emulator_started(graph, monitor)
         hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
         if now - last_print > 0.5:
@@ -458,7 +506,7 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             return EXIT_FAULT, (f'no progress for {prep.spec.stall_timeout_s:g} s at sample '
                                 f'{sample}: hardware: {hw.get("_message")}; controller: '
                                 f'{ctl.get("_message")}; stopped the run')
-        emu = graph.get('emulator')
+        emu = _hardware_process(graph)
         if emu.returncode is not None:
             if emu.returncode != 0:
                 # Give the controller time to notice the silence and report it (recorded).
@@ -471,7 +519,7 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
                     if str(ctl.get('_message', '')).startswith('hardware silent'):
                         monitor.spin(0.3)     # let the recorder take the report too
                         break
-                return EXIT_FAULT, (f'emulator stopped ({emu.describe_exit()}) before the end of '
+                return EXIT_FAULT, (f'{emu.label} stopped ({emu.describe_exit()}) before the end of '
                                     f'the run; controller: {ctl.get("_message", "?")}.\n'
                                     f'{emu.log_tail()}')
             # The others finish by themselves on the FINISHED sample; one that missed it (a
@@ -496,7 +544,7 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
                 # wait for the fault itself, bounded.
                 timeout = float(prep.params[SIM_NODE].get('lockstep_timeout_s', 2.0))
                 deadline = time.monotonic() + timeout + 10.0
-                while time.monotonic() < deadline and graph.get('emulator').returncode is None:
+                while time.monotonic() < deadline and _hardware_process(graph).returncode is None:
                     monitor.spin(0.1)
                     if monitor.last.get('xytable_hw_sim: amplifiers', {}).get('fault') == 'True':
                         monitor.spin(1.0)

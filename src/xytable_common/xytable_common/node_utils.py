@@ -177,22 +177,25 @@ class HotPath:
     rclpy's executors rebuild their wait set from every entity of the node (parameter
     services, QoS event handlers, timers, subscriptions) in Python for each callback they run:
     measured here, about 0.25 ms a callback, so the emulator spent 88 % of a core at 1 kHz and
-    set points came late. A HotPath's subscriptions sit in a callback group no executor serves;
+    setpoints came late. A HotPath's subscriptions sit in a callback group no executor serves;
     it waits on them directly (the way rclpy's own ``wait_for_message`` does), takes every
     queued message with its MessageInfo and calls ``handler(msg, info)``; an optional deadline
     (the next sample instant of a real-time clock) wakes it on time. Everything else of the
     node (parameters, services, diagnostics and watchdog timers) is served by the executor
-    every ``housekeeping_s``, and never when a deadline is closer than ``margin_s``.
+    every ``housekeeping_s``, and never when a deadline is closer than its margin.
+
+    The HotPaths of several nodes in one process (the composed rig) are absorbed into one,
+    which then serves all of them in one thread.
     """
 
     def __init__(self, node: Node, housekeeping_s: float = 0.01, margin_s: float = 0.0004,
-                 max_callbacks: int = 8) -> None:
+                 max_callbacks: int = 16) -> None:
         self._node = node
+        self._context = node.context
         self._group = _Unserved()
-        self._entries: list = []
+        self._entries: list = []        # (node, handle, msg_type, raw, handler)
+        self._deadlines: list = []      # (node, deadline(), on_deadline(), margin [s])
         self._wait_set = None
-        self._deadline: Callable[[], float | None] = lambda: None
-        self._on_deadline: Callable[[], None] = lambda: None
         self._housekeeping_s = housekeeping_s
         self._margin_s = margin_s
         self._max_callbacks = max_callbacks
@@ -203,7 +206,7 @@ class HotPath:
         """A subscription of the sample path: ``handler(msg, message_info)`` per message."""
         sub = self._node.create_subscription(msg_type, topic, _never_called, qos,
                                              callback_group=self._group, raw=raw)
-        self._entries.append((sub, sub.handle, sub.msg_type, raw, handler))
+        self._entries.append((self._node, sub.handle, sub.msg_type, raw, handler))
         self._wait_set = None
         return sub
 
@@ -211,7 +214,28 @@ class HotPath:
                      on_deadline: Callable[[], None]) -> None:
         """``deadline()``: the next time.monotonic() instant to act at (None: none);
         ``on_deadline()`` is called once it has passed."""
-        self._deadline, self._on_deadline = deadline, on_deadline
+        self._deadlines = [d for d in self._deadlines if d[0] is not self._node]
+        self._deadlines.append((self._node, deadline, on_deadline, self._margin_s))
+
+    def absorb(self, other: 'HotPath') -> None:
+        """Serve ``other``'s subscriptions and deadline too (nodes of one process)."""
+        self._entries += other._entries
+        self._deadlines += other._deadlines
+        self._wait_set = None
+
+    def drop(self, node: Node) -> None:
+        """Stop serving a node (it is done and about to be destroyed)."""
+        self._entries = [e for e in self._entries if e[0] is not node]
+        self._deadlines = [d for d in self._deadlines if d[0] is not node]
+        self._wait_set = None
+
+    def _next_deadline(self) -> tuple[float | None, float]:
+        best, margin = None, 0.0
+        for _node, deadline, _cb, m in self._deadlines:
+            t = deadline()
+            if t is not None and (best is None or t < best):
+                best, margin = t, m
+        return best, margin
 
     def _housekeeping(self, executor) -> None:
         for _ in range(self._max_callbacks):
@@ -224,29 +248,31 @@ class HotPath:
                 raise handler.exception()
 
     def spin_once(self, executor, timeout_s: float = 0.1) -> None:
-        """Serve what is due: housekeeping, arrived messages, a passed deadline."""
+        """Serve what is due: housekeeping, arrived messages, passed deadlines."""
         now = time.monotonic()
-        deadline = self._deadline()
-        if now >= self._next_housekeeping and (deadline is None
-                                               or deadline - now > self._margin_s):
+        deadline, margin = self._next_deadline()
+        if now >= self._next_housekeeping and (deadline is None or deadline - now > margin):
             self._next_housekeeping = now + self._housekeeping_s
             self._housekeeping(executor)
             now = time.monotonic()
-            deadline = self._deadline()
+            deadline, margin = self._next_deadline()
         wake = min(now + timeout_s, self._next_housekeeping)
         if deadline is not None:
             wake = min(wake, deadline)
+        if not self._entries:                 # e.g. the nodes with subscriptions are done
+            time.sleep(max(0.0, wake - now))
+            return
         ws = self._wait_set
         if ws is None:
             ws = self._wait_set = _rclpy.WaitSet(len(self._entries), 0, 0, 0, 0, 0,
-                                                 self._node.context.handle)
+                                                 self._context.handle)
         ws.clear_entities()
         for entry in self._entries:
             ws.add_subscription(entry[1])
         ws.wait(max(0, int((wake - now) * 1e9)))
         ready = ws.get_ready_entities('subscription')
         if ready:
-            for _sub, handle, msg_type, raw, handler in self._entries:
+            for _node, handle, msg_type, raw, handler in self._entries:
                 if handle.pointer in ready:
                     with handle:
                         while True:
@@ -254,9 +280,12 @@ class HotPath:
                             if taken is None:
                                 break
                             handler(*taken)
-        deadline = self._deadline()
-        if deadline is not None and time.monotonic() >= deadline:
-            self._on_deadline()
+        if self._deadlines:
+            now = time.monotonic()
+            for _node, deadline_fn, on_deadline, _m in self._deadlines:
+                t = deadline_fn()
+                if t is not None and now >= t:
+                    on_deadline()
 
 
 def _profiler(node: Node):
@@ -300,11 +329,23 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
              executor_kind: str | None = None) -> int:
     """Initialise rclpy, build the node and spin it until it says it is done.
 
-    The node may define ``done`` (bool attribute), ``exit_code`` (int) and ``safe_stop()``
-    (called on every way out: end of run, Ctrl-C, SIGTERM, exception). ``executor_kind``
-    ('events' | 'single') overrides the default executor for this node. A
-    :class:`ConfigError` raised while building the node is printed as one line and gives
-    exit code 2, before anything moves.
+    The node may define ``done`` (bool attribute), ``exit_code`` (int), ``safe_stop()``
+    (called on every way out: end of run, Ctrl-C, SIGTERM, exception) and ``hot_path`` (a
+    :class:`HotPath`). ``executor_kind`` ('events' | 'single') overrides the default executor
+    of a node without a HotPath. A :class:`ConfigError` raised while building the node is
+    printed as one line and gives exit code 2, before anything moves.
+    """
+    return run_nodes([make_node], args, executor_kind)
+
+
+def run_nodes(makers: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
+              executor_kind: str | None = None) -> int:
+    """Several nodes in one process on one executor (a composed graph; one node: run_node).
+
+    Nodes are built in the order given and stopped in the reverse order (for the rig: the
+    hardware first, the recorder last). A node that is done is stopped and destroyed while
+    the others go on; the process ends when all are done, with the first non-zero exit code
+    of the nodes (in stopping order), else 0.
     """
     # Our own SIGINT/SIGTERM handling: the loop below ends at the next spin timeout (0.1 s)
     # whatever the executor does with signals, and safe_stop() runs with the context alive.
@@ -317,50 +358,82 @@ def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
         stop['signal'] = signum
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_signal)
-    node = None
-    code = 0
+    nodes: list[Node] = []
+    live: list[Node] = []
+    names: dict[int, str] = {}
+    codes: dict[str, int] = {}
+    executor = None
+    profiler = None
     try:
         try:
-            node = make_node()
+            for make in makers:
+                nodes.append(make())
         except ConfigError as exc:
             print(f'[ERROR] {exc}', file=sys.stderr, flush=True)
+            live = list(nodes)               # those already built are stopped
+            codes['config'] = EXIT_CONFIG_ERROR
             return EXIT_CONFIG_ERROR
+        live = list(nodes)
+        names = {id(n): n.get_name() for n in nodes}
         if scheduling:
-            node.get_logger().info(f'scheduling: {scheduling}')
+            nodes[0].get_logger().info(f'scheduling: {scheduling}')
         # Garbage collection out of the sample loop: everything built at start-up (rclpy,
-        # numpy, message classes, the node) goes to the permanent generation, so the
+        # numpy, message classes, the nodes) goes to the permanent generation, so the
         # collections during the run only walk the young objects of the sample path.
         gc.collect()
         gc.freeze()
-        hot = getattr(node, 'hot_path', None)
-        # A node with a HotPath: the executor serves only its housekeeping, and is the
+        paths = [n.hot_path for n in nodes if getattr(n, 'hot_path', None) is not None]
+        hot = paths[0] if paths else None
+        for other in paths[1:]:
+            hot.absorb(other)
+        # With a HotPath the executor serves only the housekeeping, and is the
         # SingleThreadedExecutor, whose documented wait_for_ready_callbacks() skips the
         # HotPath's callback group (the EventsExecutor dispatches from C++ and is not relied
         # on to).
-        executor = SingleThreadedExecutor() if hot is not None else make_executor(executor_kind)
-        executor.add_node(node)
-        profiler = _profiler(node)
-        while rclpy.ok() and not getattr(node, 'done', False) and stop['signal'] is None:
+        executor = SingleThreadedExecutor() if hot is not None or len(nodes) > 1 \
+            else make_executor(executor_kind)
+        for n in nodes:
+            executor.add_node(n)
+        profiler = _profiler(nodes[0])
+        first_name = names[id(nodes[0])]
+        while rclpy.ok() and live and stop['signal'] is None:
             if hot is not None:
                 hot.spin_once(executor, timeout_s=0.1)
             else:
                 executor.spin_once(timeout_sec=0.1)
+            for n in [n for n in live if getattr(n, 'done', False)]:
+                live.remove(n)
+                codes[names[id(n)]] = int(getattr(n, 'exit_code', 0))
+                if len(nodes) > 1:          # the others go on without it
+                    if hot is not None:
+                        hot.drop(n)
+                    executor.remove_node(n)
+                    _stop_node(n)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
         if profiler is not None:
             profiler.disable()
             profiler.dump_stats(os.path.join(os.environ['XYTABLE_PROFILE_DIR'],
-                                             f'{node.get_name()}.prof'))
-        code = int(getattr(node, 'exit_code', 0))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = int(getattr(node, 'exit_code', 0)) if node is not None else 0
-    finally:
-        if node is not None:
-            stop = getattr(node, 'safe_stop', None)
-            if stop is not None:
-                try:
-                    stop()
-                except Exception as exc:  # noqa: BLE001 - report, keep shutting down
-                    print(f'[ERROR] safe_stop failed: {exc}', file=sys.stderr, flush=True)
-            node.destroy_node()
+                                             f'{first_name if len(nodes) == 1 else "rig"}.prof'))
+        for n in reversed(nodes):
+            if n in live or len(nodes) == 1:
+                codes.setdefault(names.get(id(n), '?'), int(getattr(n, 'exit_code', 0)))
+                _stop_node(n)
         if rclpy.ok():
             rclpy.shutdown()
-    return code
+    for n in reversed(nodes):
+        if codes.get(names.get(id(n)), 0):
+            return codes[names[id(n)]]
+    return codes.get('config', 0)
+
+
+def _stop_node(node: Node) -> None:
+    stop = getattr(node, 'safe_stop', None)
+    if stop is not None:
+        try:
+            stop()
+        except Exception as exc:  # noqa: BLE001 - report, keep shutting down
+            print(f'[ERROR] {node.get_name()}: safe_stop failed: {exc}', file=sys.stderr,
+                  flush=True)
+    node.destroy_node()

@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare, diagnostic_status,
+from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, HotPath,
                                        parse_subscriber_waits,
                                        EXIT_RUNTIME_FAULT, log_info, run_node)
 from std_msgs.msg import UInt64
@@ -109,13 +109,17 @@ class DriverNode(Node):
         self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
-                                 qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS)
-        # The recorder's progress: readiness and flow control in lockstep, and the end of run.
+        # The sample path (setpoints to the board, the recorder's progress: readiness and
+        # lockstep flow control, and the end of run) is served by a HotPath.
+        self.hot_path = HotPath(self)
+        self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC,
+                                lambda msg, _info: self._on_setpoint(msg),
+                                qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS)
         self._recorded = -1
         self._held_setpoint = None        # lockstep: waiting for the recorder to catch up
         self._recorder_wait_since = None
-        self.create_subscription(UInt64, contract.RECORDER_PROGRESS_TOPIC, self._on_progress, qos)
+        self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
+                                lambda msg, _info: self._on_progress(msg), qos)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self._created = time.monotonic()

@@ -14,6 +14,7 @@ xytable_hw_sim:
     lockstep_timeout_s: 2.0       # lockstep: controller silent this long (wall) -> fault [s]
     required_subscribers: 1       # start sampling once this many nodes subscribe to table/encoder
     start_timeout_s: 30.0         # give up waiting for subscribers after this long (wall) [s]
+    finish_linger_s: 0.5          # after the last sample, stay this long (wall) [s]
     da_min: -2048                 # lowest DA code [counts] (12-bit converter)
     da_max: 2047                  # highest DA code [counts]
     diagnostics_period_s: 1.0     # /diagnostics period (wall clock) [s]

@@ -159,6 +159,9 @@ class XYTableSimNode(Node):
         self._extra_waits = parse_subscriber_waits(waits)
         self._start_timeout = declare(self, 'start_timeout_s', 30.0,
                                       'give up waiting for subscribers after [s]', 0.1, 3600.0)
+        self._finish_linger = declare(self, 'finish_linger_s', 0.5,
+                                      'after the last sample, stay this long (wall) so that it '
+                                      'reaches every subscriber [s]', 0.0, 60.0)
         da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
         da_max = declare(self, 'da_max', 2047, 'highest DA code [counts]', 1, 32767)
         self._lag_limit = declare(self, 'recorder_lag_limit', 0,
@@ -238,7 +241,7 @@ class XYTableSimNode(Node):
         self._publish_sample()
         self._publish_diagnostics()
         self.get_logger().info(f'finished after {self._k} samples ({why})')
-        self._finish_deadline = time.monotonic() + 0.5
+        self._finish_deadline = time.monotonic() + self._finish_linger
         # A recorder that reports progress gets the whole run: the hardware stays until it
         # has written the FINISHED sample (bounded), so no sample is lost with its writer.
         self._recorder_deadline = (time.monotonic() + min(self._recorder_timeout, 10.0)

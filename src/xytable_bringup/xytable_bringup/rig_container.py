@@ -1,0 +1,72 @@
+"""The rig's nodes composed in one process on one executor
+(``ros2 run xytable_bringup rig_container``; ``./xytable run --compose``).
+
+The Python counterpart of a component container: the recorder, the trajectory, the
+controller and the hardware (the emulator, or the driver) are node objects in one rclpy
+context, their sample paths (:class:`xytable_common.node_utils.HotPath`) served together in one
+thread, everything else by one SingleThreadedExecutor between samples. The topics, QoS and
+bags are those of the multi-process graph, so an outside ``ros2 topic echo`` or a separate
+recorder sees everything; in lockstep the results are bit-identical to it for the same seed.
+
+Usage::
+
+    rig_container [--nodes recorder,trajectory,controller,emulator] --ros-args \\
+        --params-file recorder.yaml --params-file controller.yaml ...
+
+Each node takes its section of the parameter files (they are keyed by node name). Node-scoped
+remaps (``-r xytable_controller:table/setpoint:=table/setpoint_raw``) reach one node only.
+Nodes are built in the order given and stopped in the reverse order: the hardware first (zero
+current), the recorder last (it writes what the others published and closes the bag).
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# label -> (module, node class)
+NODES = {
+    'recorder': ('xytable_bag.recorder_node', 'RecorderNode'),
+    'trajectory': ('xytable_control.trajectory_node', 'TrajectoryNode'),
+    'controller': ('xytable_control.controller_node', 'ControllerNode'),
+    'emulator': ('xytable_hw_sim.sim_node', 'XYTableSimNode'),
+    'driver': ('xytable_driver.driver_node', 'DriverNode'),
+}
+DEFAULT_NODES = ('recorder', 'trajectory', 'controller', 'emulator')
+
+
+def node_classes(labels: list[str]) -> list:
+    """The node classes for these labels, in order; ValueError naming an unknown one."""
+    unknown = [label for label in labels if label not in NODES]
+    if unknown:
+        raise ValueError(f'unknown node(s) {unknown}; known: {", ".join(NODES)}')
+    if 'emulator' in labels and 'driver' in labels:
+        raise ValueError('compose the emulator or the driver, not both (they are the same '
+                         'hardware side)')
+    out = []
+    for label in labels:
+        module, cls = NODES[label]
+        out.append(getattr(importlib.import_module(module), cls))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run xytable_bringup rig_container``."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    split = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    ours, ros = argv[:split], argv[split:]
+    ap = argparse.ArgumentParser(prog='rig_container', description=__doc__.split('\n\n')[0])
+    ap.add_argument('--nodes', default=','.join(DEFAULT_NODES),
+                    help='comma-separated, in start order (default: %(default)s)')
+    opts = ap.parse_args(ours)
+    try:
+        classes = node_classes([n for n in opts.nodes.split(',') if n])
+    except ValueError as exc:
+        print(f'[ERROR] rig_container --nodes {opts.nodes}: {exc}', file=sys.stderr)
+        return 2
+    from xytable_common.node_utils import run_nodes
+    return run_nodes(classes, [sys.argv[0], *ros])
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
