@@ -99,9 +99,13 @@ _LOG_T = re.compile(r'\[(\d+\.\d+)\]')
 
 
 def _sampling_window(bag: str) -> float:
-    """Wall time from 'sampling started' to 'finished' in the emulator's log [s]."""
+    """Wall time from 'sampling started' to 'finished' in the emulator's log [s] (the rig's
+    log when composed)."""
     t_start = t_end = None
-    with open(os.path.join(bag, 'xytable', 'emulator.log'), encoding='utf-8') as fh:
+    log = os.path.join(bag, 'xytable', 'emulator.log')
+    if not os.path.exists(log):
+        log = os.path.join(bag, 'xytable', 'rig.log')
+    with open(log, encoding='utf-8') as fh:
         for line in fh:
             m = _LOG_T.search(line)
             if not m:
@@ -116,15 +120,19 @@ def _sampling_window(bag: str) -> float:
 
 
 def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode: str,
-              scenario: str | None = None, seed: int = 1, hardware: str = 'emulator') -> dict:
+              scenario: str | None = None, seed: int = 1, hardware: str = 'emulator',
+              compose: bool = False) -> dict:
     """One ./xytable run; returns its timing, counters, tracking and the bag path."""
     from xytable_analysis.bag_io import load_run
     from xytable_analysis.metrics import cycles_from_truth, cycles_from_encoder
     bag = os.path.join(out_dir, name)
     cmd = [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', str(cycles),
            '--sample-rate', f'{rate:g}', '--mode', mode, '--bag', bag, '--seed', str(seed),
-           '--hardware', hardware] + (['--scenario', scenario] if scenario else [])
+           '--hardware', hardware] + (['--scenario', scenario] if scenario else []) + (
+               ['--compose'] if compose else [])
+    t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
+    command_s = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f'bench run {name} failed:\n{proc.stderr[-2000:]}')
     window = _sampling_window(bag)
@@ -137,7 +145,7 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     total_msgs = sum(run.topics.values())
     rows = cycles_from_truth(run) or cycles_from_encoder(run)
     return {'bag': bag, 'samples': samples, 'wall_s': window, 'samples_per_s': samples / window,
-            'rtf': samples / rate / window, 'messages': total_msgs,
+            'rtf': samples / rate / window, 'messages': total_msgs, 'command_s': command_s,
             'messages_per_s': total_msgs / window,
             # every instant 0..samples is published: those not in the bag are lost
             'lost_encoder_samples': samples + 1 - len(run.encoder_sample),
@@ -243,14 +251,19 @@ def bench(quick: bool = False, log=print) -> dict:
     res['pingpong_rtt_p50_us'] = pp['rtt_p50_us']
     res['pingpong_rtt_p99_us'] = pp['rtt_p99_us']
     for rate, key in ((200.0, '200hz'), (1000.0, '1khz')):
-        log(f'[xytable] bench: lockstep {key} ...')
-        g = graph_run(env, out_dir, f'lockstep_{key}', rate, 1 if quick else 3, 'lockstep')
-        res[f'lockstep_samples_per_s_{key}'] = g['samples_per_s']
-        res[f'lockstep_rtf_{key}'] = g['rtf']
-        res[f'lockstep_ratio_{key}'] = g['samples_per_s'] / pp['steps_per_s']
-        res[f'lockstep_messages_per_s_{key}'] = g['messages_per_s']
-        res[f'lockstep_lost_samples_{key}'] = g['lost_encoder_samples']
-        res[f'lockstep_cpu_percent_{key}'] = g['cpu_percent']
+        for compose, suffix in ((False, ''), (True, '_composed')):
+            log(f'[xytable] bench: lockstep {key}{suffix.replace("_", " ")} ...')
+            g = graph_run(env, out_dir, f'lockstep_{key}{suffix}', rate, 1 if quick else 3,
+                          'lockstep', compose=compose)
+            k = f'{key}{suffix}'
+            res[f'lockstep_samples_per_s_{k}'] = g['samples_per_s']
+            res[f'lockstep_rtf_{k}'] = g['rtf']
+            res[f'lockstep_ratio_{k}'] = g['samples_per_s'] / pp['steps_per_s']
+            res[f'lockstep_messages_per_s_{k}'] = g['messages_per_s']
+            res[f'lockstep_lost_samples_{k}'] = g['lost_encoder_samples']
+            res[f'lockstep_cpu_percent_{k}'] = g['cpu_percent']
+            # the whole command, start-up, end and the printed analysis included
+            res[f'lockstep_command_rtf_{k}'] = g['samples'] / rate / g['command_s']
     for rate, key, cycles in ((200.0, '200hz', 2 if quick else 4), (1000.0, '1khz', 2 if quick else 4)):
         log(f'[xytable] bench: realtime {key} against lockstep ...')
         pair = tracking_pair(env, out_dir, rate, cycles, 'full-adaptive', 1)
@@ -305,6 +318,13 @@ def markdown(res: dict) -> str:
          f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.2f}")} (target ≥ 0.70)'),
         ('lockstep graph 1 kHz (recorder included)', f('lockstep_samples_per_s_1khz', '{:.0f} samples/s'),
          f'RTF {f("lockstep_rtf_1khz", "{:.2f}")}, ratio {f("lockstep_ratio_1khz", "{:.2f}")} (target ≥ 0.70)'),
+        ('lockstep composed rig 200 Hz (one process, recorder included)',
+         f('lockstep_samples_per_s_200hz_composed', '{:.0f} samples/s'),
+         f'RTF {f("lockstep_rtf_200hz_composed", "{:.2f}")} (target ≥ 10); whole command '
+         f'{f("lockstep_command_rtf_200hz_composed", "{:.2f}")}'),
+        ('lockstep composed rig 1 kHz', f('lockstep_samples_per_s_1khz_composed', '{:.0f} samples/s'),
+         f'RTF {f("lockstep_rtf_1khz_composed", "{:.2f}")} (target ≥ 3); whole command '
+         f'{f("lockstep_command_rtf_1khz_composed", "{:.2f}")}'),
         ('realtime 200 Hz: tracking ratio (full-adaptive, y max last cycle, realtime / lockstep)',
          f('realtime_tracking_ratio_200hz', '{:.2f}'), 'target ≤ 1.25'),
         ('realtime 1 kHz: tracking ratio', f('realtime_tracking_ratio_1khz', '{:.2f}'), 'target ≤ 1.5'),
