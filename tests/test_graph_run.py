@@ -60,6 +60,17 @@ def test_composed_rig_is_bit_identical_to_the_process_graph(reference_runs):
     assert 'rig.log' in os.listdir(os.path.join(reference_runs['adaptive_composed'], 'xytable'))
 
 
+def test_every_bag_has_the_hardware_final_diagnostics(reference_runs):
+    """The recorder is ready only once the hardware's and the controller's /diagnostics
+    publishers are matched: every bag ends with the emulator's 'finished' report."""
+    from xytable_analysis.bag_io import load_run
+    for name in ('pd', 'adaptive', 'adaptive_again', 'adaptive_composed'):
+        run = load_run(reference_runs[name])
+        hw = run.diagnostics.get('xytable_hw_sim: amplifiers')
+        assert hw is not None and hw['_message'] == 'finished', (name, hw)
+        assert 'xytable_controller' in run.diagnostics, name
+
+
 def test_bag_is_rosbag2_mcap_and_readable_by_rosbags_and_mcap(reference_runs):
     bag = reference_runs['adaptive']
     with open(os.path.join(bag, 'metadata.yaml')) as fh:

@@ -37,7 +37,10 @@ _xy_fix_cmake_paths() {
   local pyinc npinc
   pyinc=$("$py" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')
   npinc=$("$py" -c 'import numpy; print(numpy.get_include())')
-  grep -rlZ --include='*.cmake' '/opt/python/cp311-cp311' "$XYTABLE_VENV/share" 2>/dev/null \
+  # (grep finds nothing once they are fixed: a lock change on an existing venv reinstalls,
+  # and the step must not fail then)
+  { grep -rlZ --include='*.cmake' '/opt/python/cp311-cp311' "$XYTABLE_VENV/share" 2>/dev/null \
+      || true; } \
     | xargs -0 -r sed -i \
       -e "s#/opt/python/cp311-cp311/lib/python3.11/site-packages/numpy/_core/include#$npinc#g" \
       -e "s#/opt/python/cp311-cp311/include/python3.11#$pyinc#g"

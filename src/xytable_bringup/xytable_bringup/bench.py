@@ -77,9 +77,15 @@ def core_costs() -> dict:
     update_us = _per_call_us(update, 20000)
     r = run_headless({}, {'cycles': 2}, sample_rate_hz=1000.0)
     simulated = len(r.cycle) / 1000.0
+    t0 = time.perf_counter()
+    rj = run_headless({}, {'cycles': 2}, sample_rate_hz=1000.0, engine='numba')
+    first_call_s = time.perf_counter() - t0        # numba: compile, or load the cache
     return {'plant_step_us': plant_us, 'kalman_us': kalman_us, 'controller_update_us': update_us,
             'adaptive_law_us': max(0.0, update_us - kalman_us),
-            'headless_rtf_1khz': simulated / r.wall_s}
+            'headless_rtf_1khz': simulated / rj.wall_s,
+            'headless_rtf_1khz_python': simulated / r.wall_s,
+            'headless_us_per_sample_1khz': rj.wall_s / len(rj.cycle) * 1e6,
+            'headless_numba_first_call_s': first_call_s}
 
 
 def pingpong(env: dict, n: int = 5000) -> dict:
@@ -311,7 +317,11 @@ def markdown(res: dict) -> str:
         ('cores: Kalman correct + predict (both axes)', f('kalman_us', '{:.1f} µs'), ''),
         ('cores: controller update (Kalman + Slotine–Li + adaptation)', f('controller_update_us', '{:.1f} µs'), ''),
         ('cores: adaptive law alone', f('adaptive_law_us', '{:.1f} µs'), ''),
-        ('headless closed loop at 1 kHz', f('headless_rtf_1khz', '{:.0f}× real time'), '≥ 100×'),
+        ('headless closed loop at 1 kHz (numba engine)', f('headless_rtf_1khz', '{:.0f}× real time'),
+         f'≥ 100×; {f("headless_us_per_sample_1khz", "{:.2f}")} µs a sample; first call '
+         f'(compile or cache) {f("headless_numba_first_call_s", "{:.1f}")} s'),
+        ('headless closed loop at 1 kHz (Python reference cores)',
+         f('headless_rtf_1khz_python', '{:.0f}× real time'), 'the reference the engine is tested against'),
         ('raw rclpy ping-pong (two processes)', f('pingpong_steps_per_s', '{:.0f} steps/s'),
          f'p50 {f("pingpong_rtt_p50_us", "{:.0f}")} µs, p99 {f("pingpong_rtt_p99_us", "{:.0f}")} µs'),
         ('lockstep graph 200 Hz (recorder included)', f('lockstep_samples_per_s_200hz', '{:.0f} samples/s'),
@@ -388,8 +398,8 @@ def realtime_prose(res: dict, study: dict | None = None) -> str:
         f'{pct("realtime_late_fraction_1khz"):.2f} %, missing {pct("realtime_missing_fraction_1khz"):.2f} % '
         f'(target: late < 0.1 %, not met). What bounds it: the round trip emulator → controller '
         f'→ emulator costs about {res["realtime_latency_p50_ms_1khz"]:.2f} ms at the median in '
-        f'Python over DDS on two shared cores (sampling lateness of the emulator\'s own timer '
-        f'p99 {res["realtime_lateness_p99_us_1khz"]:.0f} µs, controller and emulator each '
+        f'Python over DDS on two shared cores (sampling lateness of the emulator\'s sample '
+        f'instants p99 {res["realtime_lateness_p99_us_1khz"]:.0f} µs, controller and emulator each '
         f'{res["realtime_cpu_percent_1khz"].get("controller", 0):.0f} % and '
         f'{res["realtime_cpu_percent_1khz"].get("emulator", 0):.0f} % of a core), so the tail '
         f'of the distribution crosses the 1 ms period; a late setpoint is applied one sample '
@@ -407,3 +417,72 @@ def realtime_prose(res: dict, study: dict | None = None) -> str:
                 f'{r["scenario"]} seed {r["seed"]}: {r["error"][-160:]}' for r in failed)
                if failed else ' No run failed or faulted.')]
     return '\n'.join(lines)
+
+
+def benchmarks_document(res: dict, study: dict | None) -> str:
+    """BENCHMARKS.md, every number in it taken from ``res`` (bench) and ``study``
+    (--realtime-study): ``./xytable bench --document BENCHMARKS.md --study-json FILE``."""
+    def g(key, fmt='{:.0f}'):
+        v = res.get(key)
+        return 'n/a' if v is None else fmt.format(v)
+    cpu1k = res.get('realtime_cpu_percent_1khz', {})
+    parts = [
+        '# Benchmarks', '',
+        'Produced by `./xytable bench --document BENCHMARKS.md --study-json STUDY` (`--json` for '
+        'the raw numbers; `--quick` for a short smoke run; `--realtime-study` for the realtime '
+        'ratio over scenarios, seeds, 1 kHz and the driver path, whose JSON STUDY is). All figures '
+        'come from one run on the project machine kind (2 cores shared by every process and the '
+        'DDS threads, so expect ±30 % between runs). Targets are reported here, never asserted in '
+        'tests; every number in the prose below is generated from the same results.', '',
+        markdown(res), '',
+        '## Realtime', '', realtime_prose(res, study), '']
+    if study:
+        parts += [study_markdown(study), '',
+                  'Targets (issue 12): ≤ 1.25 for full-adaptive and full-unknown-adaptive at 200 Hz, '
+                  '≤ 1.1 for pd, ≤ 1.25 through the driver at 200 Hz, ≤ 1.5 at 1 kHz with < 0.1 % '
+                  'late setpoints. The driver path has no latency column: the driver does not see '
+                  "the board's latch times.", '']
+    parts += [
+        '## What bounds the figures', '',
+        "**The sample path (HotPath).** rclpy's executors rebuild their wait set from every entity "
+        'of a node (parameter services, QoS event handlers, timers) in Python for each callback '
+        'they run, about 0.25 ms a callback here. The emulator, the controller and the driver '
+        'therefore wait on their sample-path subscriptions directly (rclpy\'s WaitSet, as '
+        '`rclpy.wait_for_message` does) and let the SingleThreadedExecutor serve only the rest '
+        '(parameters, services, diagnostics timers) between samples '
+        '(`xytable_common/node_utils.py`, `HotPath`). At 1 kHz in realtime the controller now '
+        f'uses {cpu1k.get("controller", float("nan")):.0f} % and the emulator '
+        f'{cpu1k.get("emulator", float("nan")):.0f} % of a core. The EventsExecutor is not used '
+        'for the sample path: its timer handling has open upstream bugs of the same kind as the '
+        'stall and the lost timer seen here (rclcpp#2803, a timer missed and never run again; '
+        'rclcpp#2771, bursts after an overrun; rclpy\'s EventsExecutor is a port of that design, '
+        'rclpy#1391).', '',
+        f'**Lockstep.** The four-process graph runs {g("lockstep_samples_per_s_200hz")} samples/s at '
+        f'200 Hz (RTF {g("lockstep_rtf_200hz", "{:.1f}")}); composed in one process '
+        f'(`--compose`, `rig_container`) {g("lockstep_samples_per_s_200hz_composed")} samples/s '
+        f'(RTF {g("lockstep_rtf_200hz_composed", "{:.1f}")}), and '
+        f'{g("lockstep_samples_per_s_1khz_composed")} samples/s at 1 kHz (RTF '
+        f'{g("lockstep_rtf_1khz_composed", "{:.1f}")}). Composed, each message still goes through '
+        'DDS (an outside `ros2 topic echo` sees everything), but no sample waits for another '
+        'process to be scheduled. The whole command, with start-up (discovery, the recorder\'s '
+        'readiness) and the printed analysis, runs at RTF '
+        f'{g("lockstep_command_rtf_200hz_composed", "{:.1f}")} composed at 200 Hz for a 3-cycle run. '
+        'Composed realtime serialises the recorder with the sample loop in one thread, so '
+        'realtime stays on the process graph.', '',
+        f'**Headless closed loop ({g("headless_rtf_1khz")}× real time at 1 kHz; target 100×).** '
+        f'The compiled engine (`headless_jit.py`, numba) costs {g("headless_us_per_sample_1khz", "{:.2f}")} µs '
+        'a sample and is bit-identical to the pure-Python cores (tested); the Python reference '
+        f'runs at {g("headless_rtf_1khz_python")}× (plant step {g("plant_step_us", "{:.1f}")} µs, '
+        f'controller update {g("controller_update_us", "{:.1f}")} µs). The first call compiles '
+        f'or loads the cache ({g("headless_numba_first_call_s", "{:.1f}")} s here). `./xytable '
+        'sweep` runs its points on it.', '',
+        f'**Analysis ({g("analyze_s_60s_1khz", "{:.2f}")} s per 60 s of a 1 kHz bag, scaled from a '
+        f'{g("analyze_bag_duration_s")} s bag; target < 2 s).** Fixed-layout topics are decoded in '
+        "one vectorised numpy pass, with the layout derived from the bag's own schema and "
+        "verified against rosbags' decoder (`xytable_analysis/fast_decode.py`).", '',
+        '**Recorder.** No published message is lost (`missing from the bag` above): in lockstep '
+        'the hardware never runs more than `recorder_lag_limit` (400) samples ahead of the '
+        "recorder's progress report; in real time every instant is published (late ones late) "
+        "and the recorder's reliable subscriptions keep 10,000 messages per topic between its "
+        'batches.', '']
+    return '\n'.join(parts)

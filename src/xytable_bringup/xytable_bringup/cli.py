@@ -150,11 +150,31 @@ def cmd_bench(args) -> int:
             import json
             print(json.dumps(res, indent=2) if args.json else study_markdown(res))
             return 0
-        res = bench(quick=args.quick, log=log)
+        import json
+        if args.results_json:
+            with open(args.results_json, encoding='utf-8') as fh:
+                res = json.load(fh)
+        else:
+            res = bench(quick=args.quick, log=log)
     except RuntimeError as exc:
         print(f'[xytable] bench: {exc}', file=sys.stderr)
         return 3
-    import json
+    except (OSError, ValueError) as exc:
+        print(f'[xytable] bench: --results-json {args.results_json}: {exc}', file=sys.stderr)
+        return 2
+    if args.document:
+        from xytable_bringup.bench import benchmarks_document
+        study = None
+        if args.study_json:
+            try:
+                with open(args.study_json, encoding='utf-8') as fh:
+                    study = json.load(fh)
+            except (OSError, ValueError) as exc:
+                print(f'[xytable] bench: --study-json {args.study_json}: {exc}', file=sys.stderr)
+                return 2
+        with open(args.document, 'w', encoding='utf-8') as fh:
+            fh.write(benchmarks_document(res, study))
+        print(f'[xytable] bench: wrote {args.document}', file=sys.stderr)
     if args.json:
         print(json.dumps(res, indent=2))
     else:
@@ -172,6 +192,24 @@ def cmd_test(args) -> int:
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     cmd = [sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider', *paths, *args.pytest_args]
     return subprocess.call(cmd, cwd=root, env=env)
+
+
+def cmd_sweep(args) -> int:
+    """./xytable sweep"""
+    from xytable_bringup.sweep import SpecError, sweep
+    name = os.path.splitext(os.path.basename(args.spec))[0]
+    out = args.out or os.path.join(_root(), 'runs', 'sweeps', name + ('_quick' if args.quick else ''))
+    try:
+        sweep(args.spec, out, workers=args.workers, scheduler=args.scheduler, quick=args.quick,
+              progress=not args.no_progress)
+    except SpecError as exc:
+        print(f'[xytable] {exc}', file=sys.stderr)
+        return 2
+    except OSError as exc:      # e.g. a scheduler that cannot be reached
+        print(f'[xytable] sweep: {exc}; is the scheduler at {args.scheduler} running '
+              '(dask scheduler)?', file=sys.stderr)
+        return 3
+    return 0
 
 
 def cmd_lock(args) -> int:
@@ -270,12 +308,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help='realtime/lockstep tracking ratio over scenarios, seeds, 1 kHz and the '
                         'driver path (about 10 min)')
     b.add_argument('--seeds', type=int, default=3, help='--realtime-study: seeds 1..N')
+    b.add_argument('--document', metavar='FILE', help='write BENCHMARKS.md (tables and prose) to FILE')
+    b.add_argument('--study-json', metavar='FILE', help='--document: a saved --realtime-study --json')
+    b.add_argument('--results-json', metavar='FILE', help='use saved bench --json results instead '
+                   'of measuring')
     b.set_defaults(func=cmd_bench)
 
     t = sub.add_parser('test', help='run the whole test suite (pytest)')
     t.add_argument('pytest_args', nargs=argparse.REMAINDER, help='passed to pytest')
     t.set_defaults(func=cmd_test)
 
+    sw = sub.add_parser('sweep', help='grid/random sweep of the closed loop on Dask')
+    sw.add_argument('spec', metavar='SPEC.yaml', help='sweep spec (src/xytable_bringup/sweeps/)')
+    sw.add_argument('--workers', type=int, help='embedded LocalCluster workers (default: cores)')
+    sw.add_argument('--scheduler', metavar='ADDRESS', help='an existing Dask scheduler, e.g. '
+                    'tcp://10.0.0.5:8786 (its workers run in this workspace\'s environment: '
+                    '. tools/bootstrap.sh; xytable_env; dask worker ADDRESS)')
+    sw.add_argument('--quick', action='store_true', help="the spec's quick: subset (smoke test)")
+    sw.add_argument('--out', help='output directory (default runs/sweeps/<spec name>)')
+    sw.add_argument('--no-progress', action='store_true', help='no progress bar')
+    sw.set_defaults(func=cmd_sweep)
     lk = sub.add_parser('lock', help='regenerate requirements-lock.txt from the venv')
     lk.set_defaults(func=cmd_lock)
     return p

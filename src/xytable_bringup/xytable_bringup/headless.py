@@ -46,11 +46,20 @@ class HeadlessResult:
         return out
 
 
+ENGINES = ('python', 'numba')
+
+
 def run_headless(controller_overrides: dict | None = None, trajectory_overrides: dict | None = None,
                  seed: int = 1, ripple: bool = True, sample_rate_hz: float = 200.0,
-                 plant_overrides: dict | None = None) -> HeadlessResult:
+                 plant_overrides: dict | None = None, engine: str = 'python') -> HeadlessResult:
     """Run the cores in closed loop; overrides use the nodes' dotted parameter names
-    (``plant_overrides`` the emulator's ``plant.`` ones without the prefix: ``x.mass_kg``)."""
+    (``plant_overrides`` the emulator's ``plant.`` ones without the prefix: ``x.mass_kg``).
+
+    ``engine``: ``python`` runs the reference cores; ``numba`` the compiled copy of the same
+    loop (:mod:`headless_jit`), bit-identical to it and about two orders of magnitude faster.
+    """
+    if engine not in ENGINES:
+        raise ValueError(f'engine = {engine!r}; allowed: {" | ".join(ENGINES)}')
     cp = default_controller_params()
     cp.update(controller_overrides or {})
     cp['sample_rate_hz'] = sample_rate_hz
@@ -73,6 +82,8 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     das = []
     setpoint_now = (0, 0)       # applied over [t_k, t_(k+1))
     pred = start_position(traj)
+    if engine == 'numba':
+        return _run_compiled(ctrl, plant, refs, n, pred)
     update, step, counts_of = ctrl.update, plant.step, plant.encoder_counts
     t0 = time.perf_counter()
     for k in range(n):
@@ -96,3 +107,18 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     das = np.asarray(das, dtype=int)
     return HeadlessResult(cyc, ph, em, et, th, das, pe, wall)
 
+
+
+def _run_compiled(ctrl, plant, refs, n: int, pred) -> HeadlessResult:
+    import copy
+    from xytable_bringup import headless_jit
+    # compile (or load the cache) first, on copies: the run draws from the plant's generator
+    headless_jit.run(copy.deepcopy(ctrl), copy.deepcopy(plant), refs[:3], 2, pred)
+    t0 = time.perf_counter()
+    out = headless_jit.run(ctrl, plant, refs, n, pred)
+    wall = time.perf_counter() - t0
+    ref_pos = np.asarray([refs[k].position for k in range(n)])
+    cyc = np.asarray([refs[k].cycle for k in range(n)], dtype=int)
+    ph = np.asarray([refs[k].phase for k in range(n)], dtype=int)
+    return HeadlessResult(cyc, ph, ref_pos - out['meas'], ref_pos - out['true'], out['theta'],
+                          out['da'], out['pred'] - out['true'], wall)

@@ -74,6 +74,8 @@ class RunSpec:
     rt_priority: int = 50                        # realtime: SCHED_FIFO priority of hardware and
     #                                              controller (0: normal scheduling)
     compose: bool = False                        # all nodes in one process (rig_container)
+    supervised: bool = True                      # ./xytable run's monitor subscribes to
+    #                                              /diagnostics (False: a launch file)
 
 
 def repo_root() -> str:
@@ -162,7 +164,8 @@ def prepare(spec: RunSpec) -> PreparedRun:
     sim = _sim_defaults()
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
                ripple_enabled=spec.ripple, required_subscribers=2,
-               wait_for_subscribers=[f'{t}={n}' for t, n in RECORDER_READY.items()],
+               wait_for_subscribers=[f'{t}={n - (t == "/diagnostics" and not spec.supervised)}'
+                                     for t, n in RECORDER_READY.items()],
                recorder_lag_limit=400)      # realtime: only the recorder's readiness
     published = [t for t in ('/clock', '/table/encoder', '/table/setpoint', '/table/truth',
                              '/trajectory/reference', '/controller/state')
@@ -238,6 +241,18 @@ def _write_params(folder: str, node: str, params: dict) -> str:
     return path
 
 
+def write_param_files(prep: PreparedRun, folder: str) -> dict[str, str]:
+    """Every node's parameter file (and the run description the recorder stores in the
+    bag) in ``folder``; {node name: path}. Used by ./xytable run and the launch file."""
+    info_path = os.path.join(folder, 'run_info.yaml')
+    with open(info_path, 'w', encoding='utf-8') as fh:
+        yaml.safe_dump(prep.info, fh, sort_keys=False)
+    params = dict(prep.params)
+    params[RECORDER_NODE] = dict(params[RECORDER_NODE], bag_path=os.path.abspath(prep.bag),
+                                 run_info_file=info_path)
+    return {node: _write_params(folder, node, p) for node, p in params.items()}
+
+
 class _Monitor:
     """An in-process rclpy node that watches /diagnostics and the graph for the supervisor."""
 
@@ -301,10 +316,7 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
                PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     os.makedirs(os.path.dirname(os.path.abspath(prep.bag)), exist_ok=True)
     work = tempfile.mkdtemp(prefix='xytable-run-')
-    files = {node: _write_params(work, node, p) for node, p in prep.params.items()}
-    info_path = os.path.join(work, 'run_info.yaml')
-    with open(info_path, 'w', encoding='utf-8') as fh:
-        yaml.safe_dump(prep.info, fh, sort_keys=False)
+    files = write_param_files(prep, work)
     say = (lambda *a: None) if spec.quiet else (lambda msg: print(msg, file=out, flush=True))
     graph = Graph()
     interrupted = {'flag': False}
@@ -334,12 +346,10 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     try:
         say(f'[xytable] run {spec.scenario}: {spec.cycles} cycles, {spec.clock_mode}, '
             f'{spec.sample_rate_hz:g} Hz, seed {spec.seed}, ROS domain {domain}')
-        recorder_args = ['-p', f'bag_path:={os.path.abspath(prep.bag)}',
-                         '-p', f'run_info_file:={info_path}']
         if spec.compose:
-            _start_composed(graph, spec, prep, files, recorder_args, work, node_env('rig'))
+            _start_composed(graph, spec, prep, files, work, node_env('rig'))
         else:
-            _start_processes(node, graph, spec, prep, work, env, node_env, recorder_args)
+            _start_processes(node, graph, spec, prep, work, env, node_env)
         monitor = _Monitor(domain)
         code, message = _supervise(graph, monitor, prep, interrupted, say)
     except RunError as exc:
@@ -365,9 +375,9 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
 
 
 def _start_processes(node, graph: Graph, spec: RunSpec, prep: PreparedRun, work: str,
-                     env: dict, node_env, recorder_args: list[str]) -> None:
+                     env: dict, node_env) -> None:
     """The graph as one process per node."""
-    node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE, recorder_args)
+    node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE)
     node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
     if spec.inject:
         _start_injector(graph, spec, work, env)
@@ -391,7 +401,7 @@ def _start_injector(graph: Graph, spec: RunSpec, work: str, env: dict) -> None:
 
 
 def _start_composed(graph: Graph, spec: RunSpec, prep: PreparedRun, files: dict,
-                    recorder_args: list[str], work: str, env: dict) -> None:
+                    work: str, env: dict) -> None:
     """The graph's nodes in one process (rig_container), labelled 'rig'; the emulated board
     and the fault injector stay processes of their own (they are not ROS nodes of the rig)."""
     hardware = 'emulator' if spec.hardware == 'emulator' else 'driver'
@@ -399,7 +409,6 @@ def _start_composed(graph: Graph, spec: RunSpec, prep: PreparedRun, files: dict,
     for name in (RECORDER_NODE, TRAJECTORY_NODE, CONTROLLER_NODE, SIM_NODE):
         args += ['--params-file', files[name]]
     # node-scoped parameters and remaps: in one process a plain -p or -r reaches every node
-    args += [a if a.startswith('-') else f'{RECORDER_NODE}:{a}' for a in recorder_args]
     if spec.inject:
         _start_injector(graph, spec, work, env)
         args += ['-r', f'{CONTROLLER_NODE}:table/setpoint:=table/setpoint_raw']

@@ -1,0 +1,74 @@
+"""The rig's node graph for ``ros2 launch xytable_bringup rig.launch.py`` (a full ROS install).
+
+The same run as ``./xytable run``: the parameters come from the same ``prepare()`` (scenario,
+sample rate, cycles, ``set:=`` overrides, the emulator's ``max_samples`` from the trajectory,
+so the run ends), written to parameter files, and the same executables. Arguments::
+
+    scenario:=full-unknown-adaptive  cycles:=4  mode:=lockstep|realtime  rate:=200  seed:=1
+    bag:=runs/<name>  hardware:=emulator|driver  port:=/dev/ttyUSB0 (driver)
+    compose:=false|true     (true: every node in one process, rig_container)
+    set:="controller.mode=pd;hw_sim.ripple_enabled=false"
+
+Every node exits by itself at the end of the run (the recorder last, once it closed the bag),
+and launch ends with them. Ctrl-C stops them; the hardware goes to zero current.
+"""
+import tempfile
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch_ros.actions import Node
+
+ARGS = {
+    'scenario': ('full-unknown-adaptive', 'paper case (./xytable run --list)'),
+    'cycles': ('4', 'number of 3.5 s cycles'),
+    'mode': ('lockstep', 'lockstep | realtime'),
+    'rate': ('200', 'sample rate [Hz], 100 .. 2000'),
+    'seed': ('1', 'torque-ripple seed'),
+    'bag': ('', 'bag directory to create (default runs/<time>_<scenario>_s<seed>)'),
+    'hardware': ('emulator', 'emulator | driver'),
+    'port': ('', 'driver: the board port (required with hardware:=driver)'),
+    'compose': ('false', 'true: all nodes in one process (rig_container)'),
+    'set': ('', 'NODE.PARAM=VALUE overrides, separated by ";"'),
+}
+
+
+def _nodes(context):
+    from xytable_bringup.run import (CONTROLLER_NODE, prepare, RECORDER_NODE, RunSpec,
+                                     SIM_NODE, TRAJECTORY_NODE, write_param_files)
+    arg = context.launch_configurations
+    hardware = arg['hardware']
+    if hardware == 'driver' and not arg['port']:
+        raise RuntimeError('hardware:=driver needs port:=<board port> (an emulated board: use '
+                           './xytable run --hardware driver)')
+    spec = RunSpec(scenario=arg['scenario'], cycles=int(arg['cycles']), clock_mode=arg['mode'],
+                   sample_rate_hz=float(arg['rate']), seed=int(arg['seed']),
+                   bag=arg['bag'] or None, sets=[s for s in arg['set'].split(';') if s.strip()],
+                   hardware=hardware, port=arg['port'] or None,
+                   compose=arg['compose'].lower() in ('true', '1', 'yes'), supervised=False)
+    prep = prepare(spec)
+    work = tempfile.mkdtemp(prefix='xytable-launch-')
+    files = write_param_files(prep, work)
+    hw_pkg, hw_exe = (('xytable_hw_sim', 'sim_node') if hardware == 'emulator'
+                      else ('xytable_driver', 'driver_node'))
+    port = [{'port': arg['port']}] if hardware == 'driver' else []
+    if spec.compose:
+        return [Node(package='xytable_bringup', executable='rig_container', output='screen',
+                     arguments=['--nodes', f'recorder,trajectory,controller,{hardware}'],
+                     parameters=[files[RECORDER_NODE], files[TRAJECTORY_NODE],
+                                 files[CONTROLLER_NODE], files[SIM_NODE], *port])]
+    return [
+        Node(package='xytable_bag', executable='recorder_node', output='screen',
+             parameters=[files[RECORDER_NODE]]),
+        Node(package='xytable_control', executable='trajectory_node', output='screen',
+             parameters=[files[TRAJECTORY_NODE]]),
+        Node(package='xytable_control', executable='controller_node', output='screen',
+             parameters=[files[CONTROLLER_NODE]]),
+        Node(package=hw_pkg, executable=hw_exe, output='screen',
+             parameters=[files[SIM_NODE], *port]),
+    ]
+
+
+def generate_launch_description():
+    return LaunchDescription(
+        [DeclareLaunchArgument(name, default_value=default, description=text)
+         for name, (default, text) in ARGS.items()] + [OpaqueFunction(function=_nodes)])
