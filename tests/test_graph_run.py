@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 import yaml
+from helpers.procs import children
 from helpers.cli import ROOT, xytable
 
 
@@ -133,10 +134,9 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
     while time.monotonic() < deadline and proc.poll() is None:
         mcap = os.path.join(bag, 'killed.mcap')
         if os.path.exists(mcap) and os.path.getsize(mcap) > 400_000:
-            pids = subprocess.run(['pgrep', '-f', f'bag_path:={bag}'], capture_output=True,
-                                  text=True).stdout.split()
+            pids = [pid for pid, cmd in children(proc).items() if b'recorder_node' in cmd]
             for pid in pids:
-                os.kill(int(pid), signal.SIGKILL)
+                os.kill(pid, signal.SIGKILL)
             killed = bool(pids)
             break
         time.sleep(0.05)

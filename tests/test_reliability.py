@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.procs import children
 from helpers.cli import ROOT, xytable
 
 
@@ -16,17 +17,7 @@ def _start_run(args, env):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _children(run):
-    """{pid: command line} of the run's node processes."""
-    out = {}
-    for pid in subprocess.run(['pgrep', '-P', str(run.pid)], capture_output=True,
-                              text=True).stdout.split():
-        try:
-            with open(f'/proc/{pid}/cmdline', 'rb') as fh:
-                out[int(pid)] = fh.read()
-        except OSError:
-            pass
-    return out
+_children = children
 
 
 def _kill_when(run, exe, ready, timeout=60):
