@@ -7,6 +7,7 @@
   <maintainer email="dev@xytable.invalid">xytable developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>xytable_contract</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

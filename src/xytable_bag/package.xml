@@ -7,6 +7,7 @@
   <maintainer email="dev@xytable.invalid">xytable developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>xytable_contract</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>xytable_common</exec_depend>
   <exec_depend>xytable_msgs</exec_depend>

@@ -10,7 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>xytable_common</exec_depend>
   <exec_depend>xytable_msgs</exec_depend>
-  <exec_depend>xytable_driver</exec_depend>
+  <exec_depend>xytable_contract</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -13,12 +13,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-STATE = '/controller/state'
-TRUTH = '/table/truth'
-ENCODER = '/table/encoder'
-REFERENCE = '/trajectory/reference'
-DIAGNOSTICS = '/diagnostics'
-SETPOINT = '/table/setpoint'
+from xytable_contract import topics as _t
+
+STATE = _t.absolute(_t.CONTROLLER_STATE_TOPIC)
+TRUTH = _t.absolute(_t.TRUTH_TOPIC)
+ENCODER = _t.absolute(_t.ENCODER_TOPIC)
+REFERENCE = _t.absolute(_t.REFERENCE_TOPIC)
+DIAGNOSTICS = _t.DIAGNOSTICS_TOPIC
+SETPOINT = _t.absolute(_t.SETPOINT_TOPIC)
 RUN_INFO_FILE = 'xytable_run.yaml'
 PHASE_PATH = 1
 

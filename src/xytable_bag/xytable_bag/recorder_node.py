@@ -43,6 +43,7 @@ from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
                               ReferenceChunk)  # noqa: F401 - the classes of MSG_CLASSES
 
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
+from xytable_contract.topics import absolute
 
 RUN_INFO_FILE = 'xytable_run.yaml'
 MSG_CLASSES = {
@@ -64,11 +65,11 @@ def _rosbags_qos(profile) -> Qos:
 
 def topic_qos(topic: str):
     """The QoS the rig's publishers offer on a topic (the contract)."""
-    if topic == '/trajectory/reference':
+    if topic == absolute(contract.REFERENCE_TOPIC):
         return contract.REFERENCE_QOS
-    if topic == '/diagnostics':
+    if topic == contract.DIAGNOSTICS_TOPIC:
         return contract.DIAGNOSTICS_QOS
-    if topic == '/clock':
+    if topic == contract.CLOCK_TOPIC:
         return contract.CLOCK_QOS
     return contract.STREAM_QOS
 
@@ -187,7 +188,7 @@ class RecorderNode(Node):
         batch.sort(key=lambda item: item[0])
         self._last_msg_at = time.monotonic()
         write, conns, counts = self._writer.write, self._conns, self.counts
-        encoder = '/' + contract.ENCODER_TOPIC
+        encoder = absolute(contract.ENCODER_TOPIC)
         newest = self._last_progress
         for received_ns, topic, data in batch:
             if topic == contract.CLOCK_TOPIC:
@@ -208,7 +209,7 @@ class RecorderNode(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
-        if not self._ready or self.counts.get('/' + contract.ENCODER_TOPIC, 0) == 0:
+        if not self._ready or self.counts.get(absolute(contract.ENCODER_TOPIC), 0) == 0:
             # Ready once every expected topic has a matched publisher; said (as progress 0)
             # until the first encoder sample arrives, so the emulator cannot miss it.
             self._ready = self._ready or all(

@@ -6,17 +6,10 @@ import glob
 import os
 
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+from xytable_contract.topics import RIG_TOPIC_TYPES
 
 # topic (relative names resolved at the root namespace) -> message type
-RIG_TOPICS = {
-    '/clock': 'rosgraph_msgs/msg/Clock',
-    '/table/encoder': 'xytable_msgs/msg/EncoderSample',
-    '/table/setpoint': 'xytable_msgs/msg/AmplifierSetpoint',
-    '/table/truth': 'xytable_msgs/msg/PlantTruth',
-    '/trajectory/reference': 'xytable_msgs/msg/ReferenceChunk',
-    '/controller/state': 'xytable_msgs/msg/ControllerState',
-    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
-}
+RIG_TOPICS = dict(RIG_TOPIC_TYPES)
 
 
 def msg_dir(package: str = 'xytable_msgs') -> str:

@@ -8,6 +8,7 @@ import argparse
 import os
 import subprocess
 import sys
+from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 
 def _root() -> str:
@@ -127,8 +128,9 @@ def cmd_reproduce(args) -> int:
             return 2
         import shutil
         shutil.rmtree(bags)
-    if not 100.0 <= args.sample_rate <= 2000.0 or args.seeds < 1:
-        print('[xytable] reproduce: --sample-rate must be in 100 .. 2000 Hz and --seeds >= 1',
+    if not SAMPLE_RATE_MIN_HZ <= args.sample_rate <= SAMPLE_RATE_MAX_HZ or args.seeds < 1:
+        print(f'[xytable] reproduce: --sample-rate must be in {SAMPLE_RATE_MIN_HZ:g} .. '
+              f'{SAMPLE_RATE_MAX_HZ:g} Hz and --seeds >= 1',
               file=sys.stderr)
         return 2
     try:

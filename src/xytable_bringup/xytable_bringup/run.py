@@ -17,6 +17,8 @@ import tempfile
 import time
 
 import yaml
+from xytable_contract import topics as T
+from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 from xytable_control.settings import (CONTROLLER_NODE, CONTROLLER_SPECS,
                                       controller_config_from_params, default_controller_params,
                                       default_trajectory_params, TRAJECTORY_NODE,
@@ -34,9 +36,10 @@ NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'trajectory': TRAJECTORY_NODE, TRAJECTORY_NODE: TRAJECTORY_NODE,
                 'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE}
 # The recorder's (and controller's) subscriptions the emulator waits for before sampling.
-RECORDER_READY = {'/table/truth': 1, '/controller/state': 1, '/table/setpoint': 2,
-                  '/trajectory/reference': 2, '/clock': 1, '/diagnostics': 2,
-                  '/trajectory/request': 1}
+RECORDER_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TOPIC): 1,
+                  T.absolute(T.SETPOINT_TOPIC): 2, T.absolute(T.REFERENCE_TOPIC): 2,
+                  T.CLOCK_TOPIC: 1, T.DIAGNOSTICS_TOPIC: 2,
+                  T.absolute(T.REFERENCE_REQUEST_TOPIC): 1}
 EXIT_CONFIG = 2
 EXIT_FAULT = 3
 SOFT_LIMIT_MARGIN_M = 0.05      # soft travel limits: the trajectory's extent +- this [m]
@@ -148,8 +151,9 @@ def prepare(spec: RunSpec) -> PreparedRun:
         raise RunError('--port needs --hardware driver', EXIT_CONFIG)
     if spec.clock_mode not in ('lockstep', 'realtime'):
         raise RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', EXIT_CONFIG)
-    if not 100.0 <= spec.sample_rate_hz <= 2000.0:
-        raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed 100 .. 2000 Hz', EXIT_CONFIG)
+    if not SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
+        raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
+                       f'{SAMPLE_RATE_MAX_HZ:g} Hz', EXIT_CONFIG)
     if not 0 <= spec.rt_priority <= 99:
         raise RunError(f'--rt-priority {spec.rt_priority}: allowed 0 (off) .. 99', EXIT_CONFIG)
     if not 1 <= spec.cycles <= 1000:
@@ -167,11 +171,12 @@ def prepare(spec: RunSpec) -> PreparedRun:
                wait_for_subscribers=[f'{t}={n - (t == "/diagnostics" and not spec.supervised)}'
                                      for t, n in RECORDER_READY.items()],
                recorder_lag_limit=400)      # realtime: only the recorder's readiness
-    published = [t for t in ('/clock', '/table/encoder', '/table/setpoint', '/table/truth',
-                             '/trajectory/reference', '/controller/state')
-                 if not (t == '/clock' and not lockstep)
-                 and not (t == '/table/truth' and spec.hardware == 'driver')]
-    published.append('/diagnostics=2')      # the hardware's and the controller's
+    published = [T.absolute(t) for t in (T.CLOCK_TOPIC, T.ENCODER_TOPIC, T.SETPOINT_TOPIC,
+                                         T.TRUTH_TOPIC, T.REFERENCE_TOPIC,
+                                         T.CONTROLLER_STATE_TOPIC)
+                 if not (t == T.CLOCK_TOPIC and not lockstep)
+                 and not (t == T.TRUTH_TOPIC and spec.hardware == 'driver')]
+    published.append(f'{T.DIAGNOSTICS_TOPIC}=2')      # the hardware's and the controller's
     # Composed, the recorder and the hardware share a process: what was published at the end
     # is in the recorder's queues at once, so neither needs to linger.
     linger = 0.1 if spec.compose else 0.5
@@ -226,7 +231,8 @@ def _validate_sim(sim: dict) -> None:
             for a in ('x', 'y')]
     rate = float(sim['sample_rate_hz'])
     if rate <= 0:
-        raise ValueError(f'sample_rate_hz = {rate:g} is out of range; allowed: 100 .. 2000 Hz')
+        raise ValueError(f'sample_rate_hz = {rate:g} is out of range; allowed: '
+                         f'{SAMPLE_RATE_MIN_HZ:g} .. {SAMPLE_RATE_MAX_HZ:g} Hz')
     rig = RigParams(axes[0], axes[1], 1.0 / rate, int(sim['da_min']), int(sim['da_max']),
                     bool(sim['ripple_enabled']))
     XYTablePlant(rig, int(sim['seed']), tuple(sim['initial_position_m']))

@@ -1,1 +1,1 @@
-"""Helpers shared by the xytable nodes (rclpy side only; the numerical cores do not use them)."""
+"""Helpers shared by the xytable nodes (node_utils, contract: rclpy side; scheduling: pure)."""

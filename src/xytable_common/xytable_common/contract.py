@@ -1,22 +1,13 @@
-"""Topic names and QoS profiles of the xytable hardware contract (one place for all nodes).
+"""QoS profiles of the xytable hardware contract, and its topic names (from xytable_contract).
 
 Names are relative so that a namespace (``__ns:=/rig2``) moves a whole rig; /clock and
 /diagnostics are global by ROS convention.
 """
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-ENCODER_TOPIC = 'table/encoder'            # xytable_msgs/EncoderSample, hardware -> controller
-SETPOINT_TOPIC = 'table/setpoint'          # xytable_msgs/AmplifierSetpoint, controller -> hardware
-TRUTH_TOPIC = 'table/truth'                # xytable_msgs/PlantTruth, emulator only (analysis)
-REFERENCE_TOPIC = 'trajectory/reference'   # xytable_msgs/ReferenceChunk, trajectory -> controller
-CONTROLLER_STATE_TOPIC = 'controller/state'  # xytable_msgs/ControllerState
-CLOCK_TOPIC = '/clock'                     # rosgraph_msgs/Clock, the sample clock in lockstep
-DIAGNOSTICS_TOPIC = '/diagnostics'         # diagnostic_msgs/DiagnosticArray
-RECORDER_PROGRESS_TOPIC = 'recorder/progress'  # std_msgs/UInt64: last encoder sample recorded
-# std_msgs/UInt64, controller -> trajectory: publish the reference up to this sample index;
-# REFERENCE_DONE says the run is over.
-REFERENCE_REQUEST_TOPIC = 'trajectory/request'
-REFERENCE_DONE = 2**64 - 1
+from xytable_contract.topics import (  # noqa: F401 - the names, re-exported beside the QoS
+    CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC,
+    REFERENCE_DONE, REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, SETPOINT_TOPIC, TRUTH_TOPIC)
 
 # Per-sample streams: reliable and deep. A reader starved of CPU can drop samples at the
 # transport; the writer repairs them from its history only if they are still in it when the

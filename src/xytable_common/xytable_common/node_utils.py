@@ -14,6 +14,7 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 import rclpy
 from rclpy.callback_groups import CallbackGroup
+from xytable_common.scheduling import apply_realtime_scheduling  # noqa: F401 (re-exported)
 from rclpy.executors import (ExternalShutdownException, ShutdownException,
                              SingleThreadedExecutor, TimeoutException)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -296,33 +297,6 @@ def _profiler(node: Node):
     profiler = cProfile.Profile(time.process_time)
     profiler.enable()
     return profiler
-
-
-def apply_realtime_scheduling() -> str:
-    """Real-time scheduling of this process from the environment, before rclpy starts.
-
-    ``XYTABLE_RT_PRIORITY=N`` (1..99) selects SCHED_FIFO at priority N and
-    ``XYTABLE_CPU=C`` pins the process to CPU C, as ``chrt -f N taskset -c C`` would. Applied
-    before ``rclpy.init()`` so that the DDS threads created afterwards inherit it. Where the OS
-    refuses (no privilege, no such CPU) the node runs on with a warning. Returns what was done.
-    """
-    done = []
-    cpu = os.environ.get('XYTABLE_CPU', '')
-    if cpu:
-        try:
-            os.sched_setaffinity(0, {int(cpu)})
-            done.append(f'pinned to CPU {cpu}')
-        except (OSError, ValueError) as exc:
-            print(f'[WARN] XYTABLE_CPU={cpu}: not pinned ({exc})', file=sys.stderr, flush=True)
-    prio = os.environ.get('XYTABLE_RT_PRIORITY', '')
-    if prio:
-        try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(prio)))
-            done.append(f'SCHED_FIFO priority {prio}')
-        except (OSError, ValueError, AttributeError) as exc:
-            print(f'[WARN] XYTABLE_RT_PRIORITY={prio}: normal scheduling ({exc}); run as root '
-                  'or give the user an rtprio limit', file=sys.stderr, flush=True)
-    return ', '.join(done)
 
 
 def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,

@@ -36,6 +36,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 from typing import Sequence
+from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 from xytable_control.friction_model import (AxisNominal, class_mask, friction_index,
                                             friction_regressor, MODEL_CLASSES, N_PARAMS,
@@ -96,8 +97,10 @@ class ControllerConfig:
         def bad(name, value, allowed):
             raise ValueError(f'controller parameter {name} = {value!r} is out of range; '
                              f'allowed: {allowed}')
-        if not 1.0 / 2000.0 - 1e-12 <= self.sample_period_s <= 1.0 / 100.0 + 1e-12:
-            bad('sample_period_s', self.sample_period_s, '[0.0005, 0.01] s (100 .. 2000 Hz)')
+        if not 1.0 / SAMPLE_RATE_MAX_HZ - 1e-12 <= self.sample_period_s <= 1.0 / SAMPLE_RATE_MIN_HZ + 1e-12:
+            bad('sample_period_s', self.sample_period_s,
+                f'[{1.0 / SAMPLE_RATE_MAX_HZ:g}, {1.0 / SAMPLE_RATE_MIN_HZ:g}] s '
+                f'({SAMPLE_RATE_MIN_HZ:g} .. {SAMPLE_RATE_MAX_HZ:g} Hz)')
         if self.friction_model not in MODEL_CLASSES:
             bad('friction_model', self.friction_model, ' | '.join(MODEL_CLASSES))
         if self.mode not in MODES:

@@ -13,6 +13,7 @@ import os
 from typing import Any, Mapping
 
 import yaml
+from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 from xytable_control.controller import (AxisCalibration, ControllerConfig, KALMAN_MASS_SOURCES,
                                         MODES)
@@ -39,7 +40,8 @@ def _axis_specs(prefix: str, fields: list[tuple[str, str, float, float]]) -> lis
 
 
 CONTROLLER_SPECS: list[Spec] = [
-    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', 100.0, 2000.0),
+    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', SAMPLE_RATE_MIN_HZ,
+         SAMPLE_RATE_MAX_HZ),
     Spec('mode', 'pd | fixed | adaptive', choices=MODES),
     Spec('friction_model', 'friction model class', choices=MODEL_CLASSES),
     Spec('direction_dependent', 'separate + and - friction parameters'),
@@ -91,7 +93,7 @@ CONTROLLER_SPECS: list[Spec] = [
 ])
 
 TRAJECTORY_SPECS: list[Spec] = [
-    Spec('sample_rate_hz', 'sample rate [Hz]', 100.0, 2000.0),
+    Spec('sample_rate_hz', 'sample rate [Hz]', SAMPLE_RATE_MIN_HZ, SAMPLE_RATE_MAX_HZ),
     Spec('center_x_m', 'a [m]', 0.0, 2.0),
     Spec('center_y_m', 'b [m]', 0.0, 2.0),
     Spec('radius_m', 'R_d [m]', 1e-3, 0.5),

@@ -33,7 +33,9 @@ from std_msgs.msg import UInt64
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time
 
-from xytable_driver import protocol as P
+from xytable_contract import wire as P
+from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ,
+                                    SAMPLE_RATE_MIN_HZ)
 from xytable_driver.transport import open_transport
 
 
@@ -52,7 +54,8 @@ class DriverNode(Node):
         self._baud = declare(self, 'baud', 921600, 'serial baud rate', 1200, 12_000_000)
         self._mode = declare(self, 'clock_mode', 'lockstep', 'lockstep | realtime',
                              choices=('lockstep', 'realtime'))
-        rate = declare(self, 'sample_rate_hz', 200.0, 'sample rate [Hz]', 100.0, 2000.0)
+        rate = declare(self, 'sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ, 'sample rate [Hz]',
+                       SAMPLE_RATE_MIN_HZ, SAMPLE_RATE_MAX_HZ)
         self._max_samples = declare(self, 'max_samples', 0, 'stop after this many samples (0: never)',
                                     0, 2**40)
         watchdog_s = declare(self, 'setpoint_timeout_s', 0.05, 'board watchdog [s]', 0.001, 10.0)

@@ -20,9 +20,10 @@ import sys
 import time
 import tty
 
-from xytable_driver import protocol as P
+from xytable_contract import wire as P
+from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
-from xytable_common.node_utils import apply_realtime_scheduling
+from xytable_common.scheduling import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.plant import RigParams, WORKING_AREA_M, XYTablePlant
 from xytable_hw_sim.sample_clock import SampleClock
@@ -260,8 +261,9 @@ def main(argv=None) -> int:
     ap.add_argument('--mute-at-sample', type=int)
     ap.add_argument('--fault-seed', type=int, default=0)
     args = ap.parse_args(argv)
-    if not 100.0 <= args.sample_rate_hz <= 2000.0:
-        print(f'--sample-rate-hz {args.sample_rate_hz:g}: allowed 100 .. 2000', file=sys.stderr)
+    if not SAMPLE_RATE_MIN_HZ <= args.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
+        print(f'--sample-rate-hz {args.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
+              f'{SAMPLE_RATE_MAX_HZ:g}', file=sys.stderr)
         return 2
     scheduling = apply_realtime_scheduling()
     link = Link(args.transport, args.port)

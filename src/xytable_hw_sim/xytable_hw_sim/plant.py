@@ -42,6 +42,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 import random
+from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 
 @dataclass(frozen=True)
@@ -211,9 +212,11 @@ class RigParams:
         """Raise ValueError naming the first parameter out of range."""
         self.x.validate('x')
         self.y.validate('y')
-        if not (1.0 / 2000.0 - 1e-12 <= self.sample_period_s <= 1.0 / 100.0 + 1e-12):
+        if not (1.0 / SAMPLE_RATE_MAX_HZ - 1e-12 <= self.sample_period_s
+                <= 1.0 / SAMPLE_RATE_MIN_HZ + 1e-12):
             raise ValueError(f'sample_rate_hz = {1.0 / self.sample_period_s if self.sample_period_s > 0 else 0.0!r} '
-                             'is out of range; allowed: 100 .. 2000 Hz')
+                             f'is out of range; allowed: {SAMPLE_RATE_MIN_HZ:g} .. '
+                             f'{SAMPLE_RATE_MAX_HZ:g} Hz')
         if not self.da_min < 0 < self.da_max:
             raise ValueError(f'da_min = {self.da_min}, da_max = {self.da_max}: need da_min < 0 < da_max')
 

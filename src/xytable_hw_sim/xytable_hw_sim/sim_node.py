@@ -34,6 +34,8 @@ from rclpy.node import Node
 from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
+from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ,
+                                    SAMPLE_RATE_MIN_HZ)
 from xytable_common.node_utils import (ConfigError, declare, HotPath, diagnostic_status,
                                        parse_subscriber_waits,
                                        EXIT_RUNTIME_FAULT, run_node, Throttle)
@@ -129,7 +131,8 @@ class XYTableSimNode(Node):
         self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self._mode = declare(self, 'clock_mode', 'lockstep', 'lockstep | realtime',
                              choices=('lockstep', 'realtime'))
-        rate = declare(self, 'sample_rate_hz', 200.0, 'sample rate [Hz]', 100.0, 2000.0)
+        rate = declare(self, 'sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ, 'sample rate [Hz]',
+                       SAMPLE_RATE_MIN_HZ, SAMPLE_RATE_MAX_HZ)
         self._dt = 1.0 / rate
         self._period_ns = int(round(1e9 / rate))
         self._seed = declare(self, 'seed', 1, 'torque-ripple seed', 0, 2**31 - 1)

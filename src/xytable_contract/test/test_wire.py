@@ -2,7 +2,7 @@
 import random
 
 import pytest
-from xytable_driver import protocol as P
+from xytable_contract import wire as P
 
 
 def test_crc_check_value():

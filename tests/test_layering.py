@@ -1,0 +1,104 @@
+"""The house's arrows: the pure cores import without ROS, and the emulator, the driver and the
+controller do not import one another (they meet in xytable_contract and the messages)."""
+import ast
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from helpers.cli import ROOT
+
+SRC = os.path.join(ROOT, 'src')
+# modules that are pure by design (no rclpy, no message classes)
+PURE = [
+    'xytable_contract.topics', 'xytable_contract.codes', 'xytable_contract.wire',
+    'xytable_common.scheduling',
+    'xytable_hw_sim.plant', 'xytable_hw_sim.amplifier', 'xytable_hw_sim.sample_clock',
+    'xytable_hw_sim.table2', 'xytable_hw_sim.board',
+    'xytable_control.trajectory', 'xytable_control.kalman', 'xytable_control.friction_model',
+    'xytable_control.controller', 'xytable_control.input_gate', 'xytable_control.safety',
+    'xytable_analysis.bag_io', 'xytable_analysis.metrics', 'xytable_analysis.fast_decode',
+    'xytable_bag.typestore',
+    'xytable_bringup.headless', 'xytable_bringup.headless_jit', 'xytable_bringup.scenarios',
+    'xytable_bringup.sweep',
+]
+# package -> packages whose modules it must not import
+FORBIDDEN = {
+    'xytable_hw_sim': {'xytable_driver', 'xytable_control'},
+    'xytable_driver': {'xytable_hw_sim', 'xytable_control'},
+    'xytable_control': {'xytable_hw_sim', 'xytable_driver'},
+    'xytable_contract': {'xytable_hw_sim', 'xytable_driver', 'xytable_control', 'xytable_common',
+                         'xytable_bag', 'xytable_analysis', 'xytable_bringup', 'rclpy'},
+}
+
+
+@pytest.mark.parametrize('module', PURE)
+def test_pure_core_imports_without_rclpy(module):
+    code = ('import sys\nfor name in ("rclpy", "rosidl_runtime_py", "xytable_msgs"):\n'
+            '    sys.modules[name] = None\n'
+            f'import {module}\n')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, f'{module} needs ROS:\n{proc.stderr[-1500:]}'
+
+
+def _imports(path):
+    tree = ast.parse(open(path, encoding='utf-8').read(), path)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield alias.name.split('.')[0]
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            yield node.module.split('.')[0]
+
+
+@pytest.mark.parametrize('package', sorted(FORBIDDEN))
+def test_no_cross_imports(package):
+    bad = []
+    for folder, _dirs, files in os.walk(os.path.join(SRC, package)):
+        for name in files:
+            if name.endswith('.py'):
+                path = os.path.join(folder, name)
+                bad += [f'{os.path.relpath(path, SRC)} imports {m}'
+                        for m in _imports(path) if m in FORBIDDEN[package]]
+    deps = {e.text for e in ET.parse(os.path.join(SRC, package, 'package.xml')).getroot()
+            if e.tag.endswith('depend')}
+    bad += [f'{package}/package.xml depends on {d}' for d in deps & FORBIDDEN[package]]
+    assert not bad, '\n'.join(bad)
+
+
+def test_topic_names_are_spelled_once():
+    """Rig topic names appear as string literals only in xytable_contract."""
+    literals = ('table/encoder', 'table/setpoint', 'table/truth', 'trajectory/reference',
+                'controller/state', 'trajectory/request', 'recorder/progress')
+    bad = []
+    for folder, _dirs, files in os.walk(SRC):
+        if os.sep + 'test' in folder or 'xytable_contract' in folder:
+            continue
+        for name in files:
+            if not name.endswith('.py'):
+                continue
+            path = os.path.join(folder, name)
+            tree = ast.parse(open(path, encoding='utf-8').read(), path)
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Constant) and isinstance(node.value, str) \
+                        and node.value.strip('/') in literals:
+                    bad.append(f'{os.path.relpath(path, SRC)}:{node.lineno} {node.value!r}')
+    assert not bad, '\n'.join(bad)
+
+
+def test_contract_codes_match_the_messages():
+    from xytable_contract import codes
+    from xytable_msgs.msg import EncoderSample
+    assert (EncoderSample.STATUS_OK, EncoderSample.STATUS_FAULT, EncoderSample.STATUS_FINISHED) \
+        == (codes.ENCODER_OK, codes.ENCODER_FAULT, codes.ENCODER_FINISHED)
+
+
+def test_absolute_topic_names():
+    from xytable_contract.topics import absolute
+    assert absolute('table/encoder') == '/table/encoder'
+    assert absolute('table/encoder', '/rig2') == '/rig2/table/encoder'
+    assert absolute('table/encoder', 'rig2/') == '/rig2/table/encoder'
+    assert absolute('/clock', '/rig2') == '/clock'
