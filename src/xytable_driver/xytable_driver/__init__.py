@@ -1,1 +1,1 @@
-"""Driver for a real amplifier/encoder board (wire protocol, transports, ROS node) and an emulated board."""
+"""Driver for a real amplifier/encoder board: transports and the ROS node (the wire protocol is xytable_contract.wire)."""

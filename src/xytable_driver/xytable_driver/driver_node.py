@@ -2,7 +2,7 @@
 
 It exposes exactly the emulator's ROS interface — ``table/encoder`` out, ``table/setpoint`` in,
 /clock (lockstep) and /diagnostics — and talks to the board over the wire protocol of
-:mod:`protocol` on a serial port or UDP (``port`` parameter). Swapping the emulator for a board
+:mod:`xytable_contract.wire` on a serial port or UDP (``port`` parameter). Swapping the emulator for a board
 is therefore one argument: the controller, trajectory, recorder and analysis do not change.
 There is no ``table/truth``: a real rig has no truth to publish.
 
