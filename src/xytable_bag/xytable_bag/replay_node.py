@@ -98,7 +98,13 @@ class ReplayNode(Node):
                     if self._loop:
                         self._restart()
                         continue
-                    log_info(self, f'replay finished: {self.published} messages')
+                    # A writer that goes away drops what its readers have not acknowledged:
+                    # stay until they have (bounded), so a subscriber gets the whole bag.
+                    from rclpy.duration import Duration
+                    pubs = list(self._pubs.values()) + ([self._clock_pub] if self._clock_pub else [])
+                    acked = all(p.wait_for_all_acked(Duration(seconds=10.0)) for p in pubs)
+                    log_info(self, f'replay finished: {self.published} messages'
+                                   + ('' if acked else ' (not all acknowledged within 10 s)'))
                     self.done = True
                     return
             conn, t_ns, raw = self._pending

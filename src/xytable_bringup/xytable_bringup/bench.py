@@ -125,6 +125,16 @@ def _sampling_window(bag: str) -> float:
     return t_end - t_start
 
 
+def steal_s() -> float:
+    """CPU time the hypervisor took from this VM so far, all CPUs (/proc/stat 'steal') [s]."""
+    try:
+        with open('/proc/stat', encoding='ascii') as fh:
+            fields = fh.readline().split()
+        return int(fields[8]) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return float('nan')
+
+
 def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode: str,
               scenario: str | None = None, seed: int = 1, hardware: str = 'emulator',
               compose: bool = False) -> dict:
@@ -136,9 +146,10 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
            '--sample-rate', f'{rate:g}', '--mode', mode, '--bag', bag, '--seed', str(seed),
            '--hardware', hardware] + (['--scenario', scenario] if scenario else []) + (
                ['--compose'] if compose else [])
-    t0 = time.perf_counter()
+    t0, steal0 = time.perf_counter(), steal_s()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
     command_s = time.perf_counter() - t0
+    stolen = steal_s() - steal0
     if proc.returncode != 0:
         raise RuntimeError(f'bench run {name} failed:\n{proc.stderr[-2000:]}')
     window = _sampling_window(bag)
@@ -152,6 +163,8 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     rows = cycles_from_truth(run) or cycles_from_encoder(run)
     return {'bag': bag, 'samples': samples, 'wall_s': window, 'samples_per_s': samples / window,
             'rtf': samples / rate / window, 'messages': total_msgs, 'command_s': command_s,
+            # the hypervisor's share of the run (all cores x command_s is what there was)
+            'steal_fraction': stolen / ((os.cpu_count() or 1) * command_s),
             'messages_per_s': total_msgs / window,
             # every instant 0..samples is published: those not in the bag are lost
             'lost_encoder_samples': samples + 1 - len(run.encoder_sample),
@@ -211,7 +224,8 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
                          'late_fraction': rt['late'] / max(rt['samples'], 1),
                          'missing_fraction': rt['missing'] / max(rt['samples'], 1),
                          'overruns': rt['overruns'], 'bridged': rt['bridged'],
-                         'held': rt['held'], 'latency_p99_ms': rt['latency_p99_us'] / 1e3})
+                         'held': rt['held'], 'latency_p99_ms': rt['latency_p99_us'] / 1e3,
+                         'steal_fraction': rt['steal_fraction']})
     import shutil
     shutil.rmtree(out_dir, ignore_errors=True)
     return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores',
@@ -224,7 +238,8 @@ def study_markdown(study: dict) -> str:
              '`./xytable bench --realtime-study` (4 cycles, seeds '
              f'{sorted({r["seed"] for r in study["rows"]})})', '',
              '| case | ratio per seed (realtime / lockstep, y max of the last cycle) | worst | '
-             'late / missing (worst seed) | latency p99 (worst) |', '|---|---|---|---|---|']
+             'late / missing (worst seed) | latency p99 (worst) | CPU stolen by the host '
+             '(realtime runs, per seed) |', '|---|---|---|---|---|---|']
     keys = []
     for r in study['rows']:
         k = (r['scenario'], r['rate_hz'], r['hardware'])
@@ -236,8 +251,9 @@ def study_markdown(study: dict) -> str:
         late = max(r['late_fraction'] for r in rs)
         miss = max(r['missing_fraction'] for r in rs)
         lat = max(r['latency_p99_ms'] for r in rs)
+        steal = ', '.join(f'{100 * r.get("steal_fraction", float("nan")):.1f} %' for r in rs)
         lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | {max(r["ratio"] for r in rs):.2f} | '
-                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms |')
+                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | {steal} |')
     return '\n'.join(lines)
 
 
@@ -294,6 +310,7 @@ def bench(quick: bool = False, log=print) -> dict:
         res[f'realtime_unanswered_{key}'] = g['bridged']
         res[f'realtime_counter_mismatch_{key}'] = not_on_time - g['latency_over_period'] - g['bridged']
         res[f'realtime_cpu_percent_{key}'] = g['cpu_percent']
+        res[f'realtime_steal_fraction_{key}'] = g['steal_fraction']
         res[f'recorder_messages_per_s_{key}'] = g['messages_per_s']
         res[f'recorder_lost_samples_{key}'] = g['lost_encoder_samples']
         if key == '1khz':
@@ -356,6 +373,9 @@ def markdown(res: dict) -> str:
              f'{f(f"realtime_lateness_p99_us_{key}", "{:.0f}")} / '
              f'{f(f"realtime_lateness_max_us_{key}", "{:.0f}")} µs, '
              f'{res.get(f"realtime_overruns_{key}")}', ''),
+            (f'realtime {label}: CPU taken by the hypervisor during the run (steal)',
+             f'{100 * res.get(f"realtime_steal_fraction_{key}", float("nan")):.1f} %',
+             'a VM: stolen time stalls the sample loop, whatever its priority'),
             (f'realtime {label}: CPU per node',
              ', '.join(f'{k} {v:.0f} %' for k, v in res.get(f'realtime_cpu_percent_{key}', {}).items()), ''),
         ]

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from xytable_msgs.msg import ReferenceChunk
+from xytable_msgs.msg import AmplifierSetpoint, ControllerState, ReferenceChunk
 
 from xytable_control import conversions
 from xytable_control.trajectory import ReferencePoint
@@ -52,3 +52,38 @@ def test_not_little_endian_cdr_falls_back():
     raw = bytearray(serialize_message(_chunk('xy', 3)))
     raw[:2] = b'\x00\x00'                    # big-endian CDR header
     assert conversions.decode_reference_chunk(bytes(raw)) is None
+
+
+@pytest.mark.parametrize('frame_id,model', [('', 'full'), ('xytable', 'none'), ('ab', 'coulomb'),
+                                            ('rig_2_frame', 'viscous')])
+def test_packed_controller_state_is_what_rclpy_serialises(frame_id, model):
+    from xytable_control.controller import StepOutput
+    packer = conversions.ControllerStatePacker(frame_id, model)
+    rng = np.random.default_rng(5)
+    theta = rng.normal(size=18).tolist()
+    out = StepOutput((2047, -12), (1.5, -2.25), (True, False), (0.8, 0.7), (0.81, 0.71),
+                     (0.1, -0.2), (0.01, 0.02))
+    ref = ([0.805, 0.69], [0.1, 0.0], [0.0, 1.0], 1, 3)
+    for args in ((7, 123_456_789_012, 2, 0, True, out, ref, theta),
+                 (2**40, 5, 0, 1, False, None, ref, theta),
+                 (0, 0, 1, 2, True, out, None, [0.0] * 18),
+                 (3, 9, 2, 1, False, None, None, theta)):
+        sample, t_ns, mode, status, dd, o, r, th = args
+        msg = conversions.controller_state(sample, t_ns, frame_id, mode, status, model, dd, o, r, th)
+        packed = packer.pack(sample, t_ns, mode, status, dd, o, r, th)
+        # rclpy leaves its alignment padding uninitialised: compare length and content
+        assert len(packed) == len(serialize_message(msg)), args
+        assert deserialize_message(packed, ControllerState) == msg, args
+
+
+@pytest.mark.parametrize('frame_id', ['', 'xyt', 'xytable'])
+def test_packed_setpoint_is_what_rclpy_serialises(frame_id):
+    packer = conversions.SetpointPacker(frame_id)
+    for sec, nsec, k, x, y in ((0, 0, 1, 0, 0), (12, 999_999_999, 2**35, -2048, 2047),
+                               (2**31 - 1, 5, 7, -32768, 32767)):
+        msg = AmplifierSetpoint(sample=k, x_da=x, y_da=y)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        msg.header.frame_id = frame_id
+        packed = packer.pack(sec, nsec, k, x, y)
+        assert len(packed) == len(serialize_message(msg))
+        assert deserialize_message(packed, AmplifierSetpoint) == msg

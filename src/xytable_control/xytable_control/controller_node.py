@@ -65,10 +65,13 @@ class ControllerNode(Node):
         self._save_file = params['save_parameters_file']
         self._ref_wait = params['reference_wait_s']
         self._period_ns = int(round(self._cfg.sample_period_s * 1e9))
+        self._state_packer = conversions.ControllerStatePacker(self._frame,
+                                                               self._cfg.friction_model)
+        self._setpoint_packer = conversions.SetpointPacker(self._frame)
         self._gate = InputGate(self._period_ns, int(params['max_bridged_samples']))
         self._refs: dict[int, conversions.BufferedRef | None] = {}
         self._total_samples = None
-        self._last_setpoint: AmplifierSetpoint | None = None
+        self._last_setpoint: AmplifierSetpoint | bytes | None = None   # for resends
         self._next_request = 0            # encoder sample at which to ask for more reference
         self._ref_floor = 0               # no buffered reference below this sample
         self._warn_held, self._warn_ignored = Throttle(1.0), Throttle(1.0)
@@ -219,17 +222,15 @@ class ControllerNode(Node):
             da = (0, 0)
         else:
             da = out.da
-        sp = AmplifierSetpoint()
-        sp.header.stamp = msg.header.stamp
-        sp.header.frame_id = self._frame
-        sp.sample = k + 1
-        sp.x_da, sp.y_da = int(da[0]), int(da[1])
+        stamp = msg.header.stamp
+        sp = self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]), int(da[1]))
         self._sp_pub.publish(sp)
         self._last_setpoint = sp
-        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self._state_pub.publish(conversions.controller_state(
-            k, t_ns, self._frame, self._core.mode_code, status, self._cfg.friction_model,
-            self._cfg.direction_dependent, out, ref_now, self._core.theta))
+        t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        # record-only stream: packed to CDR directly (conversions.ControllerStatePacker)
+        self._state_pub.publish(self._state_packer.pack(
+            k, t_ns, self._core.mode_code, status, self._cfg.direction_dependent, out, ref_now,
+            self._core.theta))
 
     def _safety_tripped(self, k: int, msg: EncoderSample, counts, ref_now) -> bool:
         """Following error and soft travel limits (safety.py): on a trip, zero current once,

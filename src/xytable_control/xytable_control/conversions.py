@@ -95,6 +95,52 @@ def unpack_samples(samples) -> list[tuple[int, BufferedRef | None]]:
             for i, k in enumerate(samples['sample'].tolist())]
 
 
+class SetpointPacker:
+    """AmplifierSetpoint straight to CDR bytes (the sample path): header stamp = t_k of the
+    encoder sample answered, sample = k + 1 (tested against rclpy's serialisation)."""
+
+    def __init__(self, frame_id: str) -> None:
+        from xytable_common.cdr import CdrLayout
+        self._layout = CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('i', 2)
+
+    def pack(self, sec: int, nanosec: int, sample: int, x_da: int, y_da: int) -> bytes:
+        """The serialised AmplifierSetpoint."""
+        return self._layout.pack(sec, nanosec, sample, x_da, y_da)
+
+
+class ControllerStatePacker:
+    """ControllerState straight to CDR bytes (xytable_common.cdr), for the per-sample path:
+    the same content as :func:`controller_state` (tested against rclpy's serialisation)."""
+
+    def __init__(self, frame_id: str, friction_model: str) -> None:
+        from xytable_common.cdr import CdrLayout
+        self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('B', 2)
+                        .add_string(friction_model).add('?').add('d', 14).add('i', 2)
+                        .add('?', 2).add('d', 18).add('B').add('I'))
+
+    def pack(self, sample: int, t_ns: int, mode: int, status: int, direction_dependent: bool,
+             out: StepOutput | None, ref_now: BufferedRef | None, theta) -> bytes:
+        """The serialised ControllerState."""
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        if ref_now is not None:
+            desired, phase, cycle = ref_now[0], ref_now[3], ref_now[4]
+        else:
+            desired, phase, cycle = (0.0, 0.0), 0, 0
+        if out is not None:
+            meas = out.position_measured_m
+            err = ((desired[0] - meas[0], desired[1] - meas[1]) if ref_now is not None
+                   else (0.0, 0.0))
+            arrays = (*meas, *desired, *err, *out.position_estimate_m, *out.velocity_estimate_mps,
+                      *out.s_mps, *out.force_n)
+            da, sat = out.da, out.saturated
+        else:
+            arrays = (0.0, 0.0, *desired) + (0.0,) * 10
+            da, sat = (0, 0), (False, False)
+        return self._layout.pack(sec, nsec, sample, mode, status, direction_dependent, *arrays,
+                                 int(da[0]), int(da[1]), bool(sat[0]), bool(sat[1]),
+                                 *[float(v) for v in theta], phase, cycle)
+
+
 def controller_state(sample: int, t_ns: int, frame_id: str, mode: int, status: int,
                      friction_model: str, direction_dependent: bool, out: StepOutput | None,
                      ref_now: BufferedRef | None, theta: list[float]) -> ControllerState:

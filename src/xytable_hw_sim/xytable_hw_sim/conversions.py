@@ -51,3 +51,44 @@ def truth_msg(plant: XYTablePlant, rec: SampleRecord | None, sample: int, t_ns: 
         vx, vy = plant.velocity_mps
         msg.stuck = [vx == 0.0, vy == 0.0]
     return msg
+
+
+class TruthPacker:
+    """PlantTruth straight to CDR bytes (xytable_common.cdr), for the per-sample path: the same
+    content as :func:`truth_msg` (tested against rclpy's serialisation)."""
+
+    def __init__(self, frame_id: str) -> None:
+        from xytable_common.cdr import CdrLayout
+        self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('d', 10)
+                        .add('i', 2).add('?', 2))
+
+    def pack(self, plant: XYTablePlant, rec: SampleRecord | None, sample: int, t_ns: int) -> bytes:
+        """The serialised PlantTruth of sample k."""
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        px, py = plant.position_m
+        vx, vy = plant.velocity_mps
+        if rec is not None:
+            ax, ay = rec.axes
+            return self._layout.pack(sec, nsec, sample, px, py, vx, vy, ax.friction_n,
+                                     ay.friction_n, ax.disturbance_n, ay.disturbance_n,
+                                     ax.motor_force_n, ay.motor_force_n, int(rec.da_applied[0]),
+                                     int(rec.da_applied[1]), bool(ax.stuck), bool(ay.stuck))
+        return self._layout.pack(sec, nsec, sample, px, py, vx, vy, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                 0, 0, vx == 0.0, vy == 0.0)
+
+
+class EncoderPacker:
+    """EncoderSample straight to CDR bytes: the same content as :func:`encoder_msg` (tested),
+    for the sample path, where the encoder is the message the controller waits for."""
+
+    def __init__(self, frame_id: str) -> None:
+        from xytable_common.cdr import CdrLayout
+        self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('I')
+                        .add('i', 2).add('B'))
+
+    def pack(self, plant: XYTablePlant, sample: int, t_ns: int, period_ns: int,
+             status: int) -> bytes:
+        """The serialised EncoderSample of sample k."""
+        sec, nsec = divmod(t_ns, 1_000_000_000)
+        cx, cy = plant.encoder_counts()
+        return self._layout.pack(sec, nsec, sample, period_ns, cx, cy, status)

@@ -177,6 +177,8 @@ class XYTableSimNode(Node):
         self._diag_period = declare(self, 'diagnostics_period_s', 1.0,
                                     '/diagnostics period [s]', 0.05, 60.0)
         self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of the published headers')
+        self._truth_packer = conversions.TruthPacker(self._frame)
+        self._encoder_packer = conversions.EncoderPacker(self._frame)
         table = declare(self, 'table2_file', '', 'Table 2 YAML in paper units ("" = packaged)')
         try:
             defaults = table2_axes(table or None)
@@ -209,12 +211,12 @@ class XYTableSimNode(Node):
         # The encoder first: it is what the controller waits for; clock and truth follow.
         if self._mode == 'lockstep':
             self._pub_times[k] = time.monotonic()
-        self._enc_pub.publish(conversions.encoder_msg(self._plant, k, t_ns, self._period_ns,
-                                                      self._status(), self._frame))
+        self._enc_pub.publish(self._encoder_packer.pack(self._plant, k, t_ns, self._period_ns,
+                                                        self._status()))
         if self._mode == 'lockstep':
             self._clock_pub.publish(conversions.clock_msg(t_ns))
-        self._truth_pub.publish(conversions.truth_msg(self._plant, self._last_rec, k, t_ns,
-                                                      self._frame))
+        # record-only stream: packed to CDR directly (conversions.TruthPacker)
+        self._truth_pub.publish(self._truth_packer.pack(self._plant, self._last_rec, k, t_ns))
         self._last_send = time.monotonic()
 
     def _advance(self) -> None:
