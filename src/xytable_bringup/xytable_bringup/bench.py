@@ -251,7 +251,8 @@ def study_markdown(study: dict) -> str:
         late = max(r['late_fraction'] for r in rs)
         miss = max(r['missing_fraction'] for r in rs)
         lat = max(r['latency_p99_ms'] for r in rs)
-        steal = ', '.join(f'{100 * r.get("steal_fraction", float("nan")):.1f} %' for r in rs)
+        steal = ', '.join(f'{100 * r["steal_fraction"]:.1f} %' if 'steal_fraction' in r
+                          else 'not measured' for r in rs)
         lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | {max(r["ratio"] for r in rs):.2f} | '
                      f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | {steal} |')
     return '\n'.join(lines)
