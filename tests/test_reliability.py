@@ -50,6 +50,21 @@ PROCESSES = [('controller', 'controller_node', []), ('trajectory', 'trajectory_n
 COAST = ['--set', 'hw_sim.travel_limits_m=[0.3,0.9,0.3,1.3]']
 
 
+def test_node_killed_before_the_recorder_is_up_still_leaves_a_closed_bag(ros_env, tmp_path):
+    """The trajectory killed the moment it exists, before the recorder has opened its bag
+    (seen in a fresh-clone suite run: the supervisor's SIGINT reached a recorder that had not
+    yet installed its signal handling, and the run left no bag): the supervisor lets the
+    recorder come up, then stops it, and the bag is closed."""
+    from xytable_analysis.bag_io import load_run
+    bag = str(tmp_path / 'early')
+    run = _start_run(['--cycles', '3', '--bag', bag], ros_env)
+    assert _kill_when(run, 'trajectory_node', _started(run, 'trajectory_node', since=0.0))
+    out, _ = run.communicate(timeout=120)
+    assert run.returncode == 3 and 'trajectory node stopped before the run' in out, out
+    assert os.path.exists(os.path.join(bag, 'metadata.yaml')), out
+    load_run(bag)                   # opens without repair (it holds no sample)
+
+
 @pytest.mark.parametrize('phase', ['start', 'run', 'coast'])
 @pytest.mark.parametrize('label,exe,extra', PROCESSES, ids=[p[0] for p in PROCESSES])
 def test_any_node_killed_in_any_phase_leaves_a_closed_complete_bag(label, exe, extra, phase,
@@ -132,3 +147,38 @@ def test_soft_travel_limit_trips_the_controller(ros_env, tmp_path):
                     '--set', 'controller.safety.travel_max_m=[0.95,1.05]'], ros_env, timeout=180)
     assert proc.returncode == 3, proc.stdout + proc.stderr
     assert 'travel limit: x = 0.95' in proc.stderr and 'soft limits [0.55, 0.95] m' in proc.stderr
+
+
+def test_supervisor_lets_a_starting_recorder_open_its_bag_before_stopping_it(tmp_path):
+    """The cause of the early-death flake, isolated: a recorder process that is still starting
+    (no signal handling yet) must not get the SIGINT before it logged that its bag is open."""
+    from xytable_bringup.graph import Graph
+    from xytable_bringup.run import _await_recorder
+    log = tmp_path / 'recorder.log'
+    marker = tmp_path / 'closed'
+    child = subprocess.Popen([sys.executable, '-c', (
+        'import signal, sys, time\n'
+        'time.sleep(0.8)                      # imports: no handler yet\n'
+        f'signal.signal(signal.SIGINT, lambda *a: (open({str(marker)!r}, "w").close(), sys.exit(0)))\n'
+        'print("[INFO] recording 7 topics to bag", flush=True)\n'
+        'time.sleep(60)\n')], stdout=open(log, 'w'), stderr=subprocess.STDOUT)
+
+    class Proc:
+        label = 'recorder'
+
+        @property
+        def returncode(self):
+            return child.poll()
+
+        def log_tail(self, lines=15):
+            return log.read_text()
+    graph = Graph()
+    graph.nodes.append(Proc())
+    try:
+        _await_recorder(graph)
+        child.send_signal(signal.SIGINT)
+        assert child.wait(timeout=10) == 0
+        assert marker.exists(), 'the recorder was stopped before it could close its bag'
+    finally:
+        if child.poll() is None:
+            child.kill()

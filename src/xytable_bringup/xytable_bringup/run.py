@@ -364,6 +364,7 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
         # The recorder last, and given time: it writes what is queued and closes the bag
         # (metadata.yaml); only a recorder that does not end in 30 s is killed.
         # (composed: the rig stops its nodes in that order itself)
+        _await_recorder(graph)
         graph.stop(order=['rig'], grace_s=30.0, kill_rest=False)
         graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory'],
                    kill_rest=False)
@@ -378,6 +379,22 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     if message:
         print(f'[xytable] {message}', file=sys.stderr, flush=True)
     return code
+
+
+RECORDER_UP = 'recording '      # the recorder's log line once its bag is open
+
+
+def _await_recorder(graph: Graph, timeout_s: float = 20.0) -> None:
+    """A recorder still starting up (a node died in the first second) is given time to open
+    its bag, so that the SIGINT that stops it closes a bag instead of ending a process that has
+    not yet installed its signal handling (the run then left no bag at all)."""
+    rec = graph.get('recorder') or graph.get('rig')
+    if rec is None:
+        return
+    deadline = time.monotonic() + timeout_s
+    while rec.returncode is None and time.monotonic() < deadline \
+            and RECORDER_UP not in rec.log_tail(400):
+        time.sleep(0.05)
 
 
 def _start_processes(node, graph: Graph, spec: RunSpec, prep: PreparedRun, work: str,
