@@ -1,6 +1,7 @@
 """Runs through the real node graph (separate processes over DDS) and their bags."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -125,22 +126,27 @@ def test_analyze_plots_and_compares(reference_runs, ros_env, tmp_path):
 
 
 def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
+    """SIGKILL of the recorder once the run has passed KILL_AT samples (the supervisor's progress
+    line; not the file's size: under load the reference chunks fill the file before the encoder
+    stream does). Repair recovers all but the recorder's lag and one flush period."""
+    kill_at = 2000
     bag = str(tmp_path / 'killed')
-    proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '3',
+    proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '10',
                              '--bag', bag, '--seed', '2'], cwd=ROOT, env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     killed = False
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and proc.poll() is None:
-        mcap = os.path.join(bag, 'killed.mcap')
-        if os.path.exists(mcap) and os.path.getsize(mcap) > 400_000:
+    head = []
+    for line in proc.stdout:
+        head.append(line)
+        m = re.search(r'\] sample (\d+)/', line)
+        if m and int(m.group(1)) >= kill_at:
             pids = [pid for pid, cmd in children(proc).items() if b'recorder_node' in cmd]
             for pid in pids:
                 os.kill(pid, signal.SIGKILL)
             killed = bool(pids)
             break
-        time.sleep(0.05)
     out, _ = proc.communicate(timeout=120)
+    out = ''.join(head) + out
     assert killed, out
     assert proc.returncode != 0
     assert 'recorder node died' in out and 'repair' in out
@@ -153,7 +159,9 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
     from xytable_analysis.bag_io import load_run
     run = load_run(bag)
     n = len(run.encoder_sample)
-    assert n > 300
+    # Loss bound: the recorder's lag (recorder_lag_limit, 400) and one flush period (0.25 s at
+    # < 1,500 samples/s); everything before that is in complete chunks.
+    assert n >= kill_at - 400 - 400, n
     np.testing.assert_array_equal(run.encoder_sample, np.arange(n))   # no hole before the loss
     assert xytable(['repair', bag], ros_env).stdout.strip().endswith('nothing to do')
 
