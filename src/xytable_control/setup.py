@@ -23,7 +23,8 @@ setup(
     entry_points={
         'console_scripts': [
             'controller_node = xytable_control.controller_node:main',
-            'trajectory_node = xytable_control.trajectory_node:main'
+            'trajectory_node = xytable_control.trajectory_node:main',
+            'identify_node = xytable_control.identify_node:main'
         ],
     },
 )

@@ -34,7 +34,7 @@ def cmd_run(args) -> int:
                    inject=inject, hardware=args.hardware, port=args.port,
                    board_args=(args.board_args or '').split(),
                    stall_timeout_s=args.stall_timeout, rt_priority=args.rt_priority,
-                   compose=args.compose)
+                   compose=args.compose, nominal=args.nominal)
     try:
         prep = prepare(spec)
     except RunError as exc:
@@ -56,6 +56,25 @@ def cmd_run(args) -> int:
         print(f'[xytable] bag {prep.bag} was not closed; repair it with ./xytable repair {prep.bag}',
               file=sys.stderr)
     return code
+
+
+def cmd_identify(args) -> int:
+    """./xytable identify"""
+    from xytable_analysis.bag_io import BagError
+    from xytable_bringup.identify import identify
+    from xytable_bringup.run import RunError, RunSpec
+    spec = RunSpec(scenario='identify', clock_mode=args.mode, sample_rate_hz=args.sample_rate,
+                   seed=args.seed, bag=args.bag, sets=args.set or [], domain_id=args.domain_id,
+                   ripple=not args.no_ripple, hardware=args.hardware, port=args.port,
+                   rt_priority=args.rt_priority, experiment='identify')
+    try:
+        return identify(spec, args.axis, args.out)
+    except RunError as exc:
+        print(f'[xytable] {exc}', file=sys.stderr)
+        return exc.code
+    except BagError as exc:
+        print(f'[xytable] identify: {exc}', file=sys.stderr)
+        return 3
 
 
 def _parse_inject(text: str | None) -> dict:
@@ -270,7 +289,30 @@ def build_parser() -> argparse.ArgumentParser:
                    help='stop the run when the hardware makes no progress this long [s]')
     r.add_argument('--inject', metavar='delay=S,jitter=S,drop=P',
                    help='relay setpoints through a fault injector (latency, jitter, drops)')
+    r.add_argument('--nominal', metavar='FILE',
+                   help="the controller's nominal model from ./xytable identify --out FILE")
     r.set_defaults(func=cmd_run)
+
+    i = sub.add_parser('identify', help="identify the rig's friction and inertia (Section 2.3)")
+    i.add_argument('--hardware', default='emulator', choices=('emulator', 'driver'),
+                   help='emulator: the sim_node; driver: driver_node talking to a board')
+    i.add_argument('--port', help='driver: board port; default: an emulated board')
+    i.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
+                   help='sample clock (default lockstep)')
+    i.add_argument('--axis', default='both', choices=('x', 'y', 'both'), help='axes to identify')
+    i.add_argument('--out', metavar='FILE', help='nominal-model YAML to write (default '
+                   '<bag>_nominal.yaml); the report and figures go beside it')
+    i.add_argument('--bag', help='bag directory to create (default runs/<time>_identify_...)')
+    i.add_argument('--sample-rate', type=float, default=200.0, help='sample rate [Hz], 100..2000')
+    i.add_argument('--seed', type=int, default=1, help='torque-ripple seed of the emulator')
+    i.add_argument('--no-ripple', action='store_true', help='switch the torque ripple off')
+    i.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
+                   help='override a node parameter (hw_sim, identify, recorder), e.g. '
+                        'identify.experiment.x.repeats=6')
+    i.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: env or 0)')
+    i.add_argument('--rt-priority', type=int, default=50, metavar='N',
+                   help='realtime: SCHED_FIFO priority of the sample loop (0 = off)')
+    i.set_defaults(func=cmd_identify)
 
     a = sub.add_parser('analyze', help='per-cycle tracking error and figures from bags')
     a.add_argument('bags', nargs='+', metavar='BAG')

@@ -122,3 +122,46 @@ def _run_compiled(ctrl, plant, refs, n: int, pred) -> HeadlessResult:
     ph = np.asarray([refs[k].phase for k in range(n)], dtype=int)
     return HeadlessResult(cyc, ph, ref_pos - out['meas'], ref_pos - out['true'], out['theta'],
                           out['da'], out['pred'] - out['true'], wall)
+
+
+@dataclass
+class HeadlessIdentification:
+    """Per-sample arrays of a headless identification experiment (SI)."""
+
+    position_m: np.ndarray       # (N, 2) encoder position at t_k
+    force_n: np.ndarray          # (N, 2) force commanded over [t_k, t_(k+1)) (NaN at k = 0)
+    phase: np.ndarray            # (N,) experiment phase (identification.PHASE_*)
+    true_position_m: np.ndarray  # (N, 2) the plant's position at t_k
+    sample_period_s: float
+
+
+def identify_headless(identify_overrides: dict | None = None, seed: int = 1,
+                      plant_overrides: dict | None = None, ripple: bool = True) -> HeadlessIdentification:
+    """The identification experiment on the pure plant, same timing contract as the graph
+    (the command computed from sample k is applied over [t_(k+1), t_(k+2)))."""
+    from xytable_control.identification import IdentificationCore
+    from xytable_control.identify_settings import default_identify_params, experiment_from_params
+    params = default_identify_params()
+    params.update(identify_overrides or {})
+    cfg = experiment_from_params(params)
+    axes = dict(zip('xy', table2_axes()))
+    for key, value in (plant_overrides or {}).items():
+        axis, _, name = key.partition('.')
+        axes[axis] = dataclasses.replace(axes[axis], **{name: float(value)})
+    plant = XYTablePlant(RigParams(axes['x'], axes['y'], cfg.sample_period_s,
+                                   ripple_enabled=ripple), seed,
+                         (0.8445041867912629, 0.6050144175636353))   # hw_sim.yaml's rest position
+    core = IdentificationCore(cfg)
+    n = core.total
+    q, tq = np.zeros((n, 2)), np.zeros((n, 2))
+    force = np.full((n + 1, 2), np.nan)
+    phase = np.zeros(n, dtype=int)
+    gains = [c.da_gain_counts_per_n for c in cfg.calibration]
+    applied = (0, 0)
+    for k in range(n):
+        out = core.update(k, plant.encoder_counts())
+        q[k], tq[k], phase[k] = out.position_m, plant.position_m, out.phase
+        force[k + 1] = (out.da[0] / gains[0], out.da[1] / gains[1])
+        plant.step(*applied)
+        applied = out.da
+    return HeadlessIdentification(q, force[:n], phase, tq, cfg.sample_period_s)

@@ -34,7 +34,8 @@ RECORDER_NODE = 'xytable_recorder'
 NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'controller': CONTROLLER_NODE, CONTROLLER_NODE: CONTROLLER_NODE,
                 'trajectory': TRAJECTORY_NODE, TRAJECTORY_NODE: TRAJECTORY_NODE,
-                'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE}
+                'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE,
+                'identify': 'xytable_identify', 'xytable_identify': 'xytable_identify'}
 # The recorder's (and controller's) subscriptions the emulator waits for before sampling.
 RECORDER_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TOPIC): 1,
                   T.absolute(T.SETPOINT_TOPIC): 2, T.absolute(T.REFERENCE_TOPIC): 2,
@@ -79,6 +80,9 @@ class RunSpec:
     compose: bool = False                        # all nodes in one process (rig_container)
     supervised: bool = True                      # ./xytable run's monitor subscribes to
     #                                              /diagnostics (False: a launch file)
+    nominal: str | None = None                   # YAML of ./xytable identify: the controller's
+    #                                              nominal model
+    experiment: str = 'track'                    # track (trajectory + controller) | identify
 
 
 def repo_root() -> str:
@@ -110,7 +114,7 @@ def parse_sets(sets: list[str]) -> dict[str, dict]:
         key, raw = item.split('=', 1)
         node, param = key.split('.', 1)
         if node not in NODE_ALIASES:
-            raise ValueError(f'--set {item!r}: unknown node {node!r}; known: hw_sim, controller, '
+            raise ValueError(f'--set {item!r}: unknown node {node!r}; known: hw_sim, controller, identify, '
                              'trajectory, recorder')
         try:
             value = yaml.safe_load(raw)
@@ -189,7 +193,12 @@ def prepare(spec: RunSpec) -> PreparedRun:
              TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}
     try:
         for node, given in sets.items():
+            if node not in known:
+                raise ValueError(f'--set: {node} is not part of this run; it belongs to '
+                                 './xytable identify')
             _check_keys(node, given, known[node])
+        if spec.nominal:
+            ctl.update(nominal_overrides(spec.nominal))
         ctl.update(sets.get(CONTROLLER_NODE, {}))
         trj.update(sets.get(TRAJECTORY_NODE, {}))
         sim.update(sets.get(SIM_NODE, {}))
@@ -221,8 +230,39 @@ def prepare(spec: RunSpec) -> PreparedRun:
     info = {'scenario': spec.scenario, 'seed': spec.seed, 'clock_mode': spec.clock_mode,
             'sample_rate_hz': spec.sample_rate_hz, 'cycles': spec.cycles,
             'project_version': VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,
-            'total_samples': n, 'hardware': spec.hardware, 'parameters': params}
+            'total_samples': n, 'hardware': spec.hardware, 'nominal_file': spec.nominal,
+            'parameters': params}
     return PreparedRun(spec, params, bag, n, info)
+
+
+def nominal_overrides(path: str) -> dict:
+    """The controller's ``nominal.<axis>.<key>`` parameters from a file of ./xytable identify
+    (``nominal: {x: {...}, y: {...}}``; an axis it lacks keeps the packaged nominal)."""
+    from xytable_control.friction_model import AxisNominal
+    if not os.path.isfile(path):
+        raise ValueError(f'--nominal {path}: no such file (write one with ./xytable identify '
+                         '--out FILE)')
+    with open(path, encoding='utf-8') as fh:
+        try:
+            data = yaml.safe_load(fh)
+        except yaml.YAMLError as exc:
+            raise ValueError(f'--nominal {path} is not valid YAML: {exc}') from None
+    block = data.get('nominal') if isinstance(data, dict) else None
+    if not isinstance(block, dict) or not set(block) <= {'x', 'y'} or not block:
+        raise ValueError(f'--nominal {path}: needs a mapping "nominal:" with x: and/or y: '
+                         '(as ./xytable identify writes it)')
+    fields = set(AxisNominal.__dataclass_fields__)
+    out = {}
+    for axis, values in block.items():
+        if not isinstance(values, dict) or set(values) != fields:
+            raise ValueError(f'--nominal {path}: nominal.{axis} needs exactly '
+                             f'{", ".join(sorted(fields))}')
+        for key, value in values.items():
+            if not isinstance(value, (int, float)) or value != value:
+                raise ValueError(f'--nominal {path}: nominal.{axis}.{key} = {value!r} is not '
+                                 'a number')
+            out[f'nominal.{axis}.{key}'] = float(value)
+    return out
 
 
 def _validate_sim(sim: dict) -> None:
@@ -240,10 +280,20 @@ def _validate_sim(sim: dict) -> None:
         raise ValueError(f'hw_sim.clock_mode = {sim["clock_mode"]!r}; allowed lockstep | realtime')
 
 
+class _ParamDumper(yaml.SafeDumper):
+    """Quotes the strings that ROS' parameter parser reads as booleans (YAML 1.1: y, n,
+    on, off, ...), which PyYAML writes bare: axes: y would reach a node as True."""
+
+
+_BOOLISH = {'y', 'n', 'yes', 'no', 'on', 'off', 'true', 'false'}
+_ParamDumper.add_representer(str, lambda d, v: d.represent_scalar(
+    'tag:yaml.org,2002:str', v, style="'" if v.lower() in _BOOLISH else None))
+
+
 def _write_params(folder: str, node: str, params: dict) -> str:
     path = os.path.join(folder, f'{node}.yaml')
     with open(path, 'w', encoding='utf-8') as fh:
-        yaml.safe_dump({node: {'ros__parameters': params}}, fh, sort_keys=True)
+        yaml.dump({node: {'ros__parameters': params}}, fh, Dumper=_ParamDumper, sort_keys=True)
     return path
 
 
@@ -350,8 +400,10 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     code = 0
     message = ''
     try:
-        say(f'[xytable] run {spec.scenario}: {spec.cycles} cycles, {spec.clock_mode}, '
-            f'{spec.sample_rate_hz:g} Hz, seed {spec.seed}, ROS domain {domain}')
+        what = (f'identify {prep.info.get("axes")}: {prep.total_samples} samples'
+                if spec.experiment == 'identify' else f'run {spec.scenario}: {spec.cycles} cycles')
+        say(f'[xytable] {what}, {spec.clock_mode}, {spec.sample_rate_hz:g} Hz, seed {spec.seed}, '
+            f'ROS domain {domain}')
         if spec.compose:
             _start_composed(graph, spec, prep, files, work, node_env('rig'))
         else:
@@ -401,8 +453,14 @@ def _start_processes(node, graph: Graph, spec: RunSpec, prep: PreparedRun, work:
                      env: dict, node_env) -> None:
     """The graph as one process per node."""
     node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE)
-    node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
-    if spec.inject:
+    if spec.experiment == 'identify':         # the identification node in the controller's place
+        from xytable_control.identify_settings import IDENTIFY_NODE
+        node('controller', 'xytable_control', 'identify_node', IDENTIFY_NODE)
+    else:
+        node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
+    if spec.experiment == 'identify':
+        pass
+    elif spec.inject:
         _start_injector(graph, spec, work, env)
         node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE,
              ['-r', 'table/setpoint:=table/setpoint_raw'])
@@ -542,7 +600,7 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
         if emu.returncode is not None:
             if emu.returncode != 0:
                 # Give the controller time to notice the silence and report it (recorded).
-                timeout = float(prep.params[CONTROLLER_NODE].get('hardware_timeout_s', 1.0))
+                timeout = float(prep.params.get(CONTROLLER_NODE, {}).get('hardware_timeout_s', 1.0))
                 deadline = time.monotonic() + timeout + 3.0
                 ctl = {}
                 while time.monotonic() < deadline:

@@ -96,7 +96,7 @@ class DriverNode(Node):
         self._parser = P.FrameParser()
         self._lock = threading.Lock()
         self.counts = {'samples': 0, 'setpoints_sent': 0, 'rejected_range': 0, 'board_resets': 0,
-                       'board_timeouts': 0}
+                       'board_timeouts': 0, 'link_write_errors': 0}
         self._board = {}
         self._boot_id = None
         self._armed = False
@@ -138,8 +138,18 @@ class DriverNode(Node):
 
     # ------------------------------------------------------------------------ the wire
     def _send(self, ftype: int, *fields) -> None:
-        with self._lock:
-            self._link.write(P.encode(ftype, self._tx.next(), *fields))
+        try:
+            with self._lock:
+                self._link.write(P.encode(ftype, self._tx.next(), *fields))
+        except OSError as exc:       # pyserial's write timeout is one: the board stopped reading
+            self.counts['link_write_errors'] += 1
+            if not self._fault:
+                self._fault = (f'board link: a frame could not be written ({exc}) after sample '
+                               f'{self._last_k}: the board is not reading (hung, or the cable '
+                               'pulled); not commanding, the board\'s watchdog zeroes the current')
+                self.get_logger().error(self._fault)
+                self._publish_fault_sample()
+                self._publish_diagnostics()
 
     def _read_loop(self) -> None:
         while self._running:

@@ -14,6 +14,8 @@
 uint8 MODE_PD = 0            # theta = 0, no adaptation
 uint8 MODE_FIXED = 1         # model-based compensation, no adaptation
 uint8 MODE_ADAPTIVE = 2      # Slotine-Li adaptation, eq. (7)
+uint8 MODE_IDENTIFY = 3      # identification experiment (identify_node): phase = experiment phase
+                             # (xytable_control.identification.PHASE_*), cycle = its segment
 
 uint8 STATUS_OK = 0
 uint8 STATUS_HOLD = 1        # bad or missing input: a safe (zero) output is being held

@@ -1,0 +1,96 @@
+"""``./xytable identify``: the friction identification experiment through the node graph.
+
+The identification node takes the controller's place (no trajectory); the hardware (emulator,
+or driver and board), the recorder and the supervisor are those of ``./xytable run``. The
+experiment's length in samples is known in advance and is the hardware's run length. From the
+bag it writes the controller's ``nominal:`` block with 95 % intervals (``--out FILE``) and a
+report beside it (``FILE`` stem + ``.md``, force-velocity plot, periodogram).
+"""
+from __future__ import annotations
+
+import datetime
+import os
+
+from xytable_contract import topics as T
+from xytable_control.identification import total_samples
+from xytable_control.identify_settings import (default_identify_params, experiment_from_params,
+                                               IDENTIFY_NODE, IDENTIFY_SPECS)
+
+from xytable_bringup import run as R
+
+# What the hardware waits for before sampling: the recorder's subscriptions (no reference).
+IDENTIFY_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TOPIC): 1,
+                  T.absolute(T.SETPOINT_TOPIC): 2, T.CLOCK_TOPIC: 1, T.DIAGNOSTICS_TOPIC: 2}
+
+
+def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
+    """Parameters of every node of the experiment, validated in-process."""
+    if spec.hardware not in ('emulator', 'driver'):
+        raise R.RunError(f'--hardware {spec.hardware!r}: allowed emulator | driver', R.EXIT_CONFIG)
+    if spec.clock_mode not in ('lockstep', 'realtime'):
+        raise R.RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', R.EXIT_CONFIG)
+    if not R.SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= R.SAMPLE_RATE_MAX_HZ:
+        raise R.RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed '
+                         f'{R.SAMPLE_RATE_MIN_HZ:g} .. {R.SAMPLE_RATE_MAX_HZ:g} Hz', R.EXIT_CONFIG)
+    lockstep = spec.clock_mode == 'lockstep'
+    idn = default_identify_params()
+    idn.update(sample_rate_hz=spec.sample_rate_hz, clock_mode=spec.clock_mode, axes=axes)
+    sim = R._sim_defaults()
+    sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
+               ripple_enabled=spec.ripple, required_subscribers=2, recorder_lag_limit=400,
+               wait_for_subscribers=[f'{t}={n}' for t, n in IDENTIFY_READY.items()])
+    published = [T.absolute(t) for t in (T.CLOCK_TOPIC, T.ENCODER_TOPIC, T.SETPOINT_TOPIC,
+                                         T.TRUTH_TOPIC, T.CONTROLLER_STATE_TOPIC)
+                 if not (t == T.CLOCK_TOPIC and not lockstep)
+                 and not (t == T.TRUTH_TOPIC and spec.hardware == 'driver')]
+    published.append(f'{T.DIAGNOSTICS_TOPIC}=2')
+    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none', 'poll_period_s': 0.01,
+           'log_time': 'clock' if lockstep else 'arrival', 'wait_for_publishers': published,
+           'topics': [t for t in T.RIG_TOPIC_TYPES if t != T.absolute(T.REFERENCE_TOPIC)]}
+    try:
+        sets = R.parse_sets(spec.sets)
+        known = {R.SIM_NODE: set(sim), IDENTIFY_NODE: {s.name for s in IDENTIFY_SPECS} | {'frame_id'},
+                 R.RECORDER_NODE: set(rec)}
+        for node, given in sets.items():
+            if node not in known:
+                raise ValueError(f'--set: {node} is not part of the identification graph; '
+                                 'known: hw_sim, identify, recorder')
+            R._check_keys(node, given, known[node])
+        idn.update(sets.get(IDENTIFY_NODE, {}))
+        sim.update(sets.get(R.SIM_NODE, {}))
+        rec.update(sets.get(R.RECORDER_NODE, {}))
+        if float(idn['sample_rate_hz']) != float(sim['sample_rate_hz']):
+            raise ValueError('sample_rate_hz differs between the nodes; use --sample-rate')
+        cfg = experiment_from_params(idn)
+        R._validate_sim(sim)
+    except (ValueError, OSError, KeyError) as exc:
+        raise R.RunError(f'configuration refused: {exc}', R.EXIT_CONFIG) from None
+    n = total_samples(cfg)
+    sim['max_samples'] = n
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    bag = spec.bag or os.path.join(R.repo_root(), 'runs', f'{stamp}_identify_{axes}_s{spec.seed}')
+    if os.path.exists(bag):
+        raise R.RunError(f'--bag {bag} exists already; bags are never overwritten', R.EXIT_CONFIG)
+    params = {R.SIM_NODE: sim, IDENTIFY_NODE: idn, R.RECORDER_NODE: rec}
+    info = {'scenario': 'identify', 'axes': axes, 'seed': spec.seed,
+            'clock_mode': spec.clock_mode, 'sample_rate_hz': spec.sample_rate_hz,
+            'project_version': R.VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,
+            'total_samples': n, 'hardware': spec.hardware, 'parameters': params}
+    return R.PreparedRun(spec, params, bag, n, info)
+
+
+def identify(spec: R.RunSpec, axes: str, out_file: str | None, say=print) -> int:
+    """Run the experiment, analyse its bag, write FILE and the report; the exit code."""
+    from xytable_analysis.identify_report import identify_bag, write_outputs
+    prep = prepare_identify(spec, axes)
+    code = R.execute(prep)
+    if code != 0:
+        return code
+    result = identify_bag(prep.bag)
+    out = out_file or prep.bag + '_nominal.yaml'
+    written = write_outputs(result, out)
+    say(result.table())
+    say(f'bag: {prep.bag}')
+    for path in written:
+        say(f'wrote {path}')
+    return 0

@@ -1,0 +1,74 @@
+"""Parameter specification of the identification node and its mapping to the experiment's
+configuration. Pure (no ROS), like :mod:`settings`."""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+
+from xytable_control.controller import AxisCalibration
+from xytable_control.identification import AXES, AxisExperiment, ExperimentConfig
+from xytable_control.settings import _axis_specs, load_param_file, package_config, Spec
+
+IDENTIFY_NODE = 'xytable_identify'
+AXIS_CHOICES = ('x', 'y', 'both')
+
+IDENTIFY_SPECS: list[Spec] = [
+    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', SAMPLE_RATE_MIN_HZ,
+         SAMPLE_RATE_MAX_HZ),
+    Spec('axes', 'which axes to identify: x | y | both', choices=AXIS_CHOICES),
+    Spec('clock_mode', 'lockstep | realtime', choices=('lockstep', 'realtime')),
+    Spec('hold_s', 'rest between strokes [s]', 0.05, 60.0),
+    Spec('da_min', 'lowest DA code [counts]', -32768, -1),
+    Spec('da_max', 'highest DA code [counts]', 1, 32767),
+] + _axis_specs('calibration', [
+    ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
+    ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
+    ('da_gain_counts_per_n', 'amplifier gain [DA counts/N]', 1e-3, 1e4),
+]) + _axis_specs('experiment', [
+    ('window_m', '[lo, hi] of the strokes [m]', -10.0, 10.0),
+    ('velocity_levels_mps', 'cruise speeds [m/s]', 1e-3, 10.0),
+    ('accel_mps2', 'stroke acceleration [m/s^2]', 1e-3, 100.0),
+    ('repeats', 'strokes per speed and direction', 1, 100),
+    ('force_levels_n', 'constant-DA stroke forces [N]', 1e-3, 1e5),
+    ('force_slot_s', 'length of a constant-DA stroke [s]', 1.5, 60.0),
+    ('kp_npm', 'position loop P [N/m]', 1e-3, 1e8),
+    ('kd_nspm', 'position loop D [N s/m]', 0.0, 1e6),
+])
+
+
+def default_identify_params() -> dict[str, Any]:
+    """Defaults of the identification node (its packaged identify.yaml)."""
+    return load_param_file(package_config('identify.yaml'), IDENTIFY_NODE)
+
+
+def _floats(p, key, n=None) -> tuple[float, ...]:
+    v = p[key]
+    values = tuple(float(x) for x in (v if isinstance(v, (list, tuple)) else [v]))
+    if n is not None and len(values) != n:
+        raise ValueError(f'{key} = {list(values)} needs {n} values')
+    return values
+
+
+def experiment_from_params(p: Mapping[str, Any]) -> ExperimentConfig:
+    """Dotted parameters -> validated ExperimentConfig (raises ValueError naming the culprit)."""
+    cal = tuple(AxisCalibration(**{f: float(p[f'calibration.{a}.{f}'])
+                                   for f in AxisCalibration.__dataclass_fields__}) for a in AXES)
+    axes = []
+    for a in AXES:
+        e = f'experiment.{a}.'
+        axes.append(AxisExperiment(
+            window_m=_floats(p, e + 'window_m', 2),
+            velocity_levels_mps=_floats(p, e + 'velocity_levels_mps'),
+            accel_mps2=float(p[e + 'accel_mps2']),
+            force_levels_n=_floats(p, e + 'force_levels_n'),
+            kp_npm=float(p[e + 'kp_npm']), kd_nspm=float(p[e + 'kd_nspm']),
+            repeats=int(p[e + 'repeats']), force_slot_s=float(p[e + 'force_slot_s'])))
+    which = str(p['axes'])
+    if which not in AXIS_CHOICES:
+        raise ValueError(f'axes = {which!r}; allowed: {" | ".join(AXIS_CHOICES)}')
+    cfg = ExperimentConfig(1.0 / float(p['sample_rate_hz']), cal, tuple(axes),
+                           AXES if which == 'both' else (which,), float(p['hold_s']),
+                           int(p['da_min']), int(p['da_max']))
+    cfg.validate()
+    return cfg
