@@ -46,6 +46,7 @@ EXIT_FAULT = 3
 SOFT_LIMIT_MARGIN_M = 0.05      # soft travel limits: the trajectory's extent +- this [m]
 # The processes of the sample loop: real-time scheduled in realtime mode (RunSpec.rt_priority).
 RT_PROCESSES = ('emulator', 'controller', 'board', 'rig')
+FINISH_WAIT_S = 15.0            # the hardware's bounded wait for the recorder at the end, + margin
 
 
 class RunError(Exception):
@@ -589,7 +590,10 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
         sample = hw.get('sample')
         if sample != last_sample:
             last_sample, last_progress = sample, now
-        elif sample is not None and started and now - last_progress > prep.spec.stall_timeout_s:
+        elif sample is not None and started and now - last_progress > prep.spec.stall_timeout_s + (
+                # a finished hardware waits (bounded, <= 10 s) for the recorder to report the
+                # last sample before it exits: that is its end, not a stall
+                FINISH_WAIT_S if hw.get('_message') == 'finished' else 0.0):
             # (only once the hardware's diagnostics are heard: a monitor that has not yet
             # discovered the emulator must not mistake that for a stall)
             ctl = monitor.last.get('xytable_controller', {})

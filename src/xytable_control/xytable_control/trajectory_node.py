@@ -60,6 +60,12 @@ class TrajectoryNode(Node):
 
     def _on_request(self, msg: UInt64) -> None:
         if msg.data == contract.REFERENCE_DONE:
+            # A writer that goes away drops what its readers have not acknowledged: a recorder
+            # behind on a loaded machine lost the last chunks (750 of 6,251 samples at 1 kHz).
+            from rclpy.duration import Duration
+            if not self._pub.wait_for_all_acked(Duration(seconds=10.0)):
+                self.get_logger().warn('reference chunks not acknowledged by every subscriber '
+                                       'within 10 s; ending anyway')
             self.done = True
             return
         self._publish_until(int(msg.data) + 1)
