@@ -13,11 +13,16 @@ from xytable_control.settings import controller_config_from_params, default_cont
 POOR_EXCITATION = {'radius_m': 0.002, 'omega_rad_s': 0.5, 'cycles': 20}
 B_P_X = 12.5   # the periodic friction amplitude of x [N] (Table 2): |a_p1|, |a_p2| <= b_p
 PERIODIC_X = [4, 5, 12, 13]
+# The paper's loop (commanded Kalman input, estimated-velocity friction switch, T_a = 1 s):
+# with the defaults of docs/adaptation/report.md the drift is smaller (measured 2.7 b_p here),
+# the demonstration weaker; the robustness options are the same for both loops.
+LOOP = {'kalman.input': 'commanded', 'friction_switch': 'estimate',
+        'adaptation.convergence_time_s': 1.0}
 
 
 @pytest.fixture(scope='module')
 def plain():
-    return run_headless({}, trajectory_overrides=POOR_EXCITATION, seed=2)
+    return run_headless(dict(LOOP), trajectory_overrides=POOR_EXCITATION, seed=2)
 
 
 def test_plain_adaptation_drifts(plain):
@@ -25,13 +30,13 @@ def test_plain_adaptation_drifts(plain):
 
 
 def test_leakage_bounds_the_estimates(plain):
-    r = run_headless({'adaptation.leakage_per_s': 5.0}, trajectory_overrides=POOR_EXCITATION, seed=2)
+    r = run_headless({**LOOP, 'adaptation.leakage_per_s': 5.0}, trajectory_overrides=POOR_EXCITATION, seed=2)
     assert np.abs(r.theta[:, PERIODIC_X]).max() < 2 * B_P_X
     assert np.abs(r.theta).max() < 0.5 * np.abs(plain.theta).max()
 
 
 def test_projection_keeps_every_estimate_in_its_bounds():
-    over = {'adaptation.projection': True, 'adaptation.projection_factor': 2.0}
+    over = {**LOOP, 'adaptation.projection': True, 'adaptation.projection_factor': 2.0}
     r = run_headless(over, trajectory_overrides=POOR_EXCITATION, seed=2)
     p = default_controller_params()
     p.update(over)

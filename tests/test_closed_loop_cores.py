@@ -43,10 +43,16 @@ def test_y_is_worse_than_x(runs):
     assert cycle2(runs['unknown_adaptive'])['y_max_mm'] > cycle2(runs['unknown_adaptive'])['x_max_mm']
 
 
+# The loop kalman.py's measurements were made with: the paper's (commanded Kalman input,
+# estimated-velocity friction switch, T_a = 1 s); docs/adaptation/report.md changed the defaults.
+PAPER_LOOP = {'kalman.input': 'commanded', 'friction_switch': 'estimate',
+              'adaptation.convergence_time_s': 1.0}
+
+
 def test_ca_kalman_model_predicts_better_than_cv():
     err = {}
     for model, noise in (('ca', 200.0), ('cv', 5.0)):
-        r = run_headless({'kalman.model': model, 'kalman.process_noise': noise},
+        r = run_headless({**PAPER_LOOP, 'kalman.model': model, 'kalman.process_noise': noise},
                          trajectory_overrides={'cycles': 2}, seed=3)
         sel = (r.phase == 1) & (r.cycle == 2)
         err[model] = np.sqrt(np.mean(r.prediction_error_m[sel] ** 2))
@@ -60,8 +66,8 @@ def test_unknown_parameters_converge_with_the_rig_30_percent_heavier_than_nomina
     heavier = {'x.mass_kg': 46.5 * 1.3, 'y.mass_kg': 4.3 * 1.3}
     rows = {}
     for source in ('adapted', 'nominal'):
-        r = run_headless({'initial_fraction': 0.0, 'kalman.mass_source': source}, {'cycles': 4},
-                         seed=1, plant_overrides=heavier)
+        r = run_headless({**PAPER_LOOP, 'initial_fraction': 0.0, 'kalman.mass_source': source},
+                         {'cycles': 4}, seed=1, plant_overrides=heavier)
         rows[source] = r.cycle_stats()
     for c in rows.values():
         assert c[3]['y_max_mm'] < 0.15 * c[0]['y_max_mm'] and c[3]['y_max_mm'] < 0.8

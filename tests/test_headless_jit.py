@@ -17,6 +17,13 @@ CASES = {
     'cv Kalman, adapted mass, 30 % heavier rig': ({'kalman.model': 'cv',
                                                    'kalman.mass_source': 'adapted'},
                                                   {'x.mass_kg': 60.0, 'y.mass_kg': 52.0}),
+    'net Kalman input, reference switch, fixed': ({'mode': 'fixed', 'initial_fraction': 1.0,
+                                                   'kalman.input': 'net',
+                                                   'friction_switch': 'reference'}, {}),
+    'net Kalman input, estimate switch, adaptive': ({'kalman.input': 'net',
+                                                     'friction_switch': 'estimate'}, {}),
+    'commanded input, reference switch, adaptive': ({'kalman.input': 'commanded',
+                                                     'friction_switch': 'reference'}, {}),
     'no friction model, sticky rig': ({'friction_model': 'none', 'mode': 'fixed'},
                                       {'x.coulomb_pos_n': 80.0, 'y.viscous_neg_nspm': 0.0}),
 }

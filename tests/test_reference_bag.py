@@ -11,6 +11,11 @@ import yaml
 from helpers.cli import ROOT, xytable
 
 REF = os.path.join(ROOT, 'bags', 'reference_full_unknown_adaptive_100hz')
+# The loop the reference was recorded with (before docs/adaptation/report.md changed the
+# defaults): the paper's Kalman input and friction switch, T_a = 1 s.
+PAPER_LOOP = ['--set', 'controller.kalman.input=commanded', '--set',
+              'controller.friction_switch=estimate', '--set',
+              'controller.adaptation.convergence_time_s=1.0']
 
 
 def test_reference_analysis_is_unchanged(ros_env):
@@ -28,8 +33,8 @@ def test_rerun_reproduces_the_reference_encoder_stream(ros_env, tmp_path):
     """Lockstep is deterministic: the same command gives the committed encoder stream."""
     from xytable_analysis.bag_io import load_run
     bag = str(tmp_path / 'again')
-    xytable(['run', '--cycles', '2', '--sample-rate', '100', '--seed', '7', '--bag', bag],
-            ros_env, check=True)
+    xytable(['run', '--cycles', '2', '--sample-rate', '100', '--seed', '7', '--bag', bag,
+             *PAPER_LOOP], ros_env, check=True)
     ref, new = load_run(REF), load_run(bag)
     # Every sample of the committed bag is in the rerun's (the hardware now ends a run only
     # once the recorder has written its last sample), and the streams are identical.

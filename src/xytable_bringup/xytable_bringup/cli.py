@@ -233,6 +233,22 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_study(args) -> int:
+    """./xytable study"""
+    from xytable_bringup.study import study
+    from xytable_bringup.sweep import SpecError
+    out = args.out or os.path.join(_root(), 'docs', 'adaptation')
+    try:
+        written = study(_root(), out, workers=args.workers, seeds=args.seeds,
+                        log=lambda m: print(m, file=sys.stderr, flush=True))
+    except (SpecError, OSError) as exc:
+        print(f'[xytable] study: {exc}', file=sys.stderr)
+        return 3
+    for path in written:
+        print(f'wrote {path}')
+    return 0
+
+
 def cmd_lock(args) -> int:
     """./xytable lock: regenerate requirements-lock.txt from the venv (INSTALLER == pip)."""
     import importlib.metadata as md
@@ -372,6 +388,11 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument('--out', help='output directory (default runs/sweeps/<spec name>)')
     sw.add_argument('--no-progress', action='store_true', help='no progress bar')
     sw.set_defaults(func=cmd_sweep)
+    st = sub.add_parser('study', help='the adaptation study and the floor ablation (docs/adaptation/)')
+    st.add_argument('--out', help='report directory (default docs/adaptation)')
+    st.add_argument('--workers', type=int, help='Dask workers of the sweeps (default: cores)')
+    st.add_argument('--seeds', type=int, default=20, help='seeds of the ablation (default 20)')
+    st.set_defaults(func=cmd_study)
     lk = sub.add_parser('lock', help='regenerate requirements-lock.txt from the venv')
     lk.set_defaults(func=cmd_lock)
     return p

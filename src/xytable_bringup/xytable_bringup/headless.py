@@ -53,7 +53,8 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
                  seed: int = 1, ripple: bool = True, sample_rate_hz: float = 200.0,
                  plant_overrides: dict | None = None, engine: str = 'python') -> HeadlessResult:
     """Run the cores in closed loop; overrides use the nodes' dotted parameter names
-    (``plant_overrides`` the emulator's ``plant.`` ones without the prefix: ``x.mass_kg``).
+    (``plant_overrides`` the emulator's ``plant.`` ones without the prefix: ``x.mass_kg``;
+    ``da_min`` / ``da_max`` the converter's range).
 
     ``engine``: ``python`` runs the reference cores; ``numba`` the compiled copy of the same
     loop (:mod:`headless_jit`), bit-identical to it and about two orders of magnitude faster.
@@ -69,11 +70,16 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     traj = trajectory_params_from_params(tp_flat)
     dt = 1.0 / sample_rate_hz
     axes = dict(zip('xy', table2_axes()))
+    converter = {}                   # plant_overrides da_min / da_max: the rig's DA range
     for key, value in (plant_overrides or {}).items():
+        if key in ('da_min', 'da_max'):
+            converter[key] = int(value)
+            continue
         axis, _, name = key.partition('.')
         axes[axis] = dataclasses.replace(axes[axis], **{name: float(value)})
     ax, ay = axes['x'], axes['y']
-    plant = XYTablePlant(RigParams(ax, ay, dt, ripple_enabled=ripple), seed, start_position(traj))
+    plant = XYTablePlant(RigParams(ax, ay, dt, ripple_enabled=ripple, **converter), seed,
+                         start_position(traj))
     ctrl = XYTableController(cfg)
     n = total_samples(traj, dt)
     refs = [reference_at(traj, k * dt) for k in range(n + 1)]

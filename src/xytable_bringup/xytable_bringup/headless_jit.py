@@ -122,11 +122,13 @@ def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on,
                 dt, cal, kv, freq, lam, ctl_da, ka, kb, kbu, kmass, kl, kn, kx, pred_mass,
                 adapted_mass, band_lo, band_hi, theta, theta0, gains, lo, hi, adaptive,
                 dead_zone, leakage, projection, direction_dependent, freeze_on_saturation,
-                out_meas, out_true, out_pred, out_theta, out_da, pred0):
+                out_meas, out_true, out_pred, out_theta, out_da, pred0, net_input,
+                switch_reference, half_dt):
     """The loop of ``run_headless``: per sample k the controller update on the encoder counts
     at t_k and the reference at t_(k+1), then the plant step with the setpoint applied over
     [t_k, t_(k+1)). Fills the out_* arrays; returns the plant's saturation count."""
     applied = np.zeros(2)
+    model_friction = np.zeros(2)
     initialised = False
     set_x, set_y = 0, 0
     pred_x, pred_y = pred0[0], pred0[1]
@@ -155,7 +157,7 @@ def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on,
                 mass = min(max(theta[axis], band_lo * nominal), band_hi * nominal)
             else:
                 mass = pred_mass[axis]
-            force = applied[axis]
+            force = applied[axis] - model_friction[axis]
             if mass == kmass[axis]:
                 b0, b1, b2 = kb[axis, 0], kb[axis, 1], kb[axis, 2]
             else:
@@ -176,6 +178,8 @@ def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on,
             ddq_r = ref_acc[k + 1, axis] + lam * de
             s = de + lam * e
             positive = dq >= 0.0
+            if switch_reference:
+                positive = ref_vel[k + 1, axis] + ref_acc[k + 1, axis] * half_dt >= 0.0
             wq = freq[axis] * q
             yf[0] = 1.0 if positive else -1.0
             yf[1] = dq
@@ -212,6 +216,7 @@ def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on,
                     for j in range(4):
                         theta[dst + j] = theta[src + j]
             applied[axis] = da / cal[axis, 2]
+            model_friction[axis] = acc if net_input else 0.0
             das[axis] = da
         if ok:
             initialised = True
@@ -220,6 +225,8 @@ def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on,
         else:                       # the reference's _safe_output: zero current
             applied[0] = 0.0
             applied[1] = 0.0
+            model_friction[0] = 0.0
+            model_friction[1] = 0.0
             new_x, new_y = 0, 0
             est_x, est_y = math.nan, math.nan
         out_true[k, 0] = plant_state[0, 0]
@@ -303,6 +310,7 @@ def run(ctrl, plant, refs, n: int, pred0) -> dict:
         np.array(hi, dtype=np.float64), cfg.mode == 'adaptive', float(cfg.dead_zone_mps),
         float(cfg.leakage_per_s), bool(cfg.projection), bool(cfg.direction_dependent),
         bool(cfg.freeze_on_saturation), out['meas'], out['true'], out['pred'], out['theta'],
-        out['da'], np.array(pred0, dtype=np.float64))
+        out['da'], np.array(pred0, dtype=np.float64), cfg.kalman_input == 'net',
+        cfg.friction_switch == 'reference', 0.5 * cfg.sample_period_s)
     out['saturations'] = int(sat)
     return out

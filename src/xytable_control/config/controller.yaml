@@ -11,6 +11,7 @@ xytable_controller:
     mode: adaptive                 # pd | fixed | adaptive
     friction_model: full           # none | coulomb | viscous | full
     direction_dependent: true      # separate + and - friction parameter sets
+    friction_switch: reference     # reference: sign of the reference velocity over the applied interval | estimate: of the estimated velocity (the paper)
     initial_fraction: 0.0          # theta^(t0) = fraction * nominal (1.0, 0.8, 0.0 in the paper)
     initial_parameters_file: ''    # YAML written at shutdown by a previous run ('' = none)
     save_parameters_file: ''       # where to write the adapted parameters at shutdown ('' = none)
@@ -22,7 +23,7 @@ xytable_controller:
     clock_mode: lockstep           # lockstep: every sample in order | realtime: the newest sample wins
     max_bridged_samples: 3         # missing encoder samples in a row bridged by prediction [samples]
     adaptation:
-      convergence_time_s: 1.0      # T_a of the tuning rule [s]
+      convergence_time_s: 0.5      # T_a of the tuning rule [s]: chosen by docs/adaptation/report.md (./xytable study)
       detune: 1.0                  # divides every gain of the rule [-]
       design_velocity_rms_mps: 0.5077706251520011   # RMS speed of the design task [m/s]
       design_accel_rms_mps2: 1.8230576496693397     # RMS acceleration of the design task [m/s^2]
@@ -36,6 +37,7 @@ xytable_controller:
       model: ca                    # ca (constant-acceleration disturbance) | cv (constant velocity)
       process_noise: 200.0         # ca: white jerk std [m/s^3]; cv: white acceleration std [m/s^2]
       mass_source: nominal         # inertia of the prediction: nominal | adapted (measured in kalman.py)
+      input: net                   # force of the prediction: net (commanded less the model friction) | commanded (the paper)
     safety:                        # trips to zero current, latched (xytable_control/safety.py)
       following_error_m: [0.03, 0.03]   # |q_d - q| per axis [m]: PD peaks at ~11 mm, adaptive from 0 % at ~5 mm, R_d = 200 mm
       travel_min_m: [0.55, 0.55]   # soft limits [m]: the default task's extent +- 0.05 m

@@ -46,6 +46,16 @@ from xytable_control.kalman import (constant_acceleration_model, constant_veloci
 
 MODES = ('pd', 'fixed', 'adaptive')
 KALMAN_MASS_SOURCES = ('nominal', 'adapted')
+# What the Kalman prediction takes as the force over [t_k, t_(k+1)): the commanded force, or
+# the commanded force less the controller's model friction over the same interval (the net
+# force that accelerates the table as far as the model knows). With "commanded" the filter
+# meets every switch of the Coulomb compensation as a step disturbance it must learn again
+# (docs/adaptation/floor.md: half the fixed-nominal floor's error).
+KALMAN_INPUTS = ('commanded', 'net')
+# Which direction the friction model takes for the interval the command is applied over:
+# the sign of the estimated velocity at t_(k+1), or of the reference velocity in the middle
+# of [t_(k+1), t_(k+2)) (known exactly, without the estimate's lag at a reversal).
+FRICTION_SWITCHES = ('estimate', 'reference')
 # With kalman.mass_source = adapted the prediction uses the adapted inertia, kept within this
 # band around the nominal mass (an estimate that starts at 0 % must not divide by zero).
 ADAPTED_MASS_BAND = (0.25, 4.0)
@@ -91,6 +101,8 @@ class ControllerConfig:
     kalman_process_noise: float = 200.0             # ca: jerk [m/s^3]; cv: acceleration [m/s^2]
     kalman_mass_kg: tuple[float, float] | None = None   # default: nominal masses
     kalman_mass_source: str = 'nominal'             # nominal | adapted (theta_1, theta_2)
+    kalman_input: str = 'commanded'                 # commanded | net (less the model friction)
+    friction_switch: str = 'estimate'               # estimate | reference: the sign of g(.)
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid setting and its allowed range."""
@@ -109,6 +121,10 @@ class ControllerConfig:
             bad('kalman.model', self.kalman_model, 'ca | cv')
         if self.kalman_mass_source not in KALMAN_MASS_SOURCES:
             bad('kalman.mass_source', self.kalman_mass_source, ' | '.join(KALMAN_MASS_SOURCES))
+        if self.kalman_input not in KALMAN_INPUTS:
+            bad('kalman.input', self.kalman_input, ' | '.join(KALMAN_INPUTS))
+        if self.friction_switch not in FRICTION_SWITCHES:
+            bad('friction_switch', self.friction_switch, ' | '.join(FRICTION_SWITCHES))
         for name, v, lo, hi in (('omega_c_rad_s', self.omega_c_rad_s, 0.1, 1000.0),
                                 ('beta_c', self.beta_c, 0.05, 5.0),
                                 ('initial_fraction', self.initial_fraction, 0.0, 2.0),
@@ -254,6 +270,10 @@ class XYTableController:
             start = 0.0 if self.initial_position_m is None else self.initial_position_m[axis]
             self.filters.append(SteadyStateKalman(model, start))
         self._applied_force = [0.0, 0.0]      # force commanded for [t_k, t_(k+1)) [N]
+        self._model_friction = [0.0, 0.0]     # kalman_input net: model friction over it [N]
+        self._net_input = cfg.kalman_input == 'net'
+        self._half_dt = 0.5 * cfg.sample_period_s
+        self._switch_reference = cfg.friction_switch == 'reference'
         self._initialised = self.initial_position_m is not None
 
     def counts_to_position(self, axis: int, counts: int) -> float:
@@ -276,8 +296,12 @@ class XYTableController:
         if not self._initialised:
             kf.reset(z)
         kf.correct(z)
-        kf.predict(self._applied_force[axis], self._prediction_mass(axis))
+        kf.predict(self._kalman_force(axis), self._prediction_mass(axis))
         return z
+
+    def _kalman_force(self, axis: int) -> float:
+        """The force the prediction takes for [t_k, t_(k+1)) (``kalman_input``)."""
+        return self._applied_force[axis] - self._model_friction[axis]
 
     def bridge(self, samples: int) -> None:
         """Samples that never arrived: time updates with the force still applied, no measurement.
@@ -289,7 +313,7 @@ class XYTableController:
             return
         for _ in range(samples):
             for axis in (0, 1):
-                self.filters[axis].predict(self._applied_force[axis], self._prediction_mass(axis))
+                self.filters[axis].predict(self._kalman_force(axis), self._prediction_mass(axis))
 
     def update(self, counts: Sequence[int], ref_pos: Sequence[float], ref_vel: Sequence[float],
                ref_acc: Sequence[float], adapt: bool = True) -> StepOutput:
@@ -309,9 +333,13 @@ class XYTableController:
             ddq_r = ref_acc[axis] + lam * de
             s = de + lam * e
             positive, yf = friction_regressor(q, dq, self._freq[axis])
+            if self._switch_reference:
+                positive = ref_vel[axis] + ref_acc[axis] * self._half_dt >= 0.0
+                yf = (1.0 if positive else -1.0,) + yf[1:]
             im, i0 = axis, friction_index(axis, positive)
             th = self.theta
-            f = ddq_r * th[im] + sum(yj * th[i0 + j] for j, yj in enumerate(yf)) + self._kv[axis] * s
+            g = sum(yj * th[i0 + j] for j, yj in enumerate(yf))
+            f = ddq_r * th[im] + g + self._kv[axis] * s
             da_real = f * cfg.calibration[axis].da_gain_counts_per_n
             if not math.isfinite(da_real):
                 return self._safe_output(meas, axis)
@@ -321,6 +349,7 @@ class XYTableController:
             if adapt and not (sat and cfg.freeze_on_saturation):
                 self._adapt(axis, positive, ddq_r, yf, s)
             self._applied_force[axis] = da / cfg.calibration[axis].da_gain_counts_per_n
+            self._model_friction[axis] = g if self._net_input else 0.0
             meas.append(z)
             qs.append(q)
             vs.append(dq)
@@ -359,6 +388,7 @@ class XYTableController:
     def _safe_output(self, meas: list, axis: int) -> StepOutput:
         """Non-finite result: command zero current and report it."""
         self._applied_force = [0.0, 0.0]
+        self._model_friction = [0.0, 0.0]
         z = tuple(meas + [math.nan] * (2 - len(meas)))
         nan2 = (math.nan, math.nan)
         return StepOutput((0, 0), (0.0, 0.0), (False, False), z, nan2, nan2, nan2, ok=False)
@@ -380,6 +410,7 @@ class XYTableController:
                              (f[0].position_m, f[1].position_m),
                              (f[0].velocity_mps, f[1].velocity_mps), nan2)
         self._applied_force = [0.0, 0.0]
+        self._model_friction = [0.0, 0.0]
         return out
 
     @property

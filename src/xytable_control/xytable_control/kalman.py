@@ -16,7 +16,10 @@ Two models are provided:
     acceleration without lag.
 
 Choice, by measurement (headless closed loop of the cores, paper's circle, 200 Hz, seed 1,
-full adaptive compensation from 0 %, cycles 2-4; reproduce with
+full adaptive compensation from 0 %, cycles 2-4; the paper's loop, ``kalman.input:
+commanded``, ``friction_switch: estimate``, T_a = 1 s -- with the net input of the current
+defaults the filter no longer has to learn the friction switches and ``cv`` comes within
+1.5x of ``ca``, docs/adaptation/report.md; reproduce with
 ``xytable_bringup.headless.run_headless({'kalman.model': ..., 'kalman.process_noise': ...})``):
 
 =====  ============  ======================  ==========================
@@ -38,7 +41,8 @@ Inertia of the prediction (``kalman.mass_source``). B = [dt^2/2, dt, 0] / m need
 inertia. A real rig's nominal mass can be off by tens of percent, so the controller can
 predict with its adapted estimate theta_1, theta_2 (kept within 0.25..4 x nominal, so a 0 %
 start does not divide by zero); the gain does not depend on m. Measured (headless loop,
-200 Hz, seed 1, 4 cycles, y max per cycle [mm]; ``run_headless(..., plant_overrides=
+200 Hz, seed 1, 4 cycles, y max per cycle [mm], the paper's loop as above; with the current
+defaults the two sources are within 1 % over seeds 1-5; ``run_headless(..., plant_overrides=
 {'x.mass_kg': 60.45, 'y.mass_kg': 5.59})`` for the rig 30 % heavier than the nominal):
 
 =====================  ========  =======  =========================

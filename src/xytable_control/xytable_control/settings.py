@@ -15,8 +15,8 @@ from typing import Any, Mapping
 import yaml
 from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
-from xytable_control.controller import (AxisCalibration, ControllerConfig, KALMAN_MASS_SOURCES,
-                                        MODES)
+from xytable_control.controller import (AxisCalibration, ControllerConfig, FRICTION_SWITCHES,
+                                        KALMAN_INPUTS, KALMAN_MASS_SOURCES, MODES)
 from xytable_control.friction_model import AxisNominal, MODEL_CLASSES, N_PARAMS
 from xytable_control.trajectory import TrajectoryParams
 
@@ -71,6 +71,11 @@ CONTROLLER_SPECS: list[Spec] = [
     Spec('kalman.process_noise', 'ca: jerk std [m/s^3]; cv: acceleration std [m/s^2]', 1e-6, 1e7),
     Spec('kalman.mass_source', 'inertia of the prediction: nominal | adapted (the adapted '
          'theta_1, theta_2, kept within 0.25..4 x nominal)', choices=KALMAN_MASS_SOURCES),
+    Spec('kalman.input', 'force the prediction takes: commanded | net (commanded less the '
+         'model friction)', choices=KALMAN_INPUTS),
+    Spec('friction_switch', 'direction of the friction model: estimate (sign of the estimated '
+         'velocity) | reference (sign of the reference velocity over the applied interval)',
+         choices=FRICTION_SWITCHES),
     Spec('safety.following_error_m', '[x, y] following-error trip |q_d - q| (0: off) [m]',
          0.0, 1.0),
     Spec('safety.travel_min_m', '[x, y] soft travel limit, lower: trip below it [m]', -1.0, 3.0),
@@ -225,6 +230,8 @@ def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
         kalman_model=str(p['kalman.model']),
         kalman_process_noise=float(p['kalman.process_noise']),
         kalman_mass_source=str(p.get('kalman.mass_source', 'nominal')),
+        kalman_input=str(p.get('kalman.input', 'commanded')),
+        friction_switch=str(p.get('friction_switch', 'estimate')),
     )
     cfg.validate()
     return cfg
