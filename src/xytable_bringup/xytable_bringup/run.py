@@ -240,14 +240,11 @@ def nominal_overrides(path: str) -> dict:
     """The controller's ``nominal.<axis>.<key>`` parameters from a file of ./xytable identify
     (``nominal: {x: {...}, y: {...}}``; an axis it lacks keeps the packaged nominal)."""
     from xytable_control.friction_model import AxisNominal
-    if not os.path.isfile(path):
-        raise ValueError(f'--nominal {path}: no such file (write one with ./xytable identify '
-                         '--out FILE)')
-    with open(path, encoding='utf-8') as fh:
-        try:
-            data = yaml.safe_load(fh)
-        except yaml.YAMLError as exc:
-            raise ValueError(f'--nominal {path} is not valid YAML: {exc}') from None
+    from xytable_control.settings import read_yaml
+    try:
+        data = read_yaml(path, '--nominal', '; write one with ./xytable identify --out FILE')
+    except FileNotFoundError as exc:
+        raise ValueError(str(exc)) from None
     block = data.get('nominal') if isinstance(data, dict) else None
     if not isinstance(block, dict) or not set(block) <= {'x', 'y'} or not block:
         raise ValueError(f'--nominal {path}: needs a mapping "nominal:" with x: and/or y: '

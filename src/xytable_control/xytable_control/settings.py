@@ -176,15 +176,20 @@ def _floats(text: str, name: str) -> tuple[float, ...] | None:
     return values
 
 
-def load_parameter_vector(path: str) -> tuple[float, ...]:
-    """Read an 18-parameter file written by :func:`save_parameter_vector`."""
+def read_yaml(path: str, what: str, hint: str = '') -> Any:
+    """A YAML file's content; FileNotFoundError / ValueError naming ``what`` and the path."""
     if not os.path.isfile(path):
-        raise FileNotFoundError(f'initial_parameters_file {path} does not exist')
+        raise FileNotFoundError(f'{what} {path} does not exist{hint}')
     with open(path, encoding='utf-8') as fh:
         try:
-            data = yaml.safe_load(fh)
+            return yaml.safe_load(fh)
         except yaml.YAMLError as exc:
-            raise ValueError(f'initial_parameters_file {path} is not valid YAML: {exc}') from None
+            raise ValueError(f'{what} {path} is not valid YAML: {exc}') from None
+
+
+def load_parameter_vector(path: str) -> tuple[float, ...]:
+    """Read an 18-parameter file written by :func:`save_parameter_vector`."""
+    data = read_yaml(path, 'initial_parameters_file')
     values = data.get('parameters') if isinstance(data, Mapping) else None
     if not isinstance(values, list) or len(values) != N_PARAMS:
         raise ValueError(f'initial_parameters_file {path}: needs a list "parameters" of '
