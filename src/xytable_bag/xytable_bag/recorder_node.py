@@ -137,6 +137,7 @@ class RecorderNode(Node):
         with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
             yaml.safe_dump(self._run_info, fh, sort_keys=False)
         self._finished_at = None
+        self._final_sample = None         # the hardware's last sample, from its 'finished'
         self._last_msg_at = time.monotonic()
         self._subs = {}
         self._ready = False
@@ -201,6 +202,8 @@ class RecorderNode(Node):
                 for st in deserialize_message(data, DiagnosticArray).status:
                     if st.name.startswith('xytable_hw_sim') and st.message == 'finished':
                         self._finished_at = time.monotonic()
+                        last = next((kv.value for kv in st.values if kv.key == 'sample'), '')
+                        self._final_sample = int(last) if last.isdigit() else None
         # Progress for the hardware's flow control and its end of run: the newest encoder
         # sample written (everything that arrived before it is written too).
         if newest > self._last_progress:
@@ -220,11 +223,21 @@ class RecorderNode(Node):
         if now - self._last_flush >= self._flush_period:
             self._flush()
             self._last_flush = now
-        # The end: the hardware said it finished and nothing has arrived for linger_s, so the
-        # backlog the lockstep flow control allows has been written too.
+        # The end: the hardware said it finished, its last sample is written (samples the
+        # transport dropped come again only at the writer's next heartbeat: a loaded machine
+        # lost the last 262 of a driver run to a recorder that ended 0.5 s after the
+        # 'finished' report) and nothing has arrived for linger_s, so the backlog the
+        # lockstep flow control allows has been written too. Bounded: FINAL_WAIT_S.
         if self._finished_at is not None and now - self._finished_at >= self._linger \
                 and now - self._last_msg_at >= self._linger:
-            self.done = True
+            complete = self._final_sample is None or self._last_progress >= self._final_sample
+            if complete or now - self._finished_at > FINAL_WAIT_S:
+                if not complete:
+                    self.get_logger().error(
+                        f'the hardware finished at sample {self._final_sample}, the last encoder '
+                        f'sample recorded is {self._last_progress}; closing the bag without '
+                        f'the rest after {FINAL_WAIT_S:g} s')
+                self.done = True
 
     def _flush(self) -> None:
         # rosbags' McapWriter (pinned 0.11.9) keeps one chunk in memory and writes it at 1 MiB;
@@ -247,6 +260,9 @@ class RecorderNode(Node):
         self._tap.destroy_node()
         total = sum(self.counts.values())
         log_info(self, f'bag {self._path} closed: {total} messages')
+
+
+FINAL_WAIT_S = 10.0     # how long the recorder waits for the hardware's last sample [s]
 
 
 def _stamp_ns(cdr: bytes) -> int:
