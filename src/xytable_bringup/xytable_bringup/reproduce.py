@@ -205,6 +205,23 @@ def _claims(cases: dict, runs_by_case: dict) -> list[dict]:
     return claims
 
 
+def _default(name: str):
+    """A controller default (controller.yaml), for the report's prose."""
+    from xytable_control.settings import default_controller_params
+    return default_controller_params()[name]
+
+
+def _convergence_sentence(res: dict) -> str:
+    rows = res['cases']['full-unknown-adaptive']['per_cycle_encoder']
+    final = rows[-1]['y_max_mm']
+    first = next((r['cycle'] for r in rows if r['y_max_mm'] <= 2.0 * final), None)
+    if first is None:
+        return 'the y error is not within 2x of its final value in any cycle.'
+    return (f'the paper reaches a small error after about two cycles; here the y error is within '
+            f'2x of its final value from cycle {first} on, and falls from '
+            f'{rows[0]["y_max_mm"]:.2f} mm in cycle 1 to {final:.2f} mm in cycle {rows[-1]["cycle"]}.')
+
+
 def _report_md(res: dict) -> str:
     cases = res['cases']
     lines = ['# Reproduction of the simulation results of de Jager (Figs. 3-7, Section 4)', '',
@@ -237,20 +254,19 @@ def _report_md(res: dict) -> str:
               'computation delay, the Kalman prediction and the Coulomb switching all scale '
               'with it.',
               '- The paper\'s Niemeyer-Slotine gains are not printed; our gains come from the '
-              'documented convergence-time rule (controller.py) with T_a = 1 s. Faster or slower '
-              'adaptation moves the adaptive rows, not the fixed ones.',
-              '- Periodic compensation gains more than the paper\'s factor 2 here: with exact '
-              'nominal parameters the remaining error is only ripple, quantization and the '
-              'sampled Coulomb switch, while the paper\'s simulation also had its own integration '
-              'and implementation details we cannot see.',
+              'documented convergence-time rule (controller.py) with T_a = '
+              f'{_default("adaptation.convergence_time_s"):g} s, chosen by the adaptation study '
+              '(docs/adaptation/report.md). Faster or slower adaptation moves the adaptive rows, '
+              'not the fixed ones.',
+              '- The loop is not exactly the paper\'s: the Kalman prediction takes '
+              f'`kalman.input: {_default("kalman.input")}` and the friction model\'s direction '
+              f'comes from `friction_switch: {_default("friction_switch")}` (the paper\'s: '
+              '`commanded`, `estimate`). docs/adaptation/report.md measures what each costs; '
+              'they lower the fixed and the adaptive rows, which is why the factors of the '
+              'periodic and the 80 % claims exceed the paper\'s.',
               '- Kalman filter: the paper gives no model; ours is a constant-acceleration-'
               'disturbance model chosen by measurement (kalman.py).',
-              '- Convergence from 0 %: the simulation of the paper reaches a small error after '
-              'about two cycles; here the error falls by an order of magnitude within the first '
-              'two cycles and keeps falling slowly for two more, so the strict "within 2x of the '
-              'final value" criterion is met only after the third cycle. A shorter '
-              '`adaptation.convergence_time_s` speeds this up at the price of noisier estimates '
-              '(the fixed-nominal rows are the floor).', '',
+              f'- Convergence from 0 %: {_convergence_sentence(res)}', '',
               '## Figures', '']
     for f in res['figures']:
         lines.append(f'![{os.path.basename(f)}]({f})')
