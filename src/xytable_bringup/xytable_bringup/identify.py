@@ -23,8 +23,7 @@ IDENTIFY_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TO
                   T.absolute(T.SETPOINT_TOPIC): 2, T.CLOCK_TOPIC: 1, T.DIAGNOSTICS_TOPIC: 2}
 
 
-def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
-    """Parameters of every node of the experiment, validated in-process."""
+def _check_spec(spec: R.RunSpec) -> None:
     if spec.hardware not in ('emulator', 'driver'):
         raise R.RunError(f'--hardware {spec.hardware!r}: allowed emulator | driver', R.EXIT_CONFIG)
     if spec.clock_mode not in ('lockstep', 'realtime'):
@@ -32,6 +31,11 @@ def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
     if not R.SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= R.SAMPLE_RATE_MAX_HZ:
         raise R.RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed '
                          f'{R.SAMPLE_RATE_MIN_HZ:g} .. {R.SAMPLE_RATE_MAX_HZ:g} Hz', R.EXIT_CONFIG)
+
+
+def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
+    """Parameters of every node of the experiment, validated in-process."""
+    _check_spec(spec)
     lockstep = spec.clock_mode == 'lockstep'
     idn = default_identify_params()
     idn.update(sample_rate_hz=spec.sample_rate_hz, clock_mode=spec.clock_mode, axes=axes)
