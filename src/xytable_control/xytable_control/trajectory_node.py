@@ -9,6 +9,8 @@ does no work per sample. A request of REFERENCE_DONE ends the node.
 """
 from __future__ import annotations
 
+import time
+
 from rclpy.node import Node
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError, declare, run_node
@@ -19,6 +21,9 @@ from xytable_control import conversions
 from xytable_control.settings import (default_trajectory_params, TRAJECTORY_SPECS,
                                       trajectory_params_from_params)
 from xytable_control.trajectory import reference_at, total_samples
+
+
+ACK_WAIT_S = 3.0        # at the end: how long to wait for the chunks' acknowledgements [s]
 
 
 class TrajectoryNode(Node):
@@ -62,10 +67,16 @@ class TrajectoryNode(Node):
         if msg.data == contract.REFERENCE_DONE:
             # A writer that goes away drops what its readers have not acknowledged: a recorder
             # behind on a loaded machine lost the last chunks (750 of 6,251 samples at 1 kHz).
+            # Waited in short slices, so that a SIGINT of the supervisor is not held up (one
+            # long wait outlived its 15 s grace in a coast-down run and was killed).
             from rclpy.duration import Duration
-            if not self._pub.wait_for_all_acked(Duration(seconds=10.0)):
-                self.get_logger().warn('reference chunks not acknowledged by every subscriber '
-                                       'within 10 s; ending anyway')
+            if not self.done:
+                deadline = time.monotonic() + ACK_WAIT_S
+                while not self._pub.wait_for_all_acked(Duration(seconds=0.1)):
+                    if time.monotonic() > deadline:
+                        self.get_logger().warn('reference chunks not acknowledged by every '
+                                               f'subscriber within {ACK_WAIT_S:g} s; ending anyway')
+                        break
             self.done = True
             return
         self._publish_until(int(msg.data) + 1)
