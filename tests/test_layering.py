@@ -19,6 +19,8 @@ PURE = [
     'xytable_hw_sim.table2', 'xytable_hw_sim.board',
     'xytable_control.trajectory', 'xytable_control.kalman', 'xytable_control.friction_model',
     'xytable_control.controller', 'xytable_control.input_gate', 'xytable_control.safety',
+    'xytable_control.identification', 'xytable_control.identify_settings',
+    'xytable_analysis.identify', 'xytable_analysis.identify_report',
     'xytable_analysis.bag_io', 'xytable_analysis.metrics', 'xytable_analysis.fast_decode',
     'xytable_bag.typestore',
     'xytable_bringup.headless', 'xytable_bringup.headless_jit', 'xytable_bringup.scenarios',
@@ -91,9 +93,10 @@ def test_topic_names_are_spelled_once():
 
 def test_contract_codes_match_the_messages():
     from xytable_contract import codes
-    from xytable_msgs.msg import EncoderSample
+    from xytable_msgs.msg import ControllerState, EncoderSample
     assert (EncoderSample.STATUS_OK, EncoderSample.STATUS_FAULT, EncoderSample.STATUS_FINISHED) \
         == (codes.ENCODER_OK, codes.ENCODER_FAULT, codes.ENCODER_FINISHED)
+    assert ControllerState.MODE_IDENTIFY == codes.CONTROLLER_MODE_IDENTIFY
 
 
 def test_absolute_topic_names():

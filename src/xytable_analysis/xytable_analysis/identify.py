@@ -25,13 +25,12 @@ from dataclasses import dataclass, field
 import math
 
 import numpy as np
+from xytable_contract.codes import IDENTIFY_PHASE_CRUISE as PHASE_CRUISE
 
 Z95 = 1.959964
 NOMINAL_KEYS = ('mass_kg', 'coulomb_pos_n', 'coulomb_neg_n', 'viscous_pos_nspm',
                 'viscous_neg_nspm', 'periodic_pos_n', 'periodic_neg_n', 'periodic_freq_radpm',
                 'periodic_phase_pos_rad', 'periodic_phase_neg_rad')
-# ControllerState.phase in MODE_IDENTIFY (xytable_control.identification)
-PHASE_CRUISE = 2
 
 
 @dataclass

@@ -8,12 +8,11 @@ import os
 
 import numpy as np
 import yaml
+from xytable_contract.codes import CONTROLLER_MODE_IDENTIFY as MODE_IDENTIFY, IDENTIFY_NODE
 
 from xytable_analysis.bag_io import BagError, load_run
 from xytable_analysis.identify import AxisFit, fit_axis, FitOptions, NOMINAL_KEYS
 
-IDENTIFY_NODE = 'xytable_identify'
-MODE_IDENTIFY = 3          # ControllerState.MODE_IDENTIFY
 UNITS = {'mass_kg': 'kg', 'coulomb_pos_n': 'N', 'coulomb_neg_n': 'N', 'viscous_pos_nspm': 'N s/m',
          'viscous_neg_nspm': 'N s/m', 'periodic_pos_n': 'N', 'periodic_neg_n': 'N',
          'periodic_freq_radpm': 'rad/m', 'periodic_phase_pos_rad': 'rad',
@@ -118,10 +117,7 @@ def _plots(result: IdentResult, stem: str) -> list[str]:
         a.set_ylabel('mean force [N]')
         a.set_title(f'{name}: force-velocity (Coulomb + viscous)')
         a.legend(fontsize=7)
-    fig.tight_layout()
-    fv = stem + '_force_velocity.png'
-    fig.savefig(fv, dpi=110)
-    plt.close(fig)
+    fv = _save(fig, stem + '_force_velocity.png')
     fig, ax = plt.subplots(len(axes), 1, figsize=(7, 2.8 * len(axes)), squeeze=False)
     for a, name in zip(ax[:, 0], axes):
         f = result.fits[name]
@@ -134,11 +130,25 @@ def _plots(result: IdentResult, stem: str) -> list[str]:
         a.set_ylabel('residual reduction [-]')
         a.set_title(f'{name}: periodogram of the position-dependent residual')
         a.legend(fontsize=7)
+    return [fv, _save(fig, stem + '_periodogram.png')]
+
+
+def _table(fits: dict, keys, cell) -> list[str]:
+    """A markdown table: one row per key, value and 95 % half-width per axis (``cell``)."""
+    rows = ['| parameter | ' + ' | '.join(f'{a} | 95 % ±' for a in fits) + ' | unit |',
+            '|---|' + '---:|---:|' * len(fits) + '---|']
+    for key in keys:
+        rows.append(f'| {key} | ' + ' | '.join('{:.4f} | {:.4f}'.format(*cell(f, key))
+                                             for f in fits.values()) + f' | {UNITS[key]} |')
+    return rows
+
+
+def _save(fig, path: str) -> str:
+    import matplotlib.pyplot as plt
     fig.tight_layout()
-    pg = stem + '_periodogram.png'
-    fig.savefig(pg, dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    return [fv, pg]
+    return path
 
 
 def write_outputs(result: IdentResult, out: str) -> list[str]:
@@ -157,19 +167,13 @@ def write_outputs(result: IdentResult, out: str) -> list[str]:
              'Method: `xytable_analysis/identify.py`: every value from the window fit of the '
              'equation of motion (steady-state cruises, accelerations and constant-DA strokes '
              'together); the intervals count the noise only (no bias of the model structure).',
-             '',
-             '| parameter | ' + ' | '.join(f'{a} | 95 % ±' for a in result.fits) + ' | unit |',
-             '|---|' + '---:|---:|' * len(result.fits) + '---|']
-    for key in NOMINAL_KEYS:
-        lines.append(f'| {key} | ' + ' | '.join(f'{f.values[key]:.4f} | {f.ci95[key]:.4f}'
-                                                 for f in result.fits.values()) + f' | {UNITS[key]} |')
+             '']
+    fits = result.fits
+    lines += _table(fits, NOMINAL_KEYS, lambda f, k: (f.values[k], f.ci95[k]))
     lines += ['', 'The paper\'s view, a line through the steady-state force-velocity pairs of '
-              'the cruises alone (the figure), as a check:', '',
-              '| parameter | ' + ' | '.join(f'{a} | 95 % ±' for a in result.fits) + ' | unit |',
-              '|---|' + '---:|---:|' * len(result.fits) + '---|']
-    for key in ('coulomb_pos_n', 'coulomb_neg_n', 'viscous_pos_nspm', 'viscous_neg_nspm'):
-        lines.append(f'| {key} | ' + ' | '.join(f'{f.steady[key][0]:.4f} | {f.steady[key][1]:.4f}'
-                                                 for f in result.fits.values()) + f' | {UNITS[key]} |')
+              'the cruises alone (the figure), as a check:', '']
+    lines += _table(fits, ('coulomb_pos_n', 'coulomb_neg_n', 'viscous_pos_nspm', 'viscous_neg_nspm'),
+                    lambda f, k: f.steady[k])
     lines += ['', f'Windows used: ' + ', '.join(f'{a}: {f.windows}' for a, f in result.fits.items())
               + '; residual RMS: ' + ', '.join(f'{a}: {f.residual_rms_n:.2f} N'
                                               for a, f in result.fits.items()), '',

@@ -8,8 +8,6 @@ report beside it (``FILE`` stem + ``.md``, force-velocity plot, periodogram).
 """
 from __future__ import annotations
 
-import datetime
-import os
 
 from xytable_contract import topics as T
 from xytable_control.identification import total_samples
@@ -23,43 +21,20 @@ IDENTIFY_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TO
                   T.absolute(T.SETPOINT_TOPIC): 2, T.CLOCK_TOPIC: 1, T.DIAGNOSTICS_TOPIC: 2}
 
 
-def _check_spec(spec: R.RunSpec) -> None:
-    if spec.hardware not in ('emulator', 'driver'):
-        raise R.RunError(f'--hardware {spec.hardware!r}: allowed emulator | driver', R.EXIT_CONFIG)
-    if spec.clock_mode not in ('lockstep', 'realtime'):
-        raise R.RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', R.EXIT_CONFIG)
-    if not R.SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= R.SAMPLE_RATE_MAX_HZ:
-        raise R.RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed '
-                         f'{R.SAMPLE_RATE_MIN_HZ:g} .. {R.SAMPLE_RATE_MAX_HZ:g} Hz', R.EXIT_CONFIG)
-
-
 def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
     """Parameters of every node of the experiment, validated in-process."""
-    _check_spec(spec)
-    lockstep = spec.clock_mode == 'lockstep'
+    R.check_spec(spec)
     idn = default_identify_params()
     idn.update(sample_rate_hz=spec.sample_rate_hz, clock_mode=spec.clock_mode, axes=axes)
-    sim = R._sim_defaults()
-    sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
-               ripple_enabled=spec.ripple, required_subscribers=2, recorder_lag_limit=400,
-               wait_for_subscribers=[f'{t}={n}' for t, n in IDENTIFY_READY.items()])
-    published = [T.absolute(t) for t in (T.CLOCK_TOPIC, T.ENCODER_TOPIC, T.SETPOINT_TOPIC,
-                                         T.TRUTH_TOPIC, T.CONTROLLER_STATE_TOPIC)
-                 if not (t == T.CLOCK_TOPIC and not lockstep)
-                 and not (t == T.TRUTH_TOPIC and spec.hardware == 'driver')]
-    published.append(f'{T.DIAGNOSTICS_TOPIC}=2')
-    rec = {'flush_period_s': 0.25, 'linger_s': 0.5, 'compression': 'none', 'poll_period_s': 0.01,
-           'log_time': 'clock' if lockstep else 'arrival', 'wait_for_publishers': published,
-           'topics': [t for t in T.RIG_TOPIC_TYPES if t != T.absolute(T.REFERENCE_TOPIC)]}
+    sim = R.hardware_params(spec, IDENTIFY_READY)
+    rec = R.recorder_params(spec, [t for t in R.RUN_TOPICS if t != T.REFERENCE_TOPIC], 0.5)
+    rec['topics'] = [t for t in T.RIG_TOPIC_TYPES if t != T.absolute(T.REFERENCE_TOPIC)]
     try:
         sets = R.parse_sets(spec.sets)
         known = {R.SIM_NODE: set(sim), IDENTIFY_NODE: {s.name for s in IDENTIFY_SPECS} | {'frame_id'},
                  R.RECORDER_NODE: set(rec)}
-        for node, given in sets.items():
-            if node not in known:
-                raise ValueError(f'--set: {node} is not part of the identification graph; '
-                                 'known: hw_sim, identify, recorder')
-            R._check_keys(node, given, known[node])
+        R.check_sets(sets, known, 'the identification graph (hw_sim, identify, recorder)',
+                     './xytable run')
         idn.update(sets.get(IDENTIFY_NODE, {}))
         sim.update(sets.get(R.SIM_NODE, {}))
         rec.update(sets.get(R.RECORDER_NODE, {}))
@@ -71,10 +46,7 @@ def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
         raise R.RunError(f'configuration refused: {exc}', R.EXIT_CONFIG) from None
     n = total_samples(cfg)
     sim['max_samples'] = n
-    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    bag = spec.bag or os.path.join(R.repo_root(), 'runs', f'{stamp}_identify_{axes}_s{spec.seed}')
-    if os.path.exists(bag):
-        raise R.RunError(f'--bag {bag} exists already; bags are never overwritten', R.EXIT_CONFIG)
+    bag = R.new_bag(spec, f'identify_{axes}_s{spec.seed}')
     params = {R.SIM_NODE: sim, IDENTIFY_NODE: idn, R.RECORDER_NODE: rec}
     info = {'scenario': 'identify', 'axes': axes, 'seed': spec.seed,
             'clock_mode': spec.clock_mode, 'sample_rate_hz': spec.sample_rate_hz,

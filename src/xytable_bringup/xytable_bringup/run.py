@@ -150,17 +150,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
         sets = parse_sets(spec.sets)
     except ValueError as exc:
         raise RunError(str(exc), EXIT_CONFIG) from None
-    if spec.hardware not in ('emulator', 'driver'):
-        raise RunError(f'--hardware {spec.hardware!r}: allowed emulator | driver', EXIT_CONFIG)
-    if spec.port and spec.hardware != 'driver':
-        raise RunError('--port needs --hardware driver', EXIT_CONFIG)
-    if spec.clock_mode not in ('lockstep', 'realtime'):
-        raise RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', EXIT_CONFIG)
-    if not SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
-        raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
-                       f'{SAMPLE_RATE_MAX_HZ:g} Hz', EXIT_CONFIG)
-    if not 0 <= spec.rt_priority <= 99:
-        raise RunError(f'--rt-priority {spec.rt_priority}: allowed 0 (off) .. 99', EXIT_CONFIG)
+    check_spec(spec)
     if not 1 <= spec.cycles <= 1000:
         raise RunError(f'--cycles {spec.cycles}: allowed 1 .. 1000', EXIT_CONFIG)
     lockstep = spec.clock_mode == 'lockstep'
@@ -170,34 +160,18 @@ def prepare(spec: RunSpec) -> PreparedRun:
                clock_mode=spec.clock_mode)
     trj = default_trajectory_params()
     trj.update(sample_rate_hz=spec.sample_rate_hz, cycles=spec.cycles)
-    sim = _sim_defaults()
-    sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
-               ripple_enabled=spec.ripple, required_subscribers=2,
-               wait_for_subscribers=[f'{t}={n - (t == "/diagnostics" and not spec.supervised)}'
-                                     for t, n in RECORDER_READY.items()],
-               recorder_lag_limit=400)      # realtime: only the recorder's readiness
-    published = [T.absolute(t) for t in (T.CLOCK_TOPIC, T.ENCODER_TOPIC, T.SETPOINT_TOPIC,
-                                         T.TRUTH_TOPIC, T.REFERENCE_TOPIC,
-                                         T.CONTROLLER_STATE_TOPIC)
-                 if not (t == T.CLOCK_TOPIC and not lockstep)
-                 and not (t == T.TRUTH_TOPIC and spec.hardware == 'driver')]
-    published.append(f'{T.DIAGNOSTICS_TOPIC}=2')      # the hardware's and the controller's
+    sim = hardware_params(spec, RECORDER_READY)
     # Composed, the recorder and the hardware share a process: what was published at the end
     # is in the recorder's queues at once, so neither needs to linger.
     linger = 0.1 if spec.compose else 0.5
     if spec.compose:
         sim['finish_linger_s'] = linger
-    rec = {'flush_period_s': 0.25, 'linger_s': linger, 'compression': 'none', 'poll_period_s': 0.01,
-           'log_time': 'clock' if lockstep else 'arrival', 'wait_for_publishers': published}
+    rec = recorder_params(spec, RUN_TOPICS, linger)
     known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
              {'frame_id', 'hardware_timeout_s', 'reference_horizon_s'},
              TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}
     try:
-        for node, given in sets.items():
-            if node not in known:
-                raise ValueError(f'--set: {node} is not part of this run; it belongs to '
-                                 './xytable identify')
-            _check_keys(node, given, known[node])
+        check_sets(sets, known, 'this run', './xytable identify')
         if spec.nominal:
             ctl.update(nominal_overrides(spec.nominal))
         ctl.update(sets.get(CONTROLLER_NODE, {}))
@@ -223,10 +197,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
     if 'initial_position_m' not in sets.get(SIM_NODE, {}):
         sim['initial_position_m'] = list(start_position(traj))
     sim['max_samples'] = n
-    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    bag = spec.bag or os.path.join(repo_root(), 'runs', f'{stamp}_{spec.scenario}_s{spec.seed}')
-    if os.path.exists(bag):
-        raise RunError(f'--bag {bag} exists already; bags are never overwritten', EXIT_CONFIG)
+    bag = new_bag(spec, f'{spec.scenario}_s{spec.seed}')
     params = {SIM_NODE: sim, CONTROLLER_NODE: ctl, TRAJECTORY_NODE: trj, RECORDER_NODE: rec}
     info = {'scenario': spec.scenario, 'seed': spec.seed, 'clock_mode': spec.clock_mode,
             'sample_rate_hz': spec.sample_rate_hz, 'cycles': spec.cycles,
@@ -234,6 +205,69 @@ def prepare(spec: RunSpec) -> PreparedRun:
             'total_samples': n, 'hardware': spec.hardware, 'nominal_file': spec.nominal,
             'parameters': params}
     return PreparedRun(spec, params, bag, n, info)
+
+
+# The topics a run's publishers put on the rig (relative names; the recorder waits for them).
+RUN_TOPICS = (T.CLOCK_TOPIC, T.ENCODER_TOPIC, T.SETPOINT_TOPIC, T.TRUTH_TOPIC, T.REFERENCE_TOPIC,
+              T.CONTROLLER_STATE_TOPIC)
+
+
+def check_spec(spec: RunSpec) -> None:
+    """The options every experiment shares (hardware, port, mode, rate, priority)."""
+    if spec.hardware not in ('emulator', 'driver'):
+        raise RunError(f'--hardware {spec.hardware!r}: allowed emulator | driver', EXIT_CONFIG)
+    if spec.port and spec.hardware != 'driver':
+        raise RunError('--port needs --hardware driver', EXIT_CONFIG)
+    if spec.clock_mode not in ('lockstep', 'realtime'):
+        raise RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', EXIT_CONFIG)
+    if not SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
+        raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
+                       f'{SAMPLE_RATE_MAX_HZ:g} Hz', EXIT_CONFIG)
+    if not 0 <= spec.rt_priority <= 99:
+        raise RunError(f'--rt-priority {spec.rt_priority}: allowed 0 (off) .. 99', EXIT_CONFIG)
+
+
+def hardware_params(spec: RunSpec, ready: dict[str, int]) -> dict:
+    """The emulator's (or driver's) parameters for a run; it starts sampling once the
+    subscriptions in ``ready`` (topic -> count) are matched."""
+    sim = _sim_defaults()
+    sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
+               ripple_enabled=spec.ripple, required_subscribers=2,
+               wait_for_subscribers=[f'{t}={n - (t == T.DIAGNOSTICS_TOPIC and not spec.supervised)}'
+                                     for t, n in ready.items()],
+               recorder_lag_limit=400)      # realtime: only the recorder's readiness
+    return sim
+
+
+def recorder_params(spec: RunSpec, topics, linger: float) -> dict:
+    """The recorder's parameters: ready once the publishers of ``topics`` (relative names;
+    no /clock in realtime, no truth behind a driver) and both /diagnostics are matched."""
+    lockstep = spec.clock_mode == 'lockstep'
+    published = [T.absolute(t) for t in topics
+                 if not (t == T.CLOCK_TOPIC and not lockstep)
+                 and not (t == T.TRUTH_TOPIC and spec.hardware == 'driver')]
+    published.append(f'{T.DIAGNOSTICS_TOPIC}=2')      # the hardware's and the controller's
+    return {'flush_period_s': 0.25, 'linger_s': linger, 'compression': 'none',
+            'poll_period_s': 0.01, 'log_time': 'clock' if lockstep else 'arrival',
+            'wait_for_publishers': published}
+
+
+def check_sets(sets: dict[str, dict], known: dict[str, set], what: str, elsewhere: str) -> None:
+    """Every --set names a node of this graph (else ``elsewhere`` has it) and a parameter it
+    knows; ValueError otherwise."""
+    for node, given in sets.items():
+        if node not in known:
+            raise ValueError(f'--set: {node} is not part of {what}; it belongs to {elsewhere}')
+        _check_keys(node, given, known[node])
+
+
+def new_bag(spec: RunSpec, name: str) -> str:
+    """The bag directory of a run (``--bag`` or runs/<time>_<name>); refused if it exists."""
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    bag = spec.bag or os.path.join(repo_root(), 'runs', f'{stamp}_{name}')
+    if os.path.exists(bag):
+        raise RunError(f'--bag {bag} exists already; bags are never overwritten', EXIT_CONFIG)
+    return bag
 
 
 def nominal_overrides(path: str) -> dict:
@@ -452,18 +486,15 @@ def _start_processes(node, graph: Graph, spec: RunSpec, prep: PreparedRun, work:
     """The graph as one process per node."""
     node('recorder', 'xytable_bag', 'recorder_node', RECORDER_NODE)
     if spec.experiment == 'identify':         # the identification node in the controller's place
-        from xytable_control.identify_settings import IDENTIFY_NODE
+        from xytable_contract.codes import IDENTIFY_NODE
         node('controller', 'xytable_control', 'identify_node', IDENTIFY_NODE)
     else:
         node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
-    if spec.experiment == 'identify':
-        pass
-    elif spec.inject:
-        _start_injector(graph, spec, work, env)
-        node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE,
-             ['-r', 'table/setpoint:=table/setpoint_raw'])
-    else:
-        node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE)
+        remap = []
+        if spec.inject:
+            _start_injector(graph, spec, work, env)
+            remap = ['-r', 'table/setpoint:=table/setpoint_raw']
+        node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE, remap)
     # All nodes start together: a DDS participant that joins later is discovered only at
     # the others' next periodic announcement (~3 s). The emulator waits for the graph.
     if spec.hardware == 'emulator':

@@ -58,11 +58,11 @@ def _cal(axis: str, field: str) -> float:
 
 def ablation_variants() -> list[tuple[str, str, dict, dict, dict]]:
     """(name, what changes, controller overrides, plant overrides, run options)."""
+    converter = {'da_min': -2048 * FINER, 'da_max': 2047 * FINER}    # the same force range
     finer_da = {f'calibration.{a}.da_gain_counts_per_n': _cal(a, 'da_gain_counts_per_n') * FINER
-                for a in 'xy'}
-    finer_da.update(da_min=-2048 * FINER, da_max=2047 * FINER)
-    plant_da = {f'{a}.da_gain_counts_per_n': _cal(a, 'da_gain_counts_per_n') * FINER for a in 'xy'}
-    plant_da.update(da_min=-2048 * FINER, da_max=2047 * FINER)
+                for a in 'xy'} | converter
+    plant_da = {f'{a}.da_gain_counts_per_n': _cal(a, 'da_gain_counts_per_n') * FINER
+                for a in 'xy'} | converter
     finer_enc = {f'calibration.{a}.encoder_scale_m_per_count':
                  _cal(a, 'encoder_scale_m_per_count') / FINER for a in 'xy'}
     plant_enc = {f'{a}.encoder_scale_m_per_count': _cal(a, 'encoder_scale_m_per_count') / FINER
@@ -79,8 +79,7 @@ def ablation_variants() -> list[tuple[str, str, dict, dict, dict]]:
         ('defaults, ripple off', 'no torque ripple (the deterministic part of the floor)',
          {}, {}, {'ripple': False}),
         (f'defaults, DA {FINER}x finer', f'a converter {FINER}x finer (same force range)',
-         {k: v for k, v in finer_da.items() if k.startswith('calibration')} |
-         {'da_min': finer_da['da_min'], 'da_max': finer_da['da_max']}, plant_da, {}),
+         finer_da, plant_da, {}),
         (f'defaults, encoder {FINER}x finer', f'encoders {FINER}x finer', finer_enc, plant_enc, {}),
         ('defaults, Kalman noise / 2', 'process noise 100 instead of 200 m/s^3',
          {'kalman.process_noise': 100.0}, {}, {}),

@@ -6,6 +6,18 @@ ENCODER_OK = 0          # amplifiers enabled, setpoints are being applied
 ENCODER_FAULT = 1       # watchdog or safety fault latched: current is zero until re-armed
 ENCODER_FINISHED = 2    # the hardware has stopped sampling (end of run); current is zero
 
+# xytable_msgs/ControllerState.mode of the identification node, and its phases (the
+# ControllerState.phase field in that mode; xytable_control.identification runs them)
+CONTROLLER_MODE_IDENTIFY = 3
+IDENTIFY_PHASE_HOLD = 0     # PD holding a fixed position
+IDENTIFY_PHASE_MOVE = 1     # PD tracking the accelerating / decelerating part of a stroke
+IDENTIFY_PHASE_CRUISE = 2   # PD tracking the constant-velocity part of a stroke
+IDENTIFY_PHASE_FORCE = 3    # constant DA level, open loop
+IDENTIFY_PHASE_BRAKE = 4    # PD tracking the stop after a constant-DA stroke
+IDENTIFY_PHASE_NAMES = ('hold', 'move', 'cruise', 'force', 'brake')
+# The identification node's name: its parameters key the run description in the bag.
+IDENTIFY_NODE = 'xytable_identify'
+
 # The sample rates the rig supports [Hz], and the default (the paper's Ts = 5 ms).
 SAMPLE_RATE_MIN_HZ = 100.0
 SAMPLE_RATE_MAX_HZ = 2000.0

@@ -24,14 +24,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
-from xytable_control.controller import AxisCalibration
+from xytable_contract.codes import (IDENTIFY_PHASE_BRAKE as PHASE_BRAKE,  # noqa: F401
+                                    IDENTIFY_PHASE_CRUISE as PHASE_CRUISE,
+                                    IDENTIFY_PHASE_FORCE as PHASE_FORCE,
+                                    IDENTIFY_PHASE_HOLD as PHASE_HOLD,
+                                    IDENTIFY_PHASE_MOVE as PHASE_MOVE,
+                                    IDENTIFY_PHASE_NAMES as PHASE_NAMES)
 
-PHASE_HOLD = 0       # PD holding a fixed position
-PHASE_MOVE = 1       # PD tracking the accelerating / decelerating part of a stroke
-PHASE_CRUISE = 2     # PD tracking the constant-velocity part of a stroke
-PHASE_FORCE = 3      # constant DA level, open loop
-PHASE_BRAKE = 4      # PD tracking the stop after a constant-DA stroke
-PHASE_NAMES = ('hold', 'move', 'cruise', 'force', 'brake')
+from xytable_control.controller import AxisCalibration
 AXES = ('x', 'y')
 
 
@@ -148,29 +148,36 @@ class _Profile:
     a: float
     v0: float = 0.0               # initial speed (a stop: decelerate from v0 at a)
 
+    def __post_init__(self) -> None:
+        # the profile's constants, once (at() runs every sample)
+        if self.v0:
+            self._s = 1.0 if self.v0 > 0 else -1.0
+            self._T = abs(self.v0) / self.a            # time to stop
+            return
+        d = self.q1 - self.q0
+        self._s = 1.0 if d >= 0 else -1.0
+        dist = abs(d)
+        self._vp = min(self.v, math.sqrt(dist * self.a))  # peak speed (triangular if < v)
+        self._ta = self._vp / self.a
+        self._T = _profile_s(dist, self.v, self.a) if dist > 0 else 0.0
+
     def at(self, t: float) -> tuple[float, float, bool]:
         """Reference position, velocity and whether this is the cruise part, t after k0."""
+        s, a, T = self._s, self.a, self._T
         if self.v0:
-            tb = abs(self.v0) / self.a
-            tt = min(t, tb)
-            s = 1.0 if self.v0 > 0 else -1.0
-            return self.q0 + self.v0 * tt - 0.5 * s * self.a * tt * tt, self.v0 - s * self.a * tt, False
-        d = self.q1 - self.q0
-        s = 1.0 if d >= 0 else -1.0
-        dist = abs(d)
-        v = min(self.v, math.sqrt(dist * self.a))
-        ta = v / self.a
-        T = _profile_s(dist, self.v, self.a) if dist > 0 else 0.0
+            tt = min(t, T)
+            return self.q0 + self.v0 * tt - 0.5 * s * a * tt * tt, self.v0 - s * a * tt, False
+        v, ta = self._vp, self._ta
         if t <= 0:
             return self.q0, 0.0, False
         if t >= T:
             return self.q1, 0.0, False
         if t < ta:
-            return self.q0 + s * 0.5 * self.a * t * t, s * self.a * t, False
+            return self.q0 + s * 0.5 * a * t * t, s * a * t, False
         if t > T - ta:
             r = T - t
-            return self.q1 - s * 0.5 * self.a * r * r, s * self.a * r, False
-        return self.q0 + s * (0.5 * self.a * ta * ta + v * (t - ta)), s * v, v >= self.v
+            return self.q1 - s * 0.5 * a * r * r, s * a * r, False
+        return self.q0 + s * (0.5 * a * ta * ta + v * (t - ta)), s * v, v >= self.v
 
 
 @dataclass

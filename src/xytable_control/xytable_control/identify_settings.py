@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_contract.codes import IDENTIFY_NODE, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
-from xytable_control.controller import AxisCalibration
 from xytable_control.identification import AXES, AxisExperiment, ExperimentConfig
-from xytable_control.settings import _axis_specs, load_param_file, package_config, Spec
+from xytable_control.settings import (_axis_specs, CALIBRATION_SPECS, calibration_from_params,
+                                      load_param_file, package_config, Spec)
 
-IDENTIFY_NODE = 'xytable_identify'
 AXIS_CHOICES = ('x', 'y', 'both')
 
 IDENTIFY_SPECS: list[Spec] = [
@@ -21,11 +20,7 @@ IDENTIFY_SPECS: list[Spec] = [
     Spec('hold_s', 'rest between strokes [s]', 0.05, 60.0),
     Spec('da_min', 'lowest DA code [counts]', -32768, -1),
     Spec('da_max', 'highest DA code [counts]', 1, 32767),
-] + _axis_specs('calibration', [
-    ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
-    ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
-    ('da_gain_counts_per_n', 'amplifier gain [DA counts/N]', 1e-3, 1e4),
-]) + _axis_specs('experiment', [
+] + CALIBRATION_SPECS + _axis_specs('experiment', [
     ('window_m', '[lo, hi] of the strokes [m]', -10.0, 10.0),
     ('velocity_levels_mps', 'cruise speeds [m/s]', 1e-3, 10.0),
     ('accel_mps2', 'stroke acceleration [m/s^2]', 1e-3, 100.0),
@@ -52,8 +47,7 @@ def _floats(p, key, n=None) -> tuple[float, ...]:
 
 def experiment_from_params(p: Mapping[str, Any]) -> ExperimentConfig:
     """Dotted parameters -> validated ExperimentConfig (raises ValueError naming the culprit)."""
-    cal = tuple(AxisCalibration(**{f: float(p[f'calibration.{a}.{f}'])
-                                   for f in AxisCalibration.__dataclass_fields__}) for a in AXES)
+    cal = calibration_from_params(p)
     axes = []
     for a in AXES:
         e = f'experiment.{a}.'

@@ -39,6 +39,14 @@ def _axis_specs(prefix: str, fields: list[tuple[str, str, float, float]]) -> lis
     return [Spec(f'{prefix}.{a}.{f}', f'{a}: {d}', lo, hi) for a in ('x', 'y') for f, d, lo, hi in fields]
 
 
+# The rig's data-sheet scaling, declared alike by every node that converts counts (the
+# controller, the identification node).
+CALIBRATION_SPECS: list[Spec] = _axis_specs('calibration', [
+    ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
+    ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
+    ('da_gain_counts_per_n', 'amplifier gain [DA counts/N]', 1e-3, 1e4),
+])
+
 CONTROLLER_SPECS: list[Spec] = [
     Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', SAMPLE_RATE_MIN_HZ,
          SAMPLE_RATE_MAX_HZ),
@@ -80,11 +88,7 @@ CONTROLLER_SPECS: list[Spec] = [
          0.0, 1.0),
     Spec('safety.travel_min_m', '[x, y] soft travel limit, lower: trip below it [m]', -1.0, 3.0),
     Spec('safety.travel_max_m', '[x, y] soft travel limit, upper: trip above it [m]', -1.0, 3.0),
-] + _axis_specs('calibration', [
-    ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
-    ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
-    ('da_gain_counts_per_n', 'amplifier gain [DA counts/N]', 1e-3, 1e4),
-]) + _axis_specs('nominal', [
+] + CALIBRATION_SPECS + _axis_specs('nominal', [
     ('mass_kg', 'nominal inertia [kg]', 1e-3, 1e4),
     ('coulomb_pos_n', 'nominal a_c+ [N]', 0.0, 1e4),
     ('coulomb_neg_n', 'nominal a_c- [N]', 0.0, 1e4),
@@ -207,12 +211,21 @@ def save_parameter_vector(path: str, theta: list[float], names: list[str], info:
     os.replace(tmp, path)
 
 
+def _per_axis(p: Mapping[str, Any], prefix: str, cls) -> tuple:
+    """``<prefix>.<axis>.<field>`` -> (cls for x, cls for y)."""
+    return tuple(cls(**{f: float(p[f'{prefix}.{a}.{f}']) for f in cls.__dataclass_fields__})
+                 for a in ('x', 'y'))
+
+
+def calibration_from_params(p: Mapping[str, Any]) -> tuple[AxisCalibration, AxisCalibration]:
+    """``calibration.<axis>.<field>`` (CALIBRATION_SPECS) -> the x and y AxisCalibration."""
+    return _per_axis(p, 'calibration', AxisCalibration)
+
+
 def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
     """Dotted parameters -> validated ControllerConfig (raises ValueError naming the culprit)."""
-    def axis(prefix, cls, fields):
-        return tuple(cls(**{f: float(p[f'{prefix}.{a}.{f}']) for f in fields}) for a in ('x', 'y'))
-    nominal = axis('nominal', AxisNominal, list(AxisNominal.__dataclass_fields__))
-    calibration = axis('calibration', AxisCalibration, list(AxisCalibration.__dataclass_fields__))
+    nominal = _per_axis(p, 'nominal', AxisNominal)
+    calibration = calibration_from_params(p)
     init_file = str(p.get('initial_parameters_file', '') or '')
     cfg = ControllerConfig(
         sample_period_s=1.0 / float(p['sample_rate_hz']),
