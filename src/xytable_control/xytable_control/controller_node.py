@@ -147,7 +147,11 @@ class ControllerNode(Node):
             self.get_logger().info('encoder samples are arriving again')
         k = int(msg.sample)
         if msg.status == EncoderSample.STATUS_FINISHED:
-            self.get_logger().info(f'hardware finished at sample {k}')
+            if self._done_at is None:
+                self.get_logger().info(f'hardware finished at sample {k}')
+                # the run's final counters, while the recorder still records (a composed
+                # lockstep run can end before the 1 s diagnostics timer first fires)
+                self._publish_diagnostics()
             self._req_pub.publish(UInt64(data=contract.REFERENCE_DONE))
             # stay a moment so that the DONE request reaches the trajectory node
             self._done_at = self._done_at or time.monotonic() + 0.3

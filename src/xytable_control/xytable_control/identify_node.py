@@ -74,7 +74,9 @@ class IdentifyNode(Node):
     def _on_encoder(self, msg: EncoderSample) -> None:
         k = int(msg.sample)
         if msg.status == EncoderSample.STATUS_FINISHED:
-            self.get_logger().info(f'hardware finished at sample {k}')
+            if self._done_at is None:
+                self.get_logger().info(f'hardware finished at sample {k}')
+                self._publish_diagnostics()   # the final counters, while the recorder records
             self._done_at = self._done_at or time.monotonic() + 0.3
             return
         if k == self._last and self._last_setpoint is not None:

@@ -6,6 +6,11 @@ sample clock: at start the first ``lookahead_s``, then as far as the controller 
 samples for its reference horizon). The controller therefore holds the reference of the sample
 it computes without a request/reply per sample, in lockstep and in real time, and this node
 does no work per sample. A request of REFERENCE_DONE ends the node.
+
+The requests are served on the node's sample path (:class:`HotPath`), every queued one at once:
+composed with the other nodes in one process (``rig_container``), an executor callback per
+request at the housekeeping rate fell behind the controller's requests, the published horizon
+shrank to the controller's sample, and lockstep ran at the rate of the requests served.
 """
 from __future__ import annotations
 
@@ -13,7 +18,7 @@ import time
 
 from rclpy.node import Node
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare, run_node
+from xytable_common.node_utils import ConfigError, declare, HotPath, run_node
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import ReferenceChunk
 
@@ -47,8 +52,9 @@ class TrajectoryNode(Node):
         self._next = 0
         self._pub = self.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC,
                                           contract.REFERENCE_QOS)
-        self.create_subscription(UInt64, contract.REFERENCE_REQUEST_TOPIC, self._on_request,
-                                 contract.STREAM_QOS)
+        self.hot_path = HotPath(self)
+        self.hot_path.subscribe(UInt64, contract.REFERENCE_REQUEST_TOPIC,
+                                lambda msg, _info: self._on_request(msg), contract.STREAM_QOS)
         self._publish_until(self._lookahead)
         self.get_logger().info(
             f'{self._traj.cycles} cycles of {self._traj.cycle_s:g} s, {self._total} samples at '
