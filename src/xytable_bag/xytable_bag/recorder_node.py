@@ -43,6 +43,7 @@ from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
                               ReferenceChunk)  # noqa: F401 - the classes of MSG_CLASSES
 
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
+from xytable_contract.codes import HARDWARE_STATUS
 from xytable_contract.topics import absolute
 
 RUN_INFO_FILE = 'xytable_run.yaml'
@@ -51,7 +52,7 @@ MSG_CLASSES = {
     'xytable_msgs/msg/EncoderSample': EncoderSample,
     'xytable_msgs/msg/AmplifierSetpoint': AmplifierSetpoint,
     'xytable_msgs/msg/PlantTruth': PlantTruth, 'xytable_msgs/msg/ReferenceChunk': ReferenceChunk,
-    'xytable_msgs/msg/ControllerState': ControllerState,
+    'xytable_msgs/msg/ControllerState': ControllerState, 'std_msgs/msg/UInt64': UInt64,
 }
 _ZERO = QosTime(0, 0)
 
@@ -71,6 +72,8 @@ def topic_qos(topic: str):
         return contract.DIAGNOSTICS_QOS
     if topic == contract.CLOCK_TOPIC:
         return contract.CLOCK_QOS
+    if topic == absolute(contract.RUN_END_TOPIC):
+        return contract.RUN_END_QOS
     return contract.STREAM_QOS
 
 
@@ -166,6 +169,8 @@ class RecorderNode(Node):
             self._subs[topic] = self._tap.create_subscription(
                 MSG_CLASSES[msgtype], topic, lambda _m: None, qos, raw=True)
         self._last_flush = time.monotonic()
+        self._subs_encoder = self._subs.get(absolute(contract.ENCODER_TOPIC))
+        self._hw_seen, self._hw_gone_at = False, None
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(poll, self._take_all, clock=wall)
@@ -195,12 +200,18 @@ class RecorderNode(Node):
             if topic == contract.CLOCK_TOPIC:
                 self._clock_ns = _stamp_ns(data)
             elif topic == encoder:
-                newest = max(newest, _encoder_sample(data))
+                sample, status = _encoder_sample(data)
+                newest = max(newest, sample)
+                if status == EncoderSample.STATUS_FINISHED and self._finished_at is None:
+                    # the hardware's end, from its sample stream (its 'finished' diagnostics
+                    # may not reach a recorder that matched its /diagnostics late)
+                    self._finished_at = time.monotonic()
+                    self._final_sample = sample
             write(conns[topic], self._clock_ns if self._sim_time else received_ns, data)
             counts[topic] += 1
             if topic == contract.DIAGNOSTICS_TOPIC and self._finished_at is None:
                 for st in deserialize_message(data, DiagnosticArray).status:
-                    if st.name.startswith('xytable_hw_sim') and st.message == 'finished':
+                    if st.name == HARDWARE_STATUS and st.message == 'finished':
                         self._finished_at = time.monotonic()
                         last = next((kv.value for kv in st.values if kv.key == 'sample'), '')
                         self._final_sample = int(last) if last.isdigit() else None
@@ -223,6 +234,7 @@ class RecorderNode(Node):
         if now - self._last_flush >= self._flush_period:
             self._flush()
             self._last_flush = now
+        self._watch_hardware(now)
         # The end: the hardware said it finished, its last sample is written (samples the
         # transport dropped come again only at the writer's next heartbeat: a loaded machine
         # lost the last 262 of a driver run to a recorder that ended 0.5 s after the
@@ -238,6 +250,26 @@ class RecorderNode(Node):
                         f'sample recorded is {self._last_progress}; closing the bag without '
                         f'the rest after {FINAL_WAIT_S:g} s')
                 self.done = True
+
+    def _watch_hardware(self, now: float) -> None:
+        """The end of a run whose FINISHED sample never reached this recorder (it matched
+        the hardware late, or the hardware died): the encoder publisher is gone."""
+        if self._finished_at is not None:
+            return
+        if self._subs_encoder is None or self._subs_encoder.get_publisher_count():
+            self._hw_seen = self._hw_seen or self._subs_encoder is not None
+            self._hw_gone_at = None
+            return
+        if not self._hw_seen:
+            return
+        self._hw_gone_at = self._hw_gone_at or now
+        if now - self._hw_gone_at >= HARDWARE_GONE_S:
+            self.get_logger().warn(
+                f'the hardware left {contract.ENCODER_TOPIC} {HARDWARE_GONE_S:g} s ago without a '
+                f'FINISHED sample here (last encoder sample recorded: {self._last_progress}); '
+                'closing the bag')
+            self._finished_at = now - self._linger
+            self._final_sample = None
 
     def _flush(self) -> None:
         # rosbags' McapWriter (pinned 0.11.9) keeps one chunk in memory and writes it at 1 MiB;
@@ -263,6 +295,10 @@ class RecorderNode(Node):
 
 
 FINAL_WAIT_S = 10.0     # how long the recorder waits for the hardware's last sample [s]
+# An unsupervised graph (ros2 run): a hardware whose table/encoder publisher has been gone
+# this long without a FINISHED sample that reached the recorder has ended (or died); the
+# controller reports a silent hardware after its hardware_timeout_s (1 s), recorded first.
+HARDWARE_GONE_S = 5.0
 
 
 def _stamp_ns(cdr: bytes) -> int:
@@ -271,11 +307,13 @@ def _stamp_ns(cdr: bytes) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-def _encoder_sample(cdr: bytes) -> int:
-    """The ``sample`` field of an xytable_msgs/EncoderSample in CDR, without deserialising:
-    after the header (Time, then frame_id as uint32 length + characters) at 8-byte alignment."""
+def _encoder_sample(cdr: bytes) -> tuple[int, int]:
+    """The ``sample`` and ``status`` fields of an xytable_msgs/EncoderSample in CDR, without
+    deserialising: after the header (Time, then frame_id as uint32 length + characters) at
+    8-byte alignment, then sample_period_ns, x_counts, y_counts and status."""
     end = 16 + struct.unpack_from('<I', cdr, 12)[0]
-    return struct.unpack_from('<Q', cdr, 4 + ((end - 4 + 7) // 8) * 8)[0]
+    at = 4 + ((end - 4 + 7) // 8) * 8
+    return struct.unpack_from('<Q', cdr, at)[0], cdr[at + 20]
 
 
 def main(args=None) -> int:

@@ -1,10 +1,11 @@
 """The rig's node graph for ``ros2 launch xytable_bringup rig.launch.py`` (a full ROS install).
 
 The same run as ``./xytable run``: the parameters come from the same ``prepare()`` (scenario,
-sample rate, cycles, ``set:=`` overrides, the emulator's ``max_samples`` from the trajectory,
-so the run ends), written to parameter files, and the same executables. Arguments::
+sample rate, cycles, ``set:=`` overrides), written to parameter files, and the same
+executables. The run ends through the hardware contract: the controller tells the hardware
+the run's length on ``table/run_end``. Arguments::
 
-    scenario:=full-unknown-adaptive  cycles:=4  mode:=lockstep|realtime  rate:=200  seed:=1
+    scenario:=full-unknown-adaptive  cycles:=4  mode:=lockstep|realtime  sample_rate_hz:=200  seed:=1
     bag:=runs/<name>  hardware:=emulator|driver  port:=/dev/ttyUSB0 (driver)
     compose:=false|true     (true: every node in one process, rig_container)
     set:="controller.mode=pd;hw_sim.ripple_enabled=false"
@@ -17,12 +18,14 @@ import tempfile
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch_ros.actions import Node
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 ARGS = {
     'scenario': ('full-unknown-adaptive', 'paper case (./xytable run --list)'),
     'cycles': ('4', 'number of 3.5 s cycles'),
     'mode': ('lockstep', 'lockstep | realtime'),
-    'rate': ('200', 'sample rate [Hz], 100 .. 2000'),
+    'sample_rate_hz': (f'{DEFAULT_SAMPLE_RATE_HZ:g}',
+                       f'sample rate [Hz], {SAMPLE_RATE_MIN_HZ:g} .. {SAMPLE_RATE_MAX_HZ:g}'),
     'seed': ('1', 'torque-ripple seed'),
     'bag': ('', 'bag directory to create (default runs/<time>_<scenario>_s<seed>)'),
     'hardware': ('emulator', 'emulator | driver'),
@@ -41,7 +44,7 @@ def _nodes(context):
         raise RuntimeError('hardware:=driver needs port:=<board port> (an emulated board: use '
                            './xytable run --hardware driver)')
     spec = RunSpec(scenario=arg['scenario'], cycles=int(arg['cycles']), clock_mode=arg['mode'],
-                   sample_rate_hz=float(arg['rate']), seed=int(arg['seed']),
+                   sample_rate_hz=float(arg['sample_rate_hz']), seed=int(arg['seed']),
                    bag=arg['bag'] or None, sets=[s for s in arg['set'].split(';') if s.strip()],
                    hardware=hardware, port=arg['port'] or None,
                    compose=arg['compose'].lower() in ('true', '1', 'yes'), supervised=False)

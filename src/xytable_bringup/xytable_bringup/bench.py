@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 import yaml
+from xytable_contract.codes import HARDWARE_STATUS
 
 TARGETS = {
     'lockstep_ratio': 0.70, 'realtime_late_fraction_1khz': 0.001,
@@ -154,7 +155,7 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
         raise RuntimeError(f'bench run {name} failed:\n{proc.stderr[-2000:]}')
     window = _sampling_window(bag)
     run = load_run(bag)
-    hw = run.diagnostics.get('xytable_hw_sim: amplifiers', {})
+    hw = run.diagnostics.get(HARDWARE_STATUS, {})
     ctl = run.diagnostics.get('xytable_controller', {})
     with open(os.path.join(bag, 'xytable', 'cpu.yaml'), encoding='utf-8') as fh:
         cpu = yaml.safe_load(fh)

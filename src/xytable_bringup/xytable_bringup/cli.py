@@ -8,7 +8,10 @@ import argparse
 import os
 import subprocess
 import sys
-from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+
+RATE_HELP = f'sample rate [Hz], {SAMPLE_RATE_MIN_HZ:g}..{SAMPLE_RATE_MAX_HZ:g}'
 
 
 def _root() -> str:
@@ -282,7 +285,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument('--cycles', type=int, default=4, help='number of 3.5 s cycles (default 4)')
     r.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='sample clock: lockstep (deterministic, fast) or realtime (wall clock)')
-    r.add_argument('--sample-rate', type=float, default=200.0, help='sample rate [Hz], 100..2000')
+    r.add_argument('--sample-rate', type=float, default=DEFAULT_SAMPLE_RATE_HZ, help=RATE_HELP)
     r.add_argument('--seed', type=int, default=1, help='torque-ripple seed')
     r.add_argument('--bag', help='bag directory to create (default runs/<time>_<scenario>_s<seed>)')
     r.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
@@ -319,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument('--out', metavar='FILE', help='nominal-model YAML to write (default '
                    '<bag>_nominal.yaml); the report and figures go beside it')
     i.add_argument('--bag', help='bag directory to create (default runs/<time>_identify_...)')
-    i.add_argument('--sample-rate', type=float, default=200.0, help='sample rate [Hz], 100..2000')
+    i.add_argument('--sample-rate', type=float, default=DEFAULT_SAMPLE_RATE_HZ, help=RATE_HELP)
     i.add_argument('--seed', type=int, default=1, help='torque-ripple seed of the emulator')
     i.add_argument('--no-ripple', action='store_true', help='switch the torque ripple off')
     i.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
@@ -353,7 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     rr = sub.add_parser('reproduce', help="the paper's simulation cases, a report and figures")
     rr.add_argument('--out', help='output directory (default runs/reproduction)')
     rr.add_argument('--seeds', type=int, default=3, help='torque-ripple seeds per case')
-    rr.add_argument('--sample-rate', type=float, default=200.0, help='sample rate [Hz]')
+    rr.add_argument('--sample-rate', type=float, default=DEFAULT_SAMPLE_RATE_HZ, help=RATE_HELP)
     rr.add_argument('--quick', action='store_true', help='one seed, short runs (for the tests)')
     rr.add_argument('--jobs', type=int, help='parallel runs (default: one per two cores)')
     rr.add_argument('--processes', action='store_true',

@@ -17,6 +17,7 @@ from xytable_control.settings import (controller_config_from_params, default_con
 from xytable_control.trajectory import PHASE_PATH, reference_at, start_position, total_samples
 from xytable_hw_sim.plant import RigParams, XYTablePlant
 from xytable_hw_sim.table2 import table2_axes
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 
 @dataclass
@@ -50,7 +51,7 @@ ENGINES = ('python', 'numba')
 
 
 def run_headless(controller_overrides: dict | None = None, trajectory_overrides: dict | None = None,
-                 seed: int = 1, ripple: bool = True, sample_rate_hz: float = 200.0,
+                 seed: int = 1, ripple: bool = True, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
                  plant_overrides: dict | None = None, engine: str = 'python') -> HeadlessResult:
     """Run the cores in closed loop; overrides use the nodes' dotted parameter names
     (``plant_overrides`` the emulator's ``plant.`` ones without the prefix: ``x.mass_kg``;

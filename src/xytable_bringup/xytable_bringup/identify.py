@@ -45,7 +45,6 @@ def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
     except (ValueError, OSError, KeyError) as exc:
         raise R.RunError(f'configuration refused: {exc}', R.EXIT_CONFIG) from None
     n = total_samples(cfg)
-    sim['max_samples'] = n
     bag = R.new_bag(spec, f'identify_{axes}_s{spec.seed}')
     params = {R.SIM_NODE: sim, IDENTIFY_NODE: idn, R.RECORDER_NODE: rec}
     info = {'scenario': 'identify', 'axes': axes, 'seed': spec.seed,

@@ -17,6 +17,7 @@ import sys
 import time
 
 import numpy as np
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 # case -> (scenario, cycles, label in the paper)
 CASES = {
@@ -53,7 +54,7 @@ def _stats(values: list[float]) -> dict:
             'min': float(a.min()), 'max': float(a.max())}
 
 
-def reproduce(out: str, seeds: int = 3, rate: float = 200.0, quick: bool = False,
+def reproduce(out: str, seeds: int = 3, rate: float = DEFAULT_SAMPLE_RATE_HZ, quick: bool = False,
               jobs: int | None = None, log=print, compose: bool = True) -> dict:
     """Run every case, analyse, write results.json, report.md and figures into ``out``."""
     from xytable_analysis.bag_io import load_run

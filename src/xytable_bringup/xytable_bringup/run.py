@@ -27,9 +27,10 @@ from xytable_control.trajectory import extent, start_position, total_samples
 
 from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
 from xytable_bringup.scenarios import DEFAULT_SCENARIO, scenario_overrides
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, HARDWARE_NODE, HARDWARE_STATUS
 
 VERSION = '0.1.0'
-SIM_NODE = 'xytable_hw_sim'
+SIM_NODE = HARDWARE_NODE
 RECORDER_NODE = 'xytable_recorder'
 NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'controller': CONTROLLER_NODE, CONTROLLER_NODE: CONTROLLER_NODE,
@@ -64,7 +65,7 @@ class RunSpec:
     scenario: str = DEFAULT_SCENARIO
     cycles: int = 4
     clock_mode: str = 'lockstep'
-    sample_rate_hz: float = 200.0
+    sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ
     seed: int = 1
     bag: str | None = None
     sets: list[str] = field(default_factory=list)
@@ -196,7 +197,6 @@ def prepare(spec: RunSpec) -> PreparedRun:
         ctl['safety.travel_max_m'] = [v + SOFT_LIMIT_MARGIN_M for v in hi]
     if 'initial_position_m' not in sets.get(SIM_NODE, {}):
         sim['initial_position_m'] = list(start_position(traj))
-    sim['max_samples'] = n
     bag = new_bag(spec, f'{spec.scenario}_s{spec.seed}')
     params = {SIM_NODE: sim, CONTROLLER_NODE: ctl, TRAJECTORY_NODE: trj, RECORDER_NODE: rec}
     info = {'scenario': spec.scenario, 'seed': spec.seed, 'clock_mode': spec.clock_mode,
@@ -574,7 +574,7 @@ def _check_alive(graph: Graph, labels: list[str]) -> None:
 
 def _emulator_started(graph: Graph, monitor: _Monitor) -> bool:
     """Has the emulator begun sampling? (its diagnostics, or its log if they are not seen yet)"""
-    hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
+    hw = monitor.last.get(HARDWARE_STATUS, {})
     if hw and hw.get('_message') != 'waiting for the graph':
         return True
     return 'sampling started' in _hardware_process(graph).log_tail(40)
@@ -603,7 +603,7 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
             _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector', 'emulator',
                                  'rig'])
             started = _emulator_started(graph, monitor)
-        hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
+        hw = monitor.last.get(HARDWARE_STATUS, {})
         if now - last_print > 0.5:
             for n in graph.nodes:
                 n.sample_cpu()
@@ -668,10 +668,10 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
                 deadline = time.monotonic() + timeout + 10.0
                 while time.monotonic() < deadline and _hardware_process(graph).returncode is None:
                     monitor.spin(0.1)
-                    if monitor.last.get('xytable_hw_sim: amplifiers', {}).get('fault') == 'True':
+                    if monitor.last.get(HARDWARE_STATUS, {}).get('fault') == 'True':
                         monitor.spin(1.0)
                         break
-                hw = monitor.last.get('xytable_hw_sim: amplifiers', {})
+                hw = monitor.last.get(HARDWARE_STATUS, {})
                 return EXIT_FAULT, (f'{label} node died ({n.describe_exit()}) at sample '
                                     f'{hw.get("sample")}; emulator: {hw.get("_message")}.\n'
                                     f'{n.log_tail()}')

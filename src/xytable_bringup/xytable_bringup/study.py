@@ -17,6 +17,7 @@ import numpy as np
 
 from xytable_bringup.headless import run_headless
 from xytable_bringup.scenarios import scenario_overrides
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 TA_KEY = 'controller.adaptation.convergence_time_s'
 DIVERGENCE_MARGIN = 4.0     # the default T_a at least this factor above any T_a that diverged
@@ -110,7 +111,7 @@ def ablation(seeds: list[int], log=lambda *_: None) -> list[dict]:
             o.update(ctl)
             traj = {'cycles': 4, **opt.get('trajectory', {})}
             r = run_headless(o, traj, seed=seed, ripple=opt.get('ripple', True),
-                             sample_rate_hz=opt.get('rate', 200.0), plant_overrides=plant,
+                             sample_rate_hz=opt.get('rate', DEFAULT_SAMPLE_RATE_HZ), plant_overrides=plant,
                              engine='numba')
             values.append(next(c for c in r.cycle_stats(truth=True) if c['cycle'] == 2)['y_max_mm'])
         rows.append({'name': name, 'what': what, 'y_max_mm': values,

@@ -43,6 +43,7 @@ import random
 import time
 
 import yaml
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 METRIC_KEYS = ('y_max_mm', 'y_rms_mm', 'x_max_mm', 'x_rms_mm')
 DIVERGED_MM = 50.0          # a cycle with an error above this is a divergence
@@ -78,7 +79,7 @@ def load_spec(path: str, quick: bool = False) -> dict:
     spec.setdefault('name', os.path.splitext(os.path.basename(path))[0])
     spec.setdefault('scenario', 'full-unknown-adaptive')
     spec.setdefault('cycles', 4)
-    spec.setdefault('sample_rate_hz', 200.0)
+    spec.setdefault('sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ)
     spec.setdefault('engine', 'numba')
     spec.setdefault('seeds', [1])
     spec.setdefault('fixed', {})

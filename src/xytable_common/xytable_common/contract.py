@@ -7,7 +7,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from xytable_contract.topics import (  # noqa: F401 - the names, re-exported beside the QoS
     CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC,
-    REFERENCE_DONE, REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, SETPOINT_TOPIC, TRUTH_TOPIC)
+    REFERENCE_DONE, REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC,
+    TRUTH_TOPIC)
 
 # Per-sample streams: reliable and deep. A reader starved of CPU can drop samples at the
 # transport; the writer repairs them from its history only if they are still in it when the
@@ -20,6 +21,10 @@ STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
 REFERENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The run's length: said once, kept for a hardware that joins later.
+RUN_END_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)

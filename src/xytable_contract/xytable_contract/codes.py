@@ -18,6 +18,11 @@ IDENTIFY_PHASE_NAMES = ('hold', 'move', 'cruise', 'force', 'brake')
 # The identification node's name: its parameters key the run description in the bag.
 IDENTIFY_NODE = 'xytable_identify'
 
+# The hardware side's node name (the emulator and the driver: a drop-in for each other) and
+# the name of its /diagnostics status.
+HARDWARE_NODE = 'xytable_hw_sim'
+HARDWARE_STATUS = HARDWARE_NODE + ': amplifiers'
+
 # The sample rates the rig supports [Hz], and the default (the paper's Ts = 5 ms).
 SAMPLE_RATE_MIN_HZ = 100.0
 SAMPLE_RATE_MAX_HZ = 2000.0

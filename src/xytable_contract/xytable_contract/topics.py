@@ -8,6 +8,17 @@ CONTROLLER_STATE_TOPIC = 'controller/state'  # xytable_msgs/ControllerState
 CLOCK_TOPIC = '/clock'                     # rosgraph_msgs/Clock, the sample clock in lockstep
 DIAGNOSTICS_TOPIC = '/diagnostics'         # diagnostic_msgs/DiagnosticArray
 RECORDER_PROGRESS_TOPIC = 'recorder/progress'  # std_msgs/UInt64: last encoder sample recorded
+# std_msgs/UInt64, controller -> hardware: the run's length in samples. The hardware finishes
+# (zero current, a FINISHED sample) when its sample index reaches it, as with its own
+# max_samples; the controller learns it from the reference (ReferenceChunk.total_samples).
+RUN_END_TOPIC = 'table/run_end'
+
+
+def run_length(max_samples: int, run_end: int | None) -> int:
+    """The sample at which the hardware finishes: the sooner of its own ``max_samples`` (0:
+    none) and the run end the controller said (None: not said); 0 = no end."""
+    ends = [int(v) for v in (max_samples, run_end) if v]
+    return min(ends) if ends else 0
 # std_msgs/UInt64, controller -> trajectory: publish the reference up to this sample index;
 # REFERENCE_DONE says the run is over.
 REFERENCE_REQUEST_TOPIC = 'trajectory/request'
@@ -29,6 +40,7 @@ RIG_TOPIC_TYPES = {
     absolute(TRUTH_TOPIC): 'xytable_msgs/msg/PlantTruth',
     absolute(REFERENCE_TOPIC): 'xytable_msgs/msg/ReferenceChunk',
     absolute(CONTROLLER_STATE_TOPIC): 'xytable_msgs/msg/ControllerState',
+    absolute(RUN_END_TOPIC): 'std_msgs/msg/UInt64',
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
     DIAGNOSTICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
 }

@@ -86,6 +86,8 @@ class ControllerNode(Node):
                        else qos)
         self._sp_pub = self.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC, qos)
         self._req_pub = self.create_publisher(UInt64, contract.REFERENCE_REQUEST_TOPIC, qos)
+        # the run's length, to the hardware (it finishes there: the contract's run end)
+        self._end_pub = self.create_publisher(UInt64, contract.RUN_END_TOPIC, contract.RUN_END_QOS)
         self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
@@ -124,6 +126,8 @@ class ControllerNode(Node):
                 f'{self._period_ns} ns: set the same sample_rate_hz on both nodes',
                 throttle_duration_sec=5.0)
             return
+        if total != self._total_samples:
+            self._end_pub.publish(UInt64(data=int(total)))
         self._total_samples = total
         last = self._gate.last
         for k, ref in conversions.unpack_samples(samples):

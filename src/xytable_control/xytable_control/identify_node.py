@@ -14,6 +14,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from std_msgs.msg import UInt64
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, HotPath,
                                        run_node)
@@ -58,6 +59,9 @@ class IdentifyNode(Node):
                                                 qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
+        # the experiment's length, to the hardware (the contract's run end; kept for late joiners)
+        self._end_pub = self.create_publisher(UInt64, contract.RUN_END_TOPIC, contract.RUN_END_QOS)
+        self._end_pub.publish(UInt64(data=int(self._core.total)))
         self.hot_path = HotPath(self)
         self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
                                 lambda msg, _info: self._on_encoder(msg), encoder_qos)

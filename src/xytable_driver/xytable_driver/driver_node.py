@@ -34,7 +34,8 @@ from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time
 
 from xytable_contract import wire as P
-from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ,
+from xytable_contract.topics import run_length
+from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, HARDWARE_NODE, HARDWARE_STATUS, SAMPLE_RATE_MAX_HZ,
                                     SAMPLE_RATE_MIN_HZ)
 from xytable_driver.transport import open_transport
 
@@ -47,7 +48,7 @@ class DriverNode(Node):
     """Bridges the board's wire protocol and the rig's ROS topics."""
 
     def __init__(self) -> None:
-        super().__init__('xytable_hw_sim')    # the same node name as the emulator: a drop-in
+        super().__init__(HARDWARE_NODE)    # the same node name as the emulator: a drop-in
         self.done = False
         self.exit_code = 0
         self._port = declare(self, 'port', '', 'board port: /dev/ttyUSB0, a pty path, or udp:HOST:PORT')
@@ -56,8 +57,9 @@ class DriverNode(Node):
                              choices=('lockstep', 'realtime'))
         rate = declare(self, 'sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ, 'sample rate [Hz]',
                        SAMPLE_RATE_MIN_HZ, SAMPLE_RATE_MAX_HZ)
-        self._max_samples = declare(self, 'max_samples', 0, 'stop after this many samples (0: never)',
-                                    0, 2**40)
+        self._cap = declare(self, 'max_samples', 0, 'stop after this many samples (0: at the run '
+                            'end the controller says on table/run_end, else never)', 0, 2**40)
+        self._max_samples = self._cap     # the sample to finish at (0: none yet)
         watchdog_s = declare(self, 'setpoint_timeout_s', 0.05, 'board watchdog [s]', 0.001, 10.0)
         self._board_timeout = declare(self, 'board_timeout_s', 0.5,
                                       'board silent this long (wall) -> fault [s]', 0.01, 60.0)
@@ -123,6 +125,8 @@ class DriverNode(Node):
         self._recorder_wait_since = None
         self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
                                 lambda msg, _info: self._on_progress(msg), qos)
+        self.hot_path.subscribe(UInt64, contract.RUN_END_TOPIC,
+                                lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self._created = time.monotonic()
@@ -297,7 +301,16 @@ class DriverNode(Node):
         self._send(P.STOP)
         self._publish_sample(self._last_k, *self._last_counts, EncoderSample.STATUS_FINISHED)
         self._publish_diagnostics()
-        log_info(self, f'finished after {self._last_k} samples (reached max_samples)')
+        log_info(self, f'finished after {self._last_k} samples ('
+                 f'{"reached max_samples" if self._max_samples == self._cap else "end of the run"})')
+
+    def _on_run_end(self, msg: UInt64) -> None:
+        """The controller said the run's length (the contract's run end); the board's next
+        sample at or past it finishes the run."""
+        end = run_length(self._cap, int(msg.data))
+        if end != self._max_samples:
+            self._max_samples = end
+            self.get_logger().info(f'the run ends at sample {end}')
 
     def _on_rearm(self, request, response):
         if self._boot_id is None:
@@ -327,7 +340,7 @@ class DriverNode(Node):
             values[key] = self._board.get(key, 0)
         arr = DiagnosticArray()
         arr.header.stamp = _stamp(max(self._last_k, 0) * self._period_ns)
-        arr.status = [diagnostic_status('xytable_hw_sim: amplifiers', self._frame_id, level,
+        arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame_id, level,
                                         message, values)]
         self._diag_pub.publish(arr)
 

@@ -28,6 +28,7 @@ from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.plant import RigParams, WORKING_AREA_M, XYTablePlant
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 
 class Link:
@@ -248,7 +249,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog='emulated_board', description=__doc__.splitlines()[0])
     ap.add_argument('--transport', choices=('pty', 'udp'), default='pty')
     ap.add_argument('--port', type=int, default=0, help='UDP port (0: any free port)')
-    ap.add_argument('--sample-rate-hz', type=float, default=200.0)
+    ap.add_argument('--sample-rate-hz', type=float, default=DEFAULT_SAMPLE_RATE_HZ)
     ap.add_argument('--seed', type=int, default=1)
     ap.add_argument('--no-ripple', action='store_true')
     ap.add_argument('--travel-limits', type=float, nargs=4, default=WORKING_AREA_M,

@@ -34,7 +34,8 @@ from rclpy.node import Node
 from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
-from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ,
+from xytable_contract.topics import run_length
+from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, HARDWARE_NODE, HARDWARE_STATUS, SAMPLE_RATE_MAX_HZ,
                                     SAMPLE_RATE_MIN_HZ)
 from xytable_common.node_utils import (ConfigError, declare, HotPath, diagnostic_status,
                                        parse_subscriber_waits,
@@ -73,7 +74,7 @@ class XYTableSimNode(Node):
     """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``)."""
 
     def __init__(self) -> None:
-        super().__init__('xytable_hw_sim')
+        super().__init__(HARDWARE_NODE)
         self.done = False
         self.exit_code = 0
         self._declare_and_build()
@@ -93,6 +94,8 @@ class XYTableSimNode(Node):
                                 setpoint_qos)
         self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
                                 lambda msg, _info: self._on_progress(msg), qos)
+        self.hot_path.subscribe(UInt64, contract.RUN_END_TOPIC,
+                                lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS)
         self.hot_path.set_deadline(self._next_instant, self._on_sample_tick)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
         self._recorded = -1               # last sample the recorder reported as written
@@ -148,8 +151,10 @@ class XYTableSimNode(Node):
             raise ConfigError(f'parameter travel_limits_m = {list(travel)!r} needs 4 values '
                               '[x_min, x_max, y_min, y_max] with min < max [m]')
         self._travel = tuple(float(v) for v in travel)
-        self._max_samples = declare(self, 'max_samples', 0,
-                                    'stop after this many samples (0: never)', 0, 2**40)
+        self._cap = declare(self, 'max_samples', 0,
+                            'stop after this many samples (0: at the run end the controller '
+                            'says on table/run_end, else never)', 0, 2**40)
+        self._max_samples = self._cap     # the sample to finish at (0: none yet)
         timeout_s = declare(self, 'setpoint_timeout_s', 0.05,
                             'realtime watchdog timeout [s]', 0.001, 10.0)
         self._lockstep_timeout = declare(self, 'lockstep_timeout_s', 2.0,
@@ -226,7 +231,7 @@ class XYTableSimNode(Node):
         self._end_stops()
         self._k += 1
         if self._max_samples and self._k >= self._max_samples:
-            self._finish('reached max_samples')
+            self._finish(self._end_reason())
             return
         self._publish_sample()
         self._wait_since = time.monotonic()
@@ -359,7 +364,7 @@ class XYTableSimNode(Node):
             self._end_stops()
             self._k = n
             if self._max_samples and n >= self._max_samples:
-                self._finish('reached max_samples')
+                self._finish(self._end_reason())
                 return
             self._publish_sample()
             self._amp.latch(n, self._clock.time_of(n))
@@ -405,6 +410,19 @@ class XYTableSimNode(Node):
         self._recorder_wait_since = None
         self._answered = False
         self._advance()
+
+    def _on_run_end(self, msg: UInt64) -> None:
+        """The controller said the run's length (the contract's run end)."""
+        end = run_length(self._cap, int(msg.data))
+        if end == self._max_samples:
+            return
+        self._max_samples = end
+        self.get_logger().info(f'the run ends at sample {end} ({self._end_reason()})')
+        if self._started and not self._finished and self._k >= end:
+            self._finish(self._end_reason())
+
+    def _end_reason(self) -> str:
+        return 'reached max_samples' if self._max_samples == self._cap else 'end of the run'
 
     def _on_progress(self, msg: UInt64) -> None:
         self._recorded = max(self._recorded, int(msg.data))
@@ -457,7 +475,7 @@ class XYTableSimNode(Node):
         values['cpu_s'] = f'{time.process_time():.3f}'
         arr = DiagnosticArray()
         arr.header.stamp = conversions.stamp(self._t_ns(self._k))   # the sample clock
-        arr.status = [diagnostic_status('xytable_hw_sim: amplifiers', self._frame, level,
+        arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame, level,
                                         message, values)]
         self._diag_pub.publish(arr)
 
