@@ -14,6 +14,8 @@ SRC = os.path.join(ROOT, 'src')
 # modules that are pure by design (no rclpy, no message classes)
 PURE = [
     'xytable_contract.topics', 'xytable_contract.codes', 'xytable_contract.wire',
+    'xytable_contract.params', 'xytable_hw_sim.params', 'xytable_driver.params',
+    'xytable_bag.params', 'xytable_control.settings',
     'xytable_common.scheduling',
     'xytable_hw_sim.plant', 'xytable_hw_sim.amplifier', 'xytable_hw_sim.sample_clock',
     'xytable_hw_sim.table2', 'xytable_hw_sim.board',

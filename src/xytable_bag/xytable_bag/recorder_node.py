@@ -35,7 +35,8 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 import yaml
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare, log_info, run_node
+from xytable_common.node_utils import ConfigError, declare_schema, log_info, run_node
+from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
 from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt64
@@ -96,26 +97,14 @@ class RecorderNode(Node):
     """Writes every rig topic to a rosbag2 MCAP bag with bounded loss on a crash."""
 
     def __init__(self) -> None:
-        super().__init__('xytable_recorder')
+        super().__init__(RECORDER_NODE)
         self.done = False
         self.exit_code = 0
-        self._path = declare(self, 'bag_path', '', 'bag directory to create (must not exist)')
-        self._flush_period = declare(self, 'flush_period_s', 0.25,
-                                     'close the MCAP chunk and flush this often (wall) [s]',
-                                     0.01, 60.0)
-        poll = declare(self, 'poll_period_s', 0.01,
-                       'take and write every queued message this often (wall) [s]', 0.001, 1.0)
-        self._linger = declare(self, 'linger_s', 0.5,
-                               'after the hardware finished, stop once no message came for '
-                               'this long [s]', 0.0, 60.0)
-        compression = declare(self, 'compression', 'none', 'MCAP chunk compression',
-                              choices=('none', 'zstd'))
-        info_file = declare(self, 'run_info_file', '', 'YAML describing the run ("" = none)')
-        topics = declare(self, 'topics', list(RIG_TOPICS), 'topics to record')
-        self._expect = _parse_expect(declare(
-            self, 'wait_for_publishers', [''],
-            'topics that must have matched publishers before the recorder reports ready: '
-            'TOPIC or TOPIC=COUNT'))
+        p = declare_schema(self, RECORDER_PARAMS)
+        self._path, self._flush_period, self._linger = p['bag_path'], p['flush_period_s'], p['linger_s']
+        poll, compression, info_file, topics = (p['poll_period_s'], p['compression'],
+                                                p['run_info_file'], p['topics'])
+        self._expect = _parse_expect(p['wait_for_publishers'])
         if not self._path:
             raise ConfigError('xytable_recorder: parameter bag_path is empty; set it to a new '
                               'directory, e.g. -p bag_path:=runs/my_run')
@@ -144,10 +133,7 @@ class RecorderNode(Node):
         self._last_msg_at = time.monotonic()
         self._subs = {}
         self._ready = False
-        self._sim_time = declare(self, 'log_time', 'arrival',
-                                 'log time of each message: arrival (DDS reception, system '
-                                 'clock) | clock (the newest /clock sample time received)',
-                                 choices=('arrival', 'clock')) == 'clock'
+        self._sim_time = p['log_time'] == 'clock'
         self._clock_ns = 0                 # lockstep: the newest sample clock received
         self._last_progress = -1
         # The data subscriptions are taken in batches (module docstring): no executor spins

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from xytable_contract import topics as T
 from xytable_control.identification import total_samples
+from xytable_bag.params import RECORDER_PARAMS
 from xytable_control.identify_settings import (default_identify_params, experiment_from_params,
-                                               IDENTIFY_NODE, IDENTIFY_SPECS)
+                                               IDENTIFY_NODE, identify_schema)
 
 from xytable_bringup import run as R
 
@@ -31,17 +32,17 @@ def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
     rec['topics'] = [t for t in T.RIG_TOPIC_TYPES if t != T.absolute(T.REFERENCE_TOPIC)]
     try:
         sets = R.parse_sets(spec.sets)
-        known = {R.SIM_NODE: set(sim), IDENTIFY_NODE: {s.name for s in IDENTIFY_SPECS} | {'frame_id'},
-                 R.RECORDER_NODE: set(rec)}
-        R.check_sets(sets, known, 'the identification graph (hw_sim, identify, recorder)',
-                     './xytable run')
+        schemas = {R.SIM_NODE: R.hardware_schema(spec), IDENTIFY_NODE: identify_schema(),
+                   R.RECORDER_NODE: RECORDER_PARAMS}
+        sets = R.check_sets(sets, schemas, 'the identification graph (hw_sim, identify, recorder)',
+                            './xytable run')
         idn.update(sets.get(IDENTIFY_NODE, {}))
         sim.update(sets.get(R.SIM_NODE, {}))
         rec.update(sets.get(R.RECORDER_NODE, {}))
         if float(idn['sample_rate_hz']) != float(sim['sample_rate_hz']):
             raise ValueError('sample_rate_hz differs between the nodes; use --sample-rate')
         cfg = experiment_from_params(idn)
-        R._validate_sim(sim)
+        R.validate_hardware(sim)
     except (ValueError, OSError, KeyError) as exc:
         raise R.RunError(f'configuration refused: {exc}', R.EXIT_CONFIG) from None
     n = total_samples(cfg)

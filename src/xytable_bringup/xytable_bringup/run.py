@@ -17,26 +17,26 @@ import tempfile
 import time
 
 import yaml
+from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
 from xytable_contract import topics as T
-from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
-from xytable_control.settings import (CONTROLLER_NODE, CONTROLLER_SPECS,
-                                      controller_config_from_params, default_controller_params,
+from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, HARDWARE_NODE, HARDWARE_STATUS,
+                                    IDENTIFY_NODE, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ)
+from xytable_control.settings import (CONTROLLER_NODE, controller_config_from_params,
+                                      controller_schema, default_controller_params,
                                       default_trajectory_params, TRAJECTORY_NODE,
-                                      TRAJECTORY_SPECS, trajectory_params_from_params)
+                                      trajectory_params_from_params, trajectory_schema)
 from xytable_control.trajectory import extent, start_position, total_samples
 
 from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
 from xytable_bringup.scenarios import DEFAULT_SCENARIO, scenario_overrides
-from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, HARDWARE_NODE, HARDWARE_STATUS
 
 VERSION = '0.1.0'
 SIM_NODE = HARDWARE_NODE
-RECORDER_NODE = 'xytable_recorder'
 NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'controller': CONTROLLER_NODE, CONTROLLER_NODE: CONTROLLER_NODE,
                 'trajectory': TRAJECTORY_NODE, TRAJECTORY_NODE: TRAJECTORY_NODE,
                 'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE,
-                'identify': 'xytable_identify', 'xytable_identify': 'xytable_identify'}
+                'identify': IDENTIFY_NODE, IDENTIFY_NODE: IDENTIFY_NODE}
 # The recorder's (and controller's) subscriptions the emulator waits for before sampling.
 RECORDER_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TOPIC): 1,
                   T.absolute(T.SETPOINT_TOPIC): 2, T.absolute(T.REFERENCE_TOPIC): 2,
@@ -93,17 +93,25 @@ def repo_root() -> str:
 
 
 def _sim_defaults() -> dict:
-    from xytable_hw_sim.plant import AxisParams
-    from xytable_hw_sim.table2 import table2_axes
+    """The emulator's schema defaults with its packaged hw_sim.yaml over them."""
     from xytable_control.settings import load_param_file
     from ament_index_python.packages import get_package_share_directory
+    from xytable_contract.params import defaults
+    from xytable_hw_sim.params import emulator_schema
     path = os.path.join(get_package_share_directory('xytable_hw_sim'), 'config', 'hw_sim.yaml')
-    params = load_param_file(path, SIM_NODE)
-    params.update(table2_file='', frame_id='xytable')
-    for axis, ap in zip(('x', 'y'), table2_axes()):
-        for f in AxisParams.__dataclass_fields__:
-            params[f'plant.{axis}.{f}'] = float(getattr(ap, f))
+    params = defaults(emulator_schema())
+    params.update(load_param_file(path, SIM_NODE))
     return params
+
+
+def hardware_schema(spec: 'RunSpec') -> list:
+    """The typed schema of the run's hardware node (the emulator's, or the driver's)."""
+    if spec.hardware == 'driver':
+        from xytable_driver.params import driver_schema
+        from xytable_hw_sim.params import EMULATOR_PARAMS
+        return driver_schema() + EMULATOR_PARAMS   # the board takes the emulator's own
+    from xytable_hw_sim.params import emulator_schema
+    return emulator_schema()
 
 
 def parse_sets(sets: list[str]) -> dict[str, dict]:
@@ -124,13 +132,6 @@ def parse_sets(sets: list[str]) -> dict[str, dict]:
             value = raw
         out.setdefault(NODE_ALIASES[node], {})[param] = value
     return out
-
-
-def _check_keys(node: str, given: dict, known: set[str]) -> None:
-    unknown = sorted(set(given) - known)
-    if unknown:
-        raise ValueError(f'--set {node}: unknown parameter(s) {", ".join(unknown)}; known: '
-                         f'{", ".join(sorted(known))}')
 
 
 @dataclass
@@ -168,11 +169,10 @@ def prepare(spec: RunSpec) -> PreparedRun:
     if spec.compose:
         sim['finish_linger_s'] = linger
     rec = recorder_params(spec, RUN_TOPICS, linger)
-    known = {SIM_NODE: set(sim), CONTROLLER_NODE: {s.name for s in CONTROLLER_SPECS} |
-             {'frame_id', 'hardware_timeout_s', 'reference_horizon_s'},
-             TRAJECTORY_NODE: {s.name for s in TRAJECTORY_SPECS}, RECORDER_NODE: set(rec)}
+    schemas = {SIM_NODE: hardware_schema(spec), CONTROLLER_NODE: controller_schema(),
+               TRAJECTORY_NODE: trajectory_schema(), RECORDER_NODE: RECORDER_PARAMS}
     try:
-        check_sets(sets, known, 'this run', './xytable identify')
+        sets = check_sets(sets, schemas, 'this run', './xytable identify')
         if spec.nominal:
             ctl.update(nominal_overrides(spec.nominal))
         ctl.update(sets.get(CONTROLLER_NODE, {}))
@@ -184,7 +184,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
             raise ValueError('sample_rate_hz differs between the nodes; use --sample-rate')
         traj = trajectory_params_from_params(trj)
         controller_config_from_params(ctl)
-        _validate_sim(sim)
+        validate_hardware(sim)
     except (ValueError, OSError, KeyError) as exc:
         raise RunError(f'configuration refused: {exc}', EXIT_CONFIG) from None
     dt = 1.0 / float(spec.sample_rate_hz)
@@ -252,13 +252,18 @@ def recorder_params(spec: RunSpec, topics, linger: float) -> dict:
             'wait_for_publishers': published}
 
 
-def check_sets(sets: dict[str, dict], known: dict[str, set], what: str, elsewhere: str) -> None:
-    """Every --set names a node of this graph (else ``elsewhere`` has it) and a parameter it
-    knows; ValueError otherwise."""
+def check_sets(sets: dict[str, dict], schemas: dict[str, list], what: str,
+               elsewhere: str) -> dict[str, dict]:
+    """Every --set names a node of this graph (else ``elsewhere`` has it), a parameter of its
+    typed schema and a value the schema allows (the node's own message); ValueError otherwise.
+    Returns the overrides as the nodes take them (an int given for a float made a float)."""
+    from xytable_contract.params import check_overrides
+    out = {}
     for node, given in sets.items():
-        if node not in known:
+        if node not in schemas:
             raise ValueError(f'--set: {node} is not part of {what}; it belongs to {elsewhere}')
-        _check_keys(node, given, known[node])
+        out[node] = check_overrides(node, schemas[node], given)
+    return out
 
 
 def new_bag(spec: RunSpec, name: str) -> str:
@@ -297,19 +302,10 @@ def nominal_overrides(path: str) -> dict:
     return out
 
 
-def _validate_sim(sim: dict) -> None:
-    from xytable_hw_sim.plant import AxisParams, RigParams, XYTablePlant
-    axes = [AxisParams(**{f: float(sim[f'plant.{a}.{f}']) for f in AxisParams.__dataclass_fields__})
-            for a in ('x', 'y')]
-    rate = float(sim['sample_rate_hz'])
-    if rate <= 0:
-        raise ValueError(f'sample_rate_hz = {rate:g} is out of range; allowed: '
-                         f'{SAMPLE_RATE_MIN_HZ:g} .. {SAMPLE_RATE_MAX_HZ:g} Hz')
-    rig = RigParams(axes[0], axes[1], 1.0 / rate, int(sim['da_min']), int(sim['da_max']),
-                    bool(sim['ripple_enabled']))
-    XYTablePlant(rig, int(sim['seed']), tuple(sim['initial_position_m']))
-    if sim['clock_mode'] not in ('lockstep', 'realtime'):
-        raise ValueError(f'hw_sim.clock_mode = {sim["clock_mode"]!r}; allowed lockstep | realtime')
+def validate_hardware(sim: dict) -> None:
+    """The emulator's checks across its parameters (its schema's, xytable_hw_sim.params)."""
+    from xytable_hw_sim.params import validate
+    validate(sim)
 
 
 class _ParamDumper(yaml.SafeDumper):

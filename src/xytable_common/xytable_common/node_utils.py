@@ -19,6 +19,7 @@ from rclpy.executors import (ExternalShutdownException, ShutdownException,
                              SingleThreadedExecutor, TimeoutException)
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from xytable_contract.params import Param
 
 EXIT_CONFIG_ERROR = 2
 EXIT_RUNTIME_FAULT = 3
@@ -36,55 +37,40 @@ def declare(node: Node, name: str, default: Any, description: str,
     Returns the value. Raises :class:`ConfigError` naming the parameter, its value and the
     allowed range when an override is out of range, of the wrong type, or not finite.
     """
-    desc = ParameterDescriptor(description=description)
-    if low is not None and high is not None:
-        if isinstance(default, bool):
-            pass
-        elif isinstance(default, int):
+    return declare_param(node, Param(name, default, description, low, high,
+                                     tuple(choices) if choices else None))
+
+
+def declare_param(node: Node, param: Param) -> Any:
+    """Declare one parameter of a schema (:class:`xytable_contract.params.Param`)."""
+    desc = ParameterDescriptor(description=param.description)
+    default, low, high = param.default, param.low, param.high
+    if low is not None and high is not None and not isinstance(default, bool):
+        if isinstance(default, int):
             desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
         elif isinstance(default, float):
             desc.floating_point_range = [FloatingPointRange(from_value=float(low),
                                                             to_value=float(high), step=0.0)]
-    allowed = _allowed_text(low, high, choices)
     try:
-        value = node.declare_parameter(name, default, desc).value
+        value = node.declare_parameter(param.name, default, desc).value
     except Exception as exc:  # noqa: BLE001 - rclpy raises several types for a bad override
-        raise ConfigError(f'{node.get_name()}: parameter {name!r} rejected ({_short(exc)}); '
-                          f'allowed: {allowed}; {description}') from None
-    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    _check(node.get_name(), name, value, low, high, choices, allowed, description)
-    return value
+        raise ConfigError(f'{node.get_name()}: parameter {param.name!r} rejected ({_short(exc)}); '
+                          f'allowed: {param.allowed()}; {param.description}') from None
+    try:
+        return param.check(node.get_name(), list(value) if isinstance(value, tuple) or (
+            hasattr(value, '__len__') and not isinstance(value, (str, list))) else value)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def declare_schema(node: Node, schema: Sequence[Param]) -> dict[str, Any]:
+    """Declare every parameter of a schema; {name: value}."""
+    return {p.name: declare_param(node, p) for p in schema}
 
 
 def _short(exc: Exception) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
-
-
-def _allowed_text(low, high, choices) -> str:
-    if choices:
-        return ' | '.join(choices)
-    if low is not None and high is not None:
-        return f'[{low}, {high}]'
-    return 'any value of the declared type'
-
-
-def _check(node_name, name, value, low, high, choices, allowed, description) -> None:
-    values = value if isinstance(value, (list, tuple)) or hasattr(value, '__len__') and not isinstance(value, str) else [value]
-    for v in values:
-        if isinstance(v, float) and not math.isfinite(v):
-            raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is not finite; '
-                              f'allowed: {allowed}; {description}')
-        if low is not None and isinstance(v, (int, float)) and not isinstance(v, bool) and v < low:
-            raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is out of range; '
-                              f'allowed: {allowed}; {description}')
-        if high is not None and isinstance(v, (int, float)) and not isinstance(v, bool) and v > high:
-            raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is out of range; '
-                              f'allowed: {allowed}; {description}')
-    if choices and value not in choices:
-        raise ConfigError(f'{node_name}: parameter {name!r} = {value!r} is not one of '
-                          f'{allowed}; {description}')
 
 
 class Throttle:

@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt64
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, HotPath,
+from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
                                        log_info, run_node, Throttle)
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
                               ReferenceChunk)
@@ -32,9 +32,8 @@ from xytable_control import conversions
 from xytable_control.controller import XYTableController
 from xytable_control.friction_model import parameter_names
 from xytable_control.input_gate import EncoderInput, InputGate
-from xytable_control.settings import (CONTROLLER_SPECS, controller_config_from_params,
-                                      default_controller_params, safety_from_params,
-                                      save_parameter_vector)
+from xytable_control.settings import (controller_config_from_params, controller_schema,
+                                      safety_from_params, save_parameter_vector)
 
 
 class ControllerNode(Node):
@@ -44,18 +43,10 @@ class ControllerNode(Node):
         super().__init__('xytable_controller')
         self.done = False
         self.exit_code = 0
-        defaults = default_controller_params()
-        params = {}
-        for spec in CONTROLLER_SPECS:
-            params[spec.name] = declare(self, spec.name, defaults[spec.name], spec.description,
-                                        spec.low, spec.high, spec.choices)
-        self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of published headers')
-        self._horizon_s = declare(self, 'reference_horizon_s', 1.0,
-                                  'ask the trajectory for the reference this far ahead [s]',
-                                  0.05, 600.0)
-        self._hw_timeout = declare(self, 'hardware_timeout_s', 1.0,
-                                   'no encoder sample for this long (wall) -> report [s]',
-                                   0.01, 600.0)
+        params = declare_schema(self, controller_schema())
+        self._frame = params['frame_id']
+        self._horizon_s = params['reference_horizon_s']
+        self._hw_timeout = params['hardware_timeout_s']
         try:
             self._cfg = controller_config_from_params(params)
             self._core = XYTableController(self._cfg)

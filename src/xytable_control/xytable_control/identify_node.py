@@ -16,14 +16,13 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import UInt64
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, HotPath,
-                                       run_node)
+from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status,
+                                       HotPath, run_node)
 from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample
 
 from xytable_control import conversions
 from xytable_control.identification import IdentificationCore, PHASE_NAMES
-from xytable_control.identify_settings import (default_identify_params, experiment_from_params,
-                                               IDENTIFY_NODE, IDENTIFY_SPECS)
+from xytable_control.identify_settings import experiment_from_params, IDENTIFY_NODE, identify_schema
 
 
 class IdentifyNode(Node):
@@ -33,10 +32,8 @@ class IdentifyNode(Node):
         super().__init__(IDENTIFY_NODE)
         self.done = False
         self.exit_code = 0
-        defaults = default_identify_params()
-        params = {s.name: declare(self, s.name, defaults[s.name], s.description, s.low, s.high,
-                                  s.choices) for s in IDENTIFY_SPECS}
-        self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of published headers')
+        params = declare_schema(self, identify_schema())
+        self._frame = params['frame_id']
         try:
             self._core = IdentificationCore(experiment_from_params(params))
         except ValueError as exc:

@@ -5,10 +5,11 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from xytable_contract.codes import IDENTIFY_NODE, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_contract.params import Param
 
 from xytable_control.identification import AXES, AxisExperiment, ExperimentConfig
 from xytable_control.settings import (_axis_specs, CALIBRATION_SPECS, calibration_from_params,
-                                      load_param_file, package_config, Spec)
+                                      load_param_file, package_config, schema_of, Spec)
 
 AXIS_CHOICES = ('x', 'y', 'both')
 
@@ -30,6 +31,12 @@ IDENTIFY_SPECS: list[Spec] = [
     ('kp_npm', 'position loop P [N/m]', 1e-3, 1e8),
     ('kd_nspm', 'position loop D [N s/m]', 0.0, 1e6),
 ])
+
+
+def identify_schema() -> list[Param]:
+    """Every parameter of the identification node."""
+    return schema_of(IDENTIFY_SPECS, default_identify_params()) + [
+        Param('frame_id', 'xytable', 'frame_id of published headers')]
 
 
 def default_identify_params() -> dict[str, Any]:

@@ -18,13 +18,12 @@ import time
 
 from rclpy.node import Node
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare, HotPath, run_node
+from xytable_common.node_utils import ConfigError, declare_schema, HotPath, run_node
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import ReferenceChunk
 
 from xytable_control import conversions
-from xytable_control.settings import (default_trajectory_params, TRAJECTORY_SPECS,
-                                      trajectory_params_from_params)
+from xytable_control.settings import trajectory_params_from_params, trajectory_schema
 from xytable_control.trajectory import reference_at, total_samples
 
 
@@ -37,9 +36,7 @@ class TrajectoryNode(Node):
     def __init__(self) -> None:
         super().__init__('xytable_trajectory')
         self.done = False
-        defaults = default_trajectory_params()
-        p = {s.name: declare(self, s.name, defaults[s.name], s.description, s.low, s.high,
-                             s.choices) for s in TRAJECTORY_SPECS}
+        p = declare_schema(self, trajectory_schema())
         try:
             self._traj = trajectory_params_from_params(p)
         except ValueError as exc:

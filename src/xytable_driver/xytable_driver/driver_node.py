@@ -26,17 +26,17 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare, diagnostic_status, HotPath,
-                                       parse_subscriber_waits,
-                                       EXIT_RUNTIME_FAULT, log_info, run_node)
+from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
+                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, log_info,
+                                       run_node)
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time
 
 from xytable_contract import wire as P
 from xytable_contract.topics import run_length
-from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, HARDWARE_NODE, HARDWARE_STATUS, SAMPLE_RATE_MAX_HZ,
-                                    SAMPLE_RATE_MIN_HZ)
+from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
+from xytable_driver.params import driver_schema
 from xytable_driver.transport import open_transport
 
 
@@ -51,38 +51,20 @@ class DriverNode(Node):
         super().__init__(HARDWARE_NODE)    # the same node name as the emulator: a drop-in
         self.done = False
         self.exit_code = 0
-        self._port = declare(self, 'port', '', 'board port: /dev/ttyUSB0, a pty path, or udp:HOST:PORT')
-        self._baud = declare(self, 'baud', 921600, 'serial baud rate', 1200, 12_000_000)
-        self._mode = declare(self, 'clock_mode', 'lockstep', 'lockstep | realtime',
-                             choices=('lockstep', 'realtime'))
-        rate = declare(self, 'sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ, 'sample rate [Hz]',
-                       SAMPLE_RATE_MIN_HZ, SAMPLE_RATE_MAX_HZ)
-        self._cap = declare(self, 'max_samples', 0, 'stop after this many samples (0: at the run '
-                            'end the controller says on table/run_end, else never)', 0, 2**40)
+        p = declare_schema(self, driver_schema())
+        self._port, self._baud, self._mode = p['port'], p['baud'], p['clock_mode']
+        rate = p['sample_rate_hz']
+        self._cap = p['max_samples']
         self._max_samples = self._cap     # the sample to finish at (0: none yet)
-        watchdog_s = declare(self, 'setpoint_timeout_s', 0.05, 'board watchdog [s]', 0.001, 10.0)
-        self._board_timeout = declare(self, 'board_timeout_s', 0.5,
-                                      'board silent this long (wall) -> fault [s]', 0.01, 60.0)
-        self._required = declare(self, 'required_subscribers', 1,
-                                 'subscribers on table/encoder needed to start', 0, 64)
-        waits = declare(self, 'wait_for_subscribers', [''], 'extra start condition: "topic=count"')
-        self._start_timeout = declare(self, 'start_timeout_s', 30.0, 'give up starting after [s]',
-                                      0.1, 3600.0)
-        self._frame_id = declare(self, 'frame_id', 'xytable', 'frame_id of published headers')
-        self._diag_period = declare(self, 'diagnostics_period_s', 1.0, '/diagnostics period [s]',
-                                    0.05, 60.0)
-        self._lag_limit = declare(self, 'recorder_lag_limit', 0,
-                                  'lockstep: wait for the recorder to be ready, then stay at '
-                                  'most this many samples ahead of it (0: do not wait for it) '
-                                  '[samples]', 0, 1_000_000)
-        self._recorder_timeout = declare(self, 'recorder_timeout_s', 30.0,
-                                         'give up waiting for a silent recorder after this '
-                                         'long (wall) [s]', 0.1, 3600.0)
-        for name, default in (('seed', 1), ('ripple_enabled', True), ('lockstep_timeout_s', 2.0),
-                              ('initial_position_m', [0.8, 0.8]),
-                              ('travel_limits_m', [0.3, 1.3, 0.3, 1.3])):
-            # emulator-only parameters: accepted so one parameter file serves both, unused
-            declare(self, name, default, f'unused by the driver (the board owns {name})')
+        watchdog_s = p['setpoint_timeout_s']
+        self._board_timeout = p['board_timeout_s']
+        self._required = p['required_subscribers']
+        waits = p['wait_for_subscribers']
+        self._start_timeout = p['start_timeout_s']
+        self._frame_id = p['frame_id']
+        self._diag_period = p['diagnostics_period_s']
+        self._lag_limit = p['recorder_lag_limit']
+        self._recorder_timeout = p['recorder_timeout_s']
         if not self._port:
             raise ConfigError('xytable driver: parameter port is empty; give the board port, e.g. '
                               '-p port:=/dev/ttyUSB0 or -p port:=udp:192.0.2.10:9870')

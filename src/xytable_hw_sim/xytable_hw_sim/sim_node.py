@@ -35,39 +35,24 @@ from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_contract.topics import run_length
-from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, HARDWARE_NODE, HARDWARE_STATUS, SAMPLE_RATE_MAX_HZ,
-                                    SAMPLE_RATE_MIN_HZ)
-from xytable_common.node_utils import (ConfigError, declare, HotPath, diagnostic_status,
-                                       parse_subscriber_waits,
-                                       EXIT_RUNTIME_FAULT, run_node, Throttle)
+from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
+from xytable_contract.params import HARDWARE_PARAMS
+from xytable_common.node_utils import (ConfigError, declare_schema, HotPath, diagnostic_status,
+                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, run_node,
+                                       Throttle)
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
 from rosgraph_msgs.msg import Clock
 
 from xytable_hw_sim import conversions
 from xytable_hw_sim.amplifier import AmplifierStage
-from xytable_hw_sim.plant import AxisParams, RigParams, WORKING_AREA_M, XYTablePlant
+from xytable_hw_sim.params import EMULATOR_PARAMS, plant_params, validate
+from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.sample_clock import percentiles_of, SampleClock, warm_up
 
 # Periodic diagnostics summarise the newest samples only: their percentiles cost about 0.5 ms
 # over 5000 samples, 0.15 ms over 1000, and run between two samples. The final report at the
 # end of the run covers all of them.
 STATS_WINDOW = 1000
-from xytable_hw_sim.table2 import table2_axes
-
-AXIS_FIELDS = [f for f in AxisParams.__dataclass_fields__]
-AXIS_UNITS = {
-    'mass_kg': 'inertia theta [kg]', 'coulomb_pos_n': 'Coulomb friction a_c+ [N]',
-    'coulomb_neg_n': 'Coulomb friction a_c- [N]', 'viscous_pos_nspm': 'viscous a_v+ [N s/m]',
-    'viscous_neg_nspm': 'viscous a_v- [N s/m]', 'periodic_pos_n': 'periodic amplitude b_p+ [N]',
-    'periodic_neg_n': 'periodic amplitude b_p- [N]',
-    'periodic_freq_radpm': 'periodic spatial frequency w_p [rad/m]',
-    'periodic_phase_pos_rad': 'periodic phase phi_p+ [rad]',
-    'periodic_phase_neg_rad': 'periodic phase phi_p- [rad]',
-    'ripple_n': 'torque-ripple amplitude a_n [N]',
-    'da_gain_counts_per_n': 'amplifier gain K [DA counts/N]',
-    'encoder_offset_m': 'encoder offset off [m]',
-    'encoder_scale_m_per_count': 'encoder scale fac [m/count]',
-}
 
 
 class XYTableSimNode(Node):
@@ -130,75 +115,37 @@ class XYTableSimNode(Node):
 
     # ----------------------------------------------------------------------------- set-up
     def _declare_and_build(self) -> None:
+        """Declare the schema (xytable_hw_sim.params), check it, build plant and amplifiers."""
         from rclpy.clock import Clock as RclClock, ClockType
         self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        self._mode = declare(self, 'clock_mode', 'lockstep', 'lockstep | realtime',
-                             choices=('lockstep', 'realtime'))
-        rate = declare(self, 'sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ, 'sample rate [Hz]',
-                       SAMPLE_RATE_MIN_HZ, SAMPLE_RATE_MAX_HZ)
-        self._dt = 1.0 / rate
-        self._period_ns = int(round(1e9 / rate))
-        self._seed = declare(self, 'seed', 1, 'torque-ripple seed', 0, 2**31 - 1)
-        ripple = declare(self, 'ripple_enabled', True, 'torque ripple on/off')
-        init = declare(self, 'initial_position_m', [0.8, 0.8],
-                       'initial [x, y] position at rest [m]', -0.5, 2.5)
-        if len(init) != 2:
-            raise ConfigError(f'parameter initial_position_m = {list(init)!r} needs exactly 2 values [m]')
-        travel = declare(self, 'travel_limits_m', list(WORKING_AREA_M),
-                         'end stops [x_min, x_max, y_min, y_max] of the table [m]: an axis that '
-                         'reaches one stops on it and the amplifiers trip', -1.0, 3.0)
-        if len(travel) != 4 or not (travel[0] < travel[1] and travel[2] < travel[3]):
-            raise ConfigError(f'parameter travel_limits_m = {list(travel)!r} needs 4 values '
-                              '[x_min, x_max, y_min, y_max] with min < max [m]')
-        self._travel = tuple(float(v) for v in travel)
-        self._cap = declare(self, 'max_samples', 0,
-                            'stop after this many samples (0: at the run end the controller '
-                            'says on table/run_end, else never)', 0, 2**40)
-        self._max_samples = self._cap     # the sample to finish at (0: none yet)
-        timeout_s = declare(self, 'setpoint_timeout_s', 0.05,
-                            'realtime watchdog timeout [s]', 0.001, 10.0)
-        self._lockstep_timeout = declare(self, 'lockstep_timeout_s', 2.0,
-                                         'lockstep: controller silence before a fault (wall) [s]',
-                                         0.05, 600.0)
-        self._required = declare(self, 'required_subscribers', 1,
-                                 'subscribers on table/encoder needed to start', 0, 64)
-        waits = declare(self, 'wait_for_subscribers', [''],
-                        'extra start condition: "topic=count" entries, e.g. "controller/state=1"')
-        self._extra_waits = parse_subscriber_waits(waits)
-        self._start_timeout = declare(self, 'start_timeout_s', 30.0,
-                                      'give up waiting for subscribers after [s]', 0.1, 3600.0)
-        self._finish_linger = declare(self, 'finish_linger_s', 0.5,
-                                      'after the last sample, stay this long (wall) so that it '
-                                      'reaches every subscriber [s]', 0.0, 60.0)
-        da_min = declare(self, 'da_min', -2048, 'lowest DA code [counts]', -32768, -1)
-        da_max = declare(self, 'da_max', 2047, 'highest DA code [counts]', 1, 32767)
-        self._lag_limit = declare(self, 'recorder_lag_limit', 0,
-                                  'wait for the recorder to be ready before sampling; in '
-                                  'lockstep stay at most this many samples ahead of it (0: do '
-                                  'not wait for it) [samples]', 0, 1_000_000)
-        self._recorder_timeout = declare(self, 'recorder_timeout_s', 30.0,
-                                         'lockstep: give up waiting for a silent recorder '
-                                         'after this long (wall) [s]', 0.1, 3600.0)
-        self._diag_period = declare(self, 'diagnostics_period_s', 1.0,
-                                    '/diagnostics period [s]', 0.05, 60.0)
-        self._frame = declare(self, 'frame_id', 'xytable', 'frame_id of the published headers')
-        self._truth_packer = conversions.TruthPacker(self._frame)
-        self._encoder_packer = conversions.EncoderPacker(self._frame)
-        table = declare(self, 'table2_file', '', 'Table 2 YAML in paper units ("" = packaged)')
+        p = declare_schema(self, [*HARDWARE_PARAMS, *EMULATOR_PARAMS])
         try:
-            defaults = table2_axes(table or None)
+            p.update(declare_schema(self, plant_params(p['table2_file'])))
         except (OSError, ValueError) as exc:
             raise ConfigError(f'parameter table2_file: {exc}') from None
-        axes = []
-        for axis, base in zip(('x', 'y'), defaults):
-            vals = {f: declare(self, f'plant.{axis}.{f}', float(getattr(base, f)),
-                               f'{axis}: {AXIS_UNITS[f]}') for f in AXIS_FIELDS}
-            axes.append(AxisParams(**vals))
-        self._rig = RigParams(axes[0], axes[1], self._dt, int(da_min), int(da_max), bool(ripple))
         try:
-            self._plant = XYTablePlant(self._rig, int(self._seed), (float(init[0]), float(init[1])))
+            self._rig, init, self._travel = validate(p)
+            self._plant = XYTablePlant(self._rig, int(p['seed']), init)
         except ValueError as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
+        self._mode = p['clock_mode']
+        self._dt = 1.0 / p['sample_rate_hz']
+        self._period_ns = int(round(1e9 / p['sample_rate_hz']))
+        self._seed = p['seed']
+        self._cap = p['max_samples']
+        self._max_samples = self._cap     # the sample to finish at (0: none yet)
+        self._lockstep_timeout = p['lockstep_timeout_s']
+        self._required = p['required_subscribers']
+        self._extra_waits = parse_subscriber_waits(p['wait_for_subscribers'])
+        self._start_timeout = p['start_timeout_s']
+        self._finish_linger = p['finish_linger_s']
+        self._lag_limit = p['recorder_lag_limit']
+        self._recorder_timeout = p['recorder_timeout_s']
+        self._diag_period = p['diagnostics_period_s']
+        self._frame = p['frame_id']
+        self._truth_packer = conversions.TruthPacker(self._frame)
+        self._encoder_packer = conversions.EncoderPacker(self._frame)
+        timeout_s = p['setpoint_timeout_s']
         self._amp = AmplifierStage(timeout_samples=max(1, int(math.ceil(timeout_s / self._dt))))
 
     # ------------------------------------------------------------------------ publishing

@@ -1,0 +1,125 @@
+"""Typed parameter schemas (pure: no rclpy).
+
+A node's schema is a list of :class:`Param`: name, default, description with its unit, and the
+allowed range or choices. The node declares its parameters from it
+(``xytable_common.node_utils.declare_schema``), the packaged YAML carries its defaults (a test
+checks that they agree), and ``./xytable run --set`` checks an override against the same
+schema before any process starts (:func:`check_overrides`), with the same message the node
+would give.
+
+:data:`HARDWARE_PARAMS` are the hardware contract's parameters, shared by the emulator and the
+driver (docs/hardware_contract.md): one parameter file serves both.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any, Iterable, Mapping
+
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+
+
+@dataclass(frozen=True)
+class Param:
+    """One declared parameter."""
+
+    name: str
+    default: Any
+    description: str
+    low: float | None = None
+    high: float | None = None
+    choices: tuple | None = None
+
+    def allowed(self) -> str:
+        """The allowed values, as the error messages say them."""
+        if self.choices:
+            return ' | '.join(str(c) for c in self.choices)
+        if self.low is not None and self.high is not None:
+            return f'[{self.low}, {self.high}]'
+        return 'any value of the declared type'
+
+    def check(self, node: str, value: Any) -> Any:
+        """The value, checked (type, finite, range, choices) and an int made a float where the
+        default is one; ValueError naming the node, the parameter, the value and the fix."""
+        if isinstance(self.default, float) and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if not _same_type(self.default, value):
+            raise ValueError(f'{node}: parameter {self.name!r} = {value!r} has the wrong type '
+                             f'(expected {_type_name(self.default)}); allowed: {self.allowed()}; '
+                             f'{self.description}')
+        for v in (value if isinstance(value, (list, tuple)) else [value]):
+            number = isinstance(v, (int, float)) and not isinstance(v, bool)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f'{node}: parameter {self.name!r} = {value!r} is not finite; '
+                                 f'allowed: {self.allowed()}; {self.description}')
+            if number and ((self.low is not None and v < self.low)
+                           or (self.high is not None and v > self.high)):
+                raise ValueError(f'{node}: parameter {self.name!r} = {value!r} is out of range; '
+                                 f'allowed: {self.allowed()}; {self.description}')
+        if self.choices and value not in self.choices:
+            raise ValueError(f'{node}: parameter {self.name!r} = {value!r} is not one of '
+                             f'{self.allowed()}; {self.description}')
+        return value
+
+
+def _same_type(default: Any, value: Any) -> bool:
+    if isinstance(default, bool) or isinstance(value, bool):
+        return isinstance(default, bool) and isinstance(value, bool)
+    if isinstance(default, (list, tuple)):
+        if not isinstance(value, (list, tuple)):
+            return False
+        if default and value:
+            return all(_same_type(default[0], v) or (isinstance(default[0], float)
+                                                     and isinstance(v, int)) for v in value)
+        return True
+    if isinstance(default, float):
+        return isinstance(value, (int, float))
+    return isinstance(value, type(default))
+
+
+def _type_name(default: Any) -> str:
+    if isinstance(default, (list, tuple)):
+        return f'a list of {_type_name(default[0]) if default else "values"}'
+    return {bool: 'a boolean', int: 'an integer', float: 'a number', str: 'a string'}.get(
+        type(default), type(default).__name__)
+
+
+def defaults(schema: Iterable[Param]) -> dict[str, Any]:
+    """{name: default} of a schema."""
+    return {p.name: p.default for p in schema}
+
+
+def check_overrides(node: str, schema: Iterable[Param], given: Mapping[str, Any]) -> dict:
+    """Overrides checked against a schema: unknown names (listing the known ones) and bad
+    values raise ValueError; returns them with ints made floats where the default is one."""
+    by_name = {p.name: p for p in schema}
+    unknown = sorted(set(given) - set(by_name))
+    if unknown:
+        raise ValueError(f'{node}: unknown parameter(s) {", ".join(unknown)}; known: '
+                         f'{", ".join(sorted(by_name))}')
+    return {name: by_name[name].check(node, value) for name, value in given.items()}
+
+
+# The hardware contract's parameters, the same for the emulator and the driver.
+HARDWARE_PARAMS: list[Param] = [
+    Param('clock_mode', 'lockstep', 'lockstep | realtime', choices=('lockstep', 'realtime')),
+    Param('sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ, 'sample rate [Hz]', SAMPLE_RATE_MIN_HZ,
+          SAMPLE_RATE_MAX_HZ),
+    Param('max_samples', 0, 'stop after this many samples (0: at the run end the controller '
+          'says on table/run_end, else never)', 0, 2**40),
+    Param('setpoint_timeout_s', 0.05, 'realtime watchdog: no valid setpoint for this long -> '
+          'fault [s]', 0.001, 10.0),
+    Param('lockstep_timeout_s', 2.0, 'lockstep: controller silence before a fault (wall) [s]',
+          0.05, 600.0),
+    Param('required_subscribers', 1, 'subscribers on table/encoder needed to start', 0, 64),
+    Param('wait_for_subscribers', [''], 'extra start condition: "topic=count" entries, e.g. '
+          '"controller/state=1"'),
+    Param('start_timeout_s', 30.0, 'give up waiting for subscribers after [s]', 0.1, 3600.0),
+    Param('frame_id', 'xytable', 'frame_id of the published headers'),
+    Param('diagnostics_period_s', 1.0, '/diagnostics period [s]', 0.05, 60.0),
+    Param('recorder_lag_limit', 0, 'wait for the recorder to be ready before sampling; in '
+          'lockstep stay at most this many samples ahead of it (0: do not wait for it) '
+          '[samples]', 0, 1_000_000),
+    Param('recorder_timeout_s', 30.0, 'lockstep: give up waiting for a silent recorder after '
+          'this long (wall) [s]', 0.1, 3600.0),
+]

@@ -1,0 +1,75 @@
+"""The emulator's typed parameter schema (pure: no rclpy).
+
+The hardware contract's parameters (:data:`xytable_contract.params.HARDWARE_PARAMS`, shared
+with the driver), the emulator's own, and the true plant parameters ``plant.<axis>.<field>``,
+whose defaults are Table 2 (converted once, in :mod:`xytable_hw_sim.table2`) or the
+``table2_file`` given. The node declares them from here, ``./xytable run`` checks ``--set
+hw_sim.*`` against them and :func:`validate` does the checks that span several parameters,
+for both.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from xytable_contract.params import HARDWARE_PARAMS, Param
+
+from xytable_hw_sim.plant import AxisParams, RigParams, WORKING_AREA_M
+from xytable_hw_sim.table2 import table2_axes
+
+AXIS_FIELDS = list(AxisParams.__dataclass_fields__)
+AXIS_UNITS = {
+    'mass_kg': 'inertia theta [kg]', 'coulomb_pos_n': 'Coulomb friction a_c+ [N]',
+    'coulomb_neg_n': 'Coulomb friction a_c- [N]', 'viscous_pos_nspm': 'viscous a_v+ [N s/m]',
+    'viscous_neg_nspm': 'viscous a_v- [N s/m]', 'periodic_pos_n': 'periodic amplitude b_p+ [N]',
+    'periodic_neg_n': 'periodic amplitude b_p- [N]',
+    'periodic_freq_radpm': 'periodic spatial frequency w_p [rad/m]',
+    'periodic_phase_pos_rad': 'periodic phase phi_p+ [rad]',
+    'periodic_phase_neg_rad': 'periodic phase phi_p- [rad]',
+    'ripple_n': 'torque-ripple amplitude a_n [N]',
+    'da_gain_counts_per_n': 'amplifier gain K [DA counts/N]',
+    'encoder_offset_m': 'encoder offset off [m]',
+    'encoder_scale_m_per_count': 'encoder scale fac [m/count]',
+}
+
+# The emulator's own parameters (the driver accepts the first four and ignores them).
+EMULATOR_PARAMS: list[Param] = [
+    Param('seed', 1, 'torque-ripple seed', 0, 2**31 - 1),
+    Param('ripple_enabled', True, 'torque ripple 2 a_n (rand - 0.5) on/off'),
+    Param('initial_position_m', [0.8, 0.8], 'initial [x, y] position at rest [m]', -0.5, 2.5),
+    Param('travel_limits_m', list(WORKING_AREA_M), 'end stops [x_min, x_max, y_min, y_max] of '
+          'the table [m]: an axis that reaches one stops on it and the amplifiers trip',
+          -1.0, 3.0),
+    Param('finish_linger_s', 0.5, 'after the last sample, stay this long (wall) so that it '
+          'reaches every subscriber [s]', 0.0, 60.0),
+    Param('da_min', -2048, 'lowest DA code [counts]', -32768, -1),
+    Param('da_max', 2047, 'highest DA code [counts]', 1, 32767),
+    Param('table2_file', '', 'Table 2 YAML in paper units ("" = packaged)'),
+]
+
+
+def plant_params(table2_file: str | None = None) -> list[Param]:
+    """``plant.<axis>.<field>``, defaults from Table 2 (packaged, or the file given)."""
+    return [Param(f'plant.{axis}.{f}', float(getattr(base, f)), f'{axis}: {AXIS_UNITS[f]}')
+            for axis, base in zip(('x', 'y'), table2_axes(table2_file or None)) for f in AXIS_FIELDS]
+
+
+def emulator_schema(table2_file: str | None = None) -> list[Param]:
+    """Every parameter of the emulator node."""
+    return [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *plant_params(table2_file)]
+
+
+def validate(p: Mapping[str, Any]) -> tuple[RigParams, tuple[float, float], tuple[float, ...]]:
+    """The checks across parameters (list lengths, ordered limits, the physical ranges of the
+    plant): (rig, initial position, travel limits), or ValueError naming the parameter."""
+    init = tuple(float(v) for v in p['initial_position_m'])
+    if len(init) != 2:
+        raise ValueError(f'parameter initial_position_m = {list(init)!r} needs exactly 2 values [m]')
+    travel = tuple(float(v) for v in p['travel_limits_m'])
+    if len(travel) != 4 or not (travel[0] < travel[1] and travel[2] < travel[3]):
+        raise ValueError(f'parameter travel_limits_m = {list(travel)!r} needs 4 values '
+                         '[x_min, x_max, y_min, y_max] with min < max [m]')
+    axes = [AxisParams(**{f: float(p[f'plant.{a}.{f}']) for f in AXIS_FIELDS}) for a in ('x', 'y')]
+    rig = RigParams(axes[0], axes[1], 1.0 / float(p['sample_rate_hz']), int(p['da_min']),
+                    int(p['da_max']), bool(p['ripple_enabled']))
+    rig.validate()
+    return rig, init, travel
