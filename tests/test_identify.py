@@ -88,7 +88,7 @@ def test_fit_refuses_an_axis_that_did_not_move():
 
 
 def test_nominal_file_errors_name_the_file(tmp_path):
-    from xytable_bringup.run import nominal_overrides
+    from xytable_bringup.run_params import nominal_overrides
     with pytest.raises(ValueError, match='does not exist; write one with ./xytable identify'):
         nominal_overrides(str(tmp_path / 'missing.yaml'))
     bad = tmp_path / 'bad.yaml'

@@ -68,3 +68,15 @@ def test_run_checks_sets_with_the_nodes_message_before_starting(ros_env):
     assert node.returncode == 2
     ours = str(err.value).split('configuration refused: ', 1)[1]
     assert ours in node.stderr, (ours, node.stderr[-1000:])
+
+
+def test_scenarios_are_data_that_fit_the_controller_schema():
+    """One YAML per paper case, installed to share/ (the launch file and ./xytable run read
+    the same files); each one's overrides pass the controller's schema."""
+    from xytable_bringup.scenarios import default_scenario, load_scenarios, scenario_dir
+    from xytable_control.settings import controller_schema
+    scenarios = load_scenarios()
+    assert len(scenarios) == 10 and default_scenario() == 'full-unknown-adaptive'
+    assert scenario_dir().endswith(os.path.join('share', 'xytable_bringup', 'scenarios'))
+    for name, (_desc, overrides) in scenarios.items():
+        check_overrides(f'scenario {name}', controller_schema(), overrides)

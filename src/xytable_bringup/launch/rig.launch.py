@@ -18,10 +18,12 @@ import tempfile
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch_ros.actions import Node
+from xytable_bringup.scenarios import default_scenario, load_scenarios
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 ARGS = {
-    'scenario': ('full-unknown-adaptive', 'paper case (./xytable run --list)'),
+    'scenario': (default_scenario(), 'paper case: a file of share/xytable_bringup/scenarios/ '
+                 f'({", ".join(load_scenarios())})'),
     'cycles': ('4', 'number of 3.5 s cycles'),
     'mode': ('lockstep', 'lockstep | realtime'),
     'sample_rate_hz': (f'{DEFAULT_SAMPLE_RATE_HZ:g}',
@@ -37,7 +39,8 @@ ARGS = {
 
 def _nodes(context):
     from xytable_bringup.run import (CONTROLLER_NODE, prepare, RECORDER_NODE, RunSpec,
-                                     SIM_NODE, TRAJECTORY_NODE, write_param_files)
+                                     SIM_NODE, TRAJECTORY_NODE)
+    from xytable_bringup.run_params import write_param_files
     arg = context.launch_configurations
     hardware = arg['hardware']
     if hardware == 'driver' and not arg['port']:

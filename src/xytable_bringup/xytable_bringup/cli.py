@@ -20,10 +20,12 @@ def _root() -> str:
 
 def cmd_run(args) -> int:
     """./xytable run"""
-    from xytable_bringup.run import execute, prepare, print_result, RunError, RunSpec
-    from xytable_bringup.scenarios import SCENARIOS
+    from xytable_bringup.run import prepare, RunError, RunSpec
+    from xytable_bringup.results import print_result
+    from xytable_bringup.supervisor import execute
+    from xytable_bringup.scenarios import load_scenarios
     if args.list:
-        for name, (desc, _) in SCENARIOS.items():
+        for name, (desc, _) in load_scenarios().items():
             print(f'{name:<24} {desc}')
         return 0
     try:
@@ -271,7 +273,7 @@ def cmd_lock(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ./xytable."""
-    from xytable_bringup.scenarios import DEFAULT_SCENARIO
+    from xytable_bringup.scenarios import default_scenario
     p = argparse.ArgumentParser(
         prog='./xytable',
         description='xytable: an emulated XY-table rig (de Jager, adaptive extended friction '
@@ -280,7 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest='command', metavar='COMMAND')
 
     r = sub.add_parser('run', help='run one experiment through the node graph and record a bag')
-    r.add_argument('--scenario', default=DEFAULT_SCENARIO, help='paper case (see --list)')
+    r.add_argument('--scenario', default=default_scenario(),
+                   help='paper case: a file of src/xytable_bringup/scenarios/ (see --list)')
     r.add_argument('--list', action='store_true', help='list the scenarios and exit')
     r.add_argument('--cycles', type=int, default=4, help='number of 3.5 s cycles (default 4)')
     r.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),

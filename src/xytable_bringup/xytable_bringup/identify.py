@@ -59,7 +59,8 @@ def identify(spec: R.RunSpec, axes: str, out_file: str | None, say=print) -> int
     """Run the experiment, analyse its bag, write FILE and the report; the exit code."""
     from xytable_analysis.identify_report import identify_bag, write_outputs
     prep = prepare_identify(spec, axes)
-    code = R.execute(prep)
+    from xytable_bringup.supervisor import execute
+    code = execute(prep)
     if code != 0:
         return code
     result = identify_bag(prep.bag)

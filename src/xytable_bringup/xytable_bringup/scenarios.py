@@ -1,45 +1,59 @@
-"""The paper's experiments as named scenarios (controller parameter overrides). Pure."""
+"""The paper's experiments as named scenarios: data, one YAML file per case in
+``src/xytable_bringup/scenarios/`` (installed to ``share/xytable_bringup/scenarios``), read by
+``./xytable run --scenario`` and by ``ros2 launch xytable_bringup rig.launch.py scenario:=``.
+A file holds its ``description``, its place in listings (``order``), ``default: true`` for the
+headline experiment, and ``controller:`` overrides of the controller's packaged parameters,
+checked against the controller's schema. Pure (no rclpy)."""
 from __future__ import annotations
 
-# name -> (description, controller overrides)
-SCENARIOS: dict[str, tuple[str, dict]] = {
-    'pd': ('PD feedback: theta^ = 0, no adaptation (Figs. 7 top, 8)',
-           {'mode': 'pd'}),
-    'coulomb': ('inertia + symmetric Coulomb compensation, nominal, fixed (Fig. 3 top)',
-                {'mode': 'fixed', 'friction_model': 'coulomb', 'direction_dependent': False,
-                 'initial_fraction': 1.0}),
-    'coulomb-adaptive': ('inertia + symmetric Coulomb, from nominal, adaptive (Fig. 3 bottom)',
-                         {'mode': 'adaptive', 'friction_model': 'coulomb',
-                          'direction_dependent': False, 'initial_fraction': 1.0}),
-    'viscous': ('Coulomb + viscous, direction dependent, nominal, fixed (Fig. 4 top)',
-                {'mode': 'fixed', 'friction_model': 'viscous', 'direction_dependent': True,
-                 'initial_fraction': 1.0}),
-    'viscous-adaptive': ('Coulomb + viscous, from nominal, adaptive (Fig. 4 bottom)',
-                         {'mode': 'adaptive', 'friction_model': 'viscous',
-                          'direction_dependent': True, 'initial_fraction': 1.0}),
-    'full': ('full extended model, nominal, fixed (Fig. 5 top)',
-             {'mode': 'fixed', 'friction_model': 'full', 'direction_dependent': True,
-              'initial_fraction': 1.0}),
-    'full-adaptive': ('full extended model, from nominal, adaptive (Fig. 5 bottom)',
-                      {'mode': 'adaptive', 'friction_model': 'full', 'direction_dependent': True,
-                       'initial_fraction': 1.0}),
-    'full-80': ('full model, 80 % of nominal, fixed (Fig. 6 top)',
-                {'mode': 'fixed', 'friction_model': 'full', 'direction_dependent': True,
-                 'initial_fraction': 0.8}),
-    'full-80-adaptive': ('full model, from 80 % of nominal, adaptive (Fig. 6 bottom)',
-                         {'mode': 'adaptive', 'friction_model': 'full',
-                          'direction_dependent': True, 'initial_fraction': 0.8}),
-    'full-unknown-adaptive': ('full model, parameters unknown (0 %), adaptive (Fig. 7 bottom, '
-                              'Figs. 11-12): the headline experiment',
-                              {'mode': 'adaptive', 'friction_model': 'full',
-                               'direction_dependent': True, 'initial_fraction': 0.0}),
-}
-DEFAULT_SCENARIO = 'full-unknown-adaptive'
+import functools
+import glob
+import os
+
+import yaml
+
+
+def scenario_dir() -> str:
+    """Where the scenario files are (the installed share directory)."""
+    from ament_index_python.packages import get_package_share_directory
+    return os.path.join(get_package_share_directory('xytable_bringup'), 'scenarios')
+
+
+@functools.lru_cache(maxsize=None)
+def load_scenarios(directory: str | None = None) -> dict[str, tuple[str, dict]]:
+    """name -> (description, controller overrides), in listing order; ValueError naming a
+    malformed file."""
+    folder = directory or scenario_dir()
+    found = []
+    for path in glob.glob(os.path.join(folder, '*.yaml')):
+        with open(path, encoding='utf-8') as fh:
+            data = yaml.safe_load(fh) or {}
+        if not isinstance(data.get('controller'), dict) or not data.get('description'):
+            raise ValueError(f'scenario file {path}: needs "description:" and a "controller:" '
+                             'mapping of controller parameter overrides')
+        found.append((int(data.get('order', 1000)), os.path.basename(path)[:-5],
+                      str(data['description']), dict(data['controller']),
+                      bool(data.get('default', False))))
+    if not found:
+        raise ValueError(f'no scenario files (*.yaml) in {folder}; is xytable_bringup built?')
+    found.sort()
+    return {name: (desc, ctl) for _, name, desc, ctl, _ in found}
+
+
+def default_scenario() -> str:
+    """The scenario marked ``default: true`` (the headline experiment)."""
+    folder = scenario_dir()
+    for name in load_scenarios():
+        with open(os.path.join(folder, f'{name}.yaml'), encoding='utf-8') as fh:
+            if (yaml.safe_load(fh) or {}).get('default'):
+                return name
+    raise ValueError(f'no scenario in {folder} says "default: true"')
 
 
 def scenario_overrides(name: str) -> dict:
     """Controller overrides of a scenario; ValueError listing the known names otherwise."""
-    if name not in SCENARIOS:
-        raise ValueError(f'unknown scenario {name!r}; known: {", ".join(SCENARIOS)} '
+    scenarios = load_scenarios()
+    if name not in scenarios:
+        raise ValueError(f'unknown scenario {name!r}; known: {", ".join(scenarios)} '
                          '(./xytable run --list)')
-    return dict(SCENARIOS[name][1])
+    return dict(scenarios[name][1])

@@ -1,0 +1,235 @@
+"""Running a prepared experiment (:func:`xytable_bringup.run.prepare`) through the node graph:
+recorder, trajectory, controller and the hardware (the emulator, or the driver and an emulated
+board) as separate processes with parameter files, or composed in one (``--compose``). The
+supervisor follows the run, stops everything in order at the end, on Ctrl-C or when a node
+dies, keeps the run's files beside the bag, and gives the exit code: 0, 2 (configuration) or 3
+(a fault during the run, named)."""
+from __future__ import annotations
+
+import signal
+import sys
+import time
+
+from xytable_contract.codes import HARDWARE_STATUS
+
+from xytable_bringup.graph import Graph, NodeProcess
+from xytable_bringup.processes import _Launch
+from xytable_bringup.run import (CONTROLLER_NODE, EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S,
+                                 PreparedRun, RunError, SIM_NODE)
+
+
+class _Monitor:
+    """An in-process rclpy node that watches /diagnostics and the graph for the supervisor."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from xytable_common import contract
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        from rclpy.signals import SignalHandlerOptions
+        # The supervisor handles SIGINT itself (to stop the nodes in order).
+        rclpy.init(context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('xytable_run_monitor', context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.last: dict[str, dict] = {}
+        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, self._on_diag,
+                                      contract.DIAGNOSTICS_QOS)
+
+    def _on_diag(self, msg) -> None:
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            values['_message'] = st.message
+            values['_level'] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else st.level
+            self.last[st.name] = values
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for about this long."""
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                break
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def subscribers(self, topic: str) -> int:
+        """Subscriptions on a topic in the graph."""
+        return self.node.count_subscribers(topic)
+
+    def close(self) -> None:
+        """Destroy the node and the context."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.shutdown(context=self.context)
+
+
+def execute(prep: PreparedRun, out=sys.stdout) -> int:
+    """Run the prepared graph; return the exit code (0 = the run completed)."""
+    spec = prep.spec
+    run = _Launch(prep)
+    say = (lambda *a: None) if spec.quiet else (lambda msg: print(msg, file=out, flush=True))
+    interrupted = {'flag': False}
+
+    def on_signal(signum, _frame):
+        interrupted['flag'] = True
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    monitor = None
+    try:
+        what = (f'identify {prep.info.get("axes")}: {prep.total_samples} samples'
+                if spec.experiment == 'identify' else f'run {spec.scenario}: {spec.cycles} cycles')
+        say(f'[xytable] {what}, {spec.clock_mode}, {spec.sample_rate_hz:g} Hz, seed {spec.seed}, '
+            f'ROS domain {run.domain}')
+        run.start()
+        monitor = _Monitor(run.domain)
+        code, message = _supervise(run.graph, monitor, prep, interrupted, say)
+    except RunError as exc:
+        code, message = exc.code, str(exc)
+    finally:
+        run.stop()
+        if monitor is not None:
+            monitor.close()
+        for s, h in old.items():
+            signal.signal(s, h)
+        run.keep_files()
+    if message:
+        print(f'[xytable] {message}', file=sys.stderr, flush=True)
+    return code
+
+
+def _check_alive(graph: Graph, labels: list[str]) -> None:
+    for label in labels:
+        n = graph.get(label)
+        if n is not None and n.returncode is not None and n.returncode != 0:
+            code = EXIT_CONFIG if n.returncode == EXIT_CONFIG else EXIT_FAULT
+            raise RunError(f'{label} node stopped before the run ({n.describe_exit()}):\n'
+                           f'{n.log_tail()}', code)
+
+
+def _emulator_started(graph: Graph, monitor: _Monitor) -> bool:
+    """Has the emulator begun sampling? (its diagnostics, or its log if they are not seen yet)"""
+    hw = monitor.last.get(HARDWARE_STATUS, {})
+    if hw and hw.get('_message') != 'waiting for the graph':
+        return True
+    return 'sampling started' in _hardware_process(graph).log_tail(40)
+
+
+def _hardware_process(graph: Graph) -> NodeProcess:
+    """The process of the hardware side: the emulator or driver, or the composed rig."""
+    return graph.get('emulator') or graph.get('rig')
+
+
+def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: dict,
+               say) -> tuple[int, str]:
+    """Follow the run to its end, a node's death or Ctrl-C: (exit code, message)."""
+    watch = _Progress(prep, say)
+    while True:
+        monitor.spin(0.1)
+        if not watch.started:
+            # Before sampling starts a node that stops is a start-up failure (e.g. refused
+            # configuration); the emulator gives up by itself after start_timeout_s.
+            if interrupted['flag']:
+                return 130, 'interrupted before the run started'
+            _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector', 'emulator',
+                                 'rig'])
+            watch.started = _emulator_started(graph, monitor)
+        hw = monitor.last.get(HARDWARE_STATUS, {})
+        watch.report(graph, hw)
+        if interrupted['flag']:
+            return 130, 'interrupted (Ctrl-C): nodes stopped, bag closed'
+        if watch.stalled(hw):
+            ctl = monitor.last.get('xytable_controller', {})
+            return EXIT_FAULT, (f'no progress for {prep.spec.stall_timeout_s:g} s at sample '
+                                f'{hw.get("sample")}: hardware: {hw.get("_message")}; '
+                                f'controller: {ctl.get("_message")}; stopped the run')
+        emu = _hardware_process(graph)
+        if emu.returncode is not None:
+            return _hardware_ended(graph, monitor, prep, emu)
+        for label in ('controller', 'trajectory', 'recorder', 'injector'):
+            n = graph.get(label)
+            # a node exits 0 only once it saw the end of the run
+            if n is not None and n.returncode not in (None, 0):
+                return _node_died(graph, monitor, prep, label, n)
+
+
+class _Progress:
+    """The run's progress line and its stall detector."""
+
+    def __init__(self, prep: PreparedRun, say) -> None:
+        self.prep, self.say = prep, say
+        self.t0 = time.monotonic()
+        self.last_print = 0.0
+        self.started = False
+        self.last_sample, self.last_progress = None, self.t0
+
+    def report(self, graph: Graph, hw: dict) -> None:
+        now = time.monotonic()
+        if now - self.last_print > 0.5:
+            for n in graph.nodes:
+                n.sample_cpu()
+        if now - self.last_print > 1.0 and hw:
+            k, total = int(hw.get('sample', 0)), self.prep.total_samples
+            self.say(f'[xytable] sample {k}/{total} ({100.0 * k / max(total, 1):.0f} %), '
+                     f'{hw.get("_message", "")}, late {hw.get("late")}, missing '
+                     f'{hw.get("missing")}, saturated {hw.get("saturated")}, {now - self.t0:.1f} s')
+            self.last_print = now
+
+    def stalled(self, hw: dict) -> bool:
+        """No new sample for stall_timeout_s (only once the hardware's diagnostics are heard:
+        a monitor that has not yet discovered the emulator must not take that for a stall).
+        A finished hardware waits (bounded, <= 10 s) for the recorder to report its last
+        sample before it exits: that is its end, not a stall."""
+        now, sample = time.monotonic(), hw.get('sample')
+        if sample != self.last_sample:
+            self.last_sample, self.last_progress = sample, now
+            return False
+        grace = FINISH_WAIT_S if hw.get('_message') == 'finished' else 0.0
+        return (sample is not None and self.started
+                and now - self.last_progress > self.prep.spec.stall_timeout_s + grace)
+
+
+def _hardware_ended(graph: Graph, monitor: _Monitor, prep: PreparedRun, emu) -> tuple[int, str]:
+    """The hardware process ended: the end of the run, or its death."""
+    if emu.returncode != 0:
+        # Give the controller time to notice the silence and report it (recorded).
+        timeout = float(prep.params.get(CONTROLLER_NODE, {}).get('hardware_timeout_s', 1.0))
+        deadline = time.monotonic() + timeout + 3.0
+        ctl = {}
+        while time.monotonic() < deadline:
+            monitor.spin(0.1)
+            ctl = monitor.last.get('xytable_controller', {})
+            if str(ctl.get('_message', '')).startswith('hardware silent'):
+                monitor.spin(0.3)     # let the recorder take the report too
+                break
+        return EXIT_FAULT, (f'{emu.label} stopped ({emu.describe_exit()}) before the end of '
+                            f'the run; controller: {ctl.get("_message", "?")}.\n'
+                            f'{emu.log_tail()}')
+    # The others finish by themselves on the FINISHED sample; one that missed it (a loaded
+    # machine) is stopped with SIGINT, which is an orderly end too.
+    graph.wait_all(['controller', 'trajectory'], timeout_s=5.0)
+    graph.wait_all(['recorder'], timeout_s=60.0)    # it ends once its backlog is written
+    graph.stop(order=['board', 'controller', 'injector', 'trajectory', 'recorder'], grace_s=15.0)
+    bad = [n for n in graph.nodes if n.returncode not in (0, None)]
+    if bad:
+        return EXIT_FAULT, '; '.join(f'{n.label}: {n.describe_exit()}' for n in bad)
+    return 0, ''
+
+
+def _node_died(graph: Graph, monitor: _Monitor, prep: PreparedRun, label: str,
+               n) -> tuple[int, str]:
+    """A node other than the hardware died during the run. Let the hardware's watchdog trip
+    and record a second of the coast-down at zero current. The trip comes when the hardware
+    notices the silence, which can be later than the death (e.g. while it waited for a slow
+    recorder), so wait for the fault itself, bounded."""
+    timeout = float(prep.params[SIM_NODE].get('lockstep_timeout_s', 2.0))
+    deadline = time.monotonic() + timeout + 10.0
+    while time.monotonic() < deadline and _hardware_process(graph).returncode is None:
+        monitor.spin(0.1)
+        if monitor.last.get(HARDWARE_STATUS, {}).get('fault') == 'True':
+            monitor.spin(1.0)
+            break
+    hw = monitor.last.get(HARDWARE_STATUS, {})
+    return EXIT_FAULT, (f'{label} node died ({n.describe_exit()}) at sample '
+                        f'{hw.get("sample")}; emulator: {hw.get("_message")}.\n'
+                        f'{n.log_tail()}')

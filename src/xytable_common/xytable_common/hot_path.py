@@ -1,0 +1,144 @@
+"""The sample path of a node, served without rclpy's executors (see :class:`HotPath`)."""
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+from rclpy.callback_groups import CallbackGroup
+from rclpy.executors import ShutdownException, TimeoutException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+
+
+class _Unserved(CallbackGroup):
+    """A callback group that no executor serves: its subscriptions belong to a HotPath."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+def _never_called(_msg) -> None:   # pragma: no cover - the HotPath takes these messages
+    raise AssertionError('a HotPath subscription was served by an executor')
+
+
+class HotPath:
+    """The sample path of a node, served without the executor.
+
+    rclpy's executors rebuild their wait set from every entity of the node (parameter
+    services, QoS event handlers, timers, subscriptions) in Python for each callback they run:
+    measured here, about 0.25 ms a callback, so the emulator spent 88 % of a core at 1 kHz and
+    setpoints came late. A HotPath's subscriptions sit in a callback group no executor serves;
+    it waits on them directly (the way rclpy's own ``wait_for_message`` does), takes every
+    queued message with its MessageInfo and calls ``handler(msg, info)``; an optional deadline
+    (the next sample instant of a real-time clock) wakes it on time. Everything else of the
+    node (parameters, services, diagnostics and watchdog timers) is served by the executor
+    every ``housekeeping_s``, and never when a deadline is closer than its margin.
+
+    The HotPaths of several nodes in one process (the composed rig) are absorbed into one,
+    which then serves all of them in one thread.
+    """
+
+    def __init__(self, node: Node, housekeeping_s: float = 0.01, margin_s: float = 0.0004,
+                 max_callbacks: int = 16) -> None:
+        self._node = node
+        self._context = node.context
+        self._group = _Unserved()
+        self._entries: list = []        # (node, handle, msg_type, raw, handler)
+        self._deadlines: list = []      # (node, deadline(), on_deadline(), margin [s])
+        self._wait_set = None
+        self._housekeeping_s = housekeeping_s
+        self._margin_s = margin_s
+        self._max_callbacks = max_callbacks
+        self._next_housekeeping = 0.0
+
+    def subscribe(self, msg_type, topic: str, handler: Callable[[Any, dict], None], qos,
+                  raw: bool = False):
+        """A subscription of the sample path: ``handler(msg, message_info)`` per message."""
+        sub = self._node.create_subscription(msg_type, topic, _never_called, qos,
+                                             callback_group=self._group, raw=raw)
+        self._entries.append((self._node, sub.handle, sub.msg_type, raw, handler))
+        self._wait_set = None
+        return sub
+
+    def set_deadline(self, deadline: Callable[[], float | None],
+                     on_deadline: Callable[[], None]) -> None:
+        """``deadline()``: the next time.monotonic() instant to act at (None: none);
+        ``on_deadline()`` is called once it has passed."""
+        self._deadlines = [d for d in self._deadlines if d[0] is not self._node]
+        self._deadlines.append((self._node, deadline, on_deadline, self._margin_s))
+
+    def absorb(self, other: 'HotPath') -> None:
+        """Serve ``other``'s subscriptions and deadline too (nodes of one process)."""
+        self._entries += other._entries
+        self._deadlines += other._deadlines
+        self._wait_set = None
+
+    def drop(self, node: Node) -> None:
+        """Stop serving a node (it is done and about to be destroyed)."""
+        self._entries = [e for e in self._entries if e[0] is not node]
+        self._deadlines = [d for d in self._deadlines if d[0] is not node]
+        self._wait_set = None
+
+    def _next_deadline(self) -> tuple[float | None, float]:
+        best, margin = None, 0.0
+        for _node, deadline, _cb, m in self._deadlines:
+            t = deadline()
+            if t is not None and (best is None or t < best):
+                best, margin = t, m
+        return best, margin
+
+    def _housekeeping(self, executor) -> None:
+        for _ in range(self._max_callbacks):
+            try:
+                handler, _entity, _node = executor.wait_for_ready_callbacks(timeout_sec=0)
+            except (TimeoutException, ShutdownException):
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
+
+    def spin_once(self, executor, timeout_s: float = 0.1) -> None:
+        """Serve what is due: housekeeping, arrived messages, passed deadlines."""
+        now = time.monotonic()
+        deadline, margin = self._next_deadline()
+        if now >= self._next_housekeeping and (deadline is None or deadline - now > margin):
+            self._next_housekeeping = now + self._housekeeping_s
+            self._housekeeping(executor)
+            now = time.monotonic()
+            deadline, margin = self._next_deadline()
+        wake = min(now + timeout_s, self._next_housekeeping)
+        if deadline is not None:
+            wake = min(wake, deadline)
+        if not self._entries:                 # e.g. the nodes with subscriptions are done
+            time.sleep(max(0.0, wake - now))
+            return
+        ws = self._wait_set
+        if ws is None:
+            ws = self._wait_set = _rclpy.WaitSet(len(self._entries), 0, 0, 0, 0, 0,
+                                                 self._context.handle)
+        ws.clear_entities()
+        for entry in self._entries:
+            ws.add_subscription(entry[1])
+        ws.wait(max(0, int((wake - now) * 1e9)))
+        ready = ws.get_ready_entities('subscription')
+        if ready:
+            for _node, handle, msg_type, raw, handler in self._entries:
+                if handle.pointer in ready:
+                    with handle:
+                        while True:
+                            taken = handle.take_message(msg_type, raw)
+                            if taken is None:
+                                break
+                            handler(*taken)
+        if self._deadlines:
+            now = time.monotonic()
+            for _node, deadline_fn, on_deadline, _m in self._deadlines:
+                t = deadline_fn()
+                if t is not None and now >= t:
+                    on_deadline()

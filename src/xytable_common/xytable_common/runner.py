@@ -1,0 +1,172 @@
+"""Running nodes: one (``run_node``) or several composed in one process (``run_nodes``), with
+signals, garbage collection out of the sample loop, a profiler on request, and the safe stop
+of every node on every way out."""
+from __future__ import annotations
+
+import gc
+import os
+import signal
+import sys
+import time
+from typing import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from xytable_common.node_utils import (ConfigError, EXIT_CONFIG_ERROR, make_executor)
+from xytable_common.scheduling import apply_realtime_scheduling
+
+
+def _profiler(node: Node):
+    """cProfile of the spin loop when XYTABLE_PROFILE_DIR is set (a <node name>.prof there)."""
+    if not os.environ.get('XYTABLE_PROFILE_DIR'):
+        return None
+    import cProfile
+    profiler = cProfile.Profile(time.process_time)
+    profiler.enable()
+    return profiler
+
+
+def run_node(make_node: Callable[[], Node], args: Sequence[str] | None = None,
+             executor_kind: str | None = None) -> int:
+    """Initialise rclpy, build the node and spin it until it says it is done.
+
+    The node may define ``done`` (bool attribute), ``exit_code`` (int), ``safe_stop()``
+    (called on every way out: end of run, Ctrl-C, SIGTERM, exception) and ``hot_path`` (a
+    :class:`HotPath`). ``executor_kind`` ('events' | 'single') overrides the default executor
+    of a node without a HotPath. A :class:`ConfigError` raised while building the node is
+    printed as one line and gives exit code 2, before anything moves.
+    """
+    return run_nodes([make_node], args, executor_kind)
+
+
+def run_nodes(makers: Sequence[Callable[[], Node]], args: Sequence[str] | None = None,
+              executor_kind: str | None = None) -> int:
+    """Several nodes in one process on one executor (a composed graph; one node: run_node).
+
+    Nodes are built in the order given and stopped in the reverse order (for the rig: the
+    hardware first, the recorder last). A node that is done is stopped and destroyed while
+    the others go on; the process ends when all are done, with the first non-zero exit code
+    of the nodes (in stopping order), else 0.
+    """
+    # Our own SIGINT/SIGTERM handling: the loop below ends at the next spin timeout (0.1 s)
+    # whatever the executor does with signals, and safe_stop() runs with the context alive.
+    from rclpy.signals import SignalHandlerOptions
+    scheduling = apply_realtime_scheduling()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    proc = _Process()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, proc.on_signal)
+    try:
+        if not proc.build(makers):
+            return EXIT_CONFIG_ERROR
+        proc.start(scheduling, executor_kind)
+        proc.loop()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        proc.finish()
+    return proc.exit_code()
+
+
+class _Process:
+    """The nodes of one process, their sample path, executor and exit codes."""
+
+    def __init__(self) -> None:
+        self.nodes: list[Node] = []
+        self.live: list[Node] = []
+        self.names: dict[int, str] = {}
+        self.codes: dict[str, int] = {}
+        self.hot = None
+        self.executor = None
+        self.profiler = None
+        self.signal = None
+
+    def on_signal(self, signum, _frame) -> None:
+        self.signal = signum
+
+    def build(self, makers) -> bool:
+        """Build the nodes in order; a configuration error is one line and exit code 2 (the
+        nodes already built are stopped)."""
+        try:
+            for make in makers:
+                self.nodes.append(make())
+        except ConfigError as exc:
+            print(f'[ERROR] {exc}', file=sys.stderr, flush=True)
+            self.codes['config'] = EXIT_CONFIG_ERROR
+            return False
+        finally:
+            self.live = list(self.nodes)
+            self.names = {id(n): n.get_name() for n in self.nodes}
+        return True
+
+    def start(self, scheduling: str, executor_kind: str | None) -> None:
+        """Garbage collection out of the loop, the sample paths joined, the executor."""
+        if scheduling:
+            self.nodes[0].get_logger().info(f'scheduling: {scheduling}')
+        # Everything built at start-up (rclpy, numpy, message classes, the nodes) goes to the
+        # permanent generation: the collections during the run walk only the young objects.
+        gc.collect()
+        gc.freeze()
+        paths = [n.hot_path for n in self.nodes if getattr(n, 'hot_path', None) is not None]
+        self.hot = paths[0] if paths else None
+        for other in paths[1:]:
+            self.hot.absorb(other)
+        # With a HotPath the executor serves only the housekeeping, and is the
+        # SingleThreadedExecutor, whose documented wait_for_ready_callbacks() skips the
+        # HotPath's callback group (the EventsExecutor dispatches from C++ and is not relied
+        # on to).
+        self.executor = (SingleThreadedExecutor() if self.hot is not None or len(self.nodes) > 1
+                         else make_executor(executor_kind))
+        for n in self.nodes:
+            self.executor.add_node(n)
+        self.profiler = _profiler(self.nodes[0])
+
+    def loop(self) -> None:
+        """Spin until every node is done, a signal, or the context ends."""
+        while rclpy.ok() and self.live and self.signal is None:
+            if self.hot is not None:
+                self.hot.spin_once(self.executor, timeout_s=0.1)
+            else:
+                self.executor.spin_once(timeout_sec=0.1)
+            for n in [n for n in self.live if getattr(n, 'done', False)]:
+                self.live.remove(n)
+                self.codes[self.names[id(n)]] = int(getattr(n, 'exit_code', 0))
+                if len(self.nodes) > 1:          # the others go on without it
+                    if self.hot is not None:
+                        self.hot.drop(n)
+                    self.executor.remove_node(n)
+                    _stop_node(n)
+
+    def finish(self) -> None:
+        """The profile written, every node stopped in reverse order, rclpy shut down."""
+        if self.profiler is not None:
+            self.profiler.disable()
+            name = self.names[id(self.nodes[0])] if len(self.nodes) == 1 else 'rig'
+            self.profiler.dump_stats(os.path.join(os.environ['XYTABLE_PROFILE_DIR'],
+                                                  f'{name}.prof'))
+        for n in reversed(self.nodes):
+            if n in self.live or len(self.nodes) == 1:
+                self.codes.setdefault(self.names.get(id(n), '?'), int(getattr(n, 'exit_code', 0)))
+                _stop_node(n)
+        if rclpy.ok():
+            rclpy.shutdown()
+
+    def exit_code(self) -> int:
+        """The first non-zero exit code in stopping order, else 0."""
+        for n in reversed(self.nodes):
+            if self.codes.get(self.names.get(id(n)), 0):
+                return self.codes[self.names[id(n)]]
+        return self.codes.get('config', 0)
+
+
+def _stop_node(node: Node) -> None:
+    stop = getattr(node, 'safe_stop', None)
+    if stop is not None:
+        try:
+            stop()
+        except Exception as exc:  # noqa: BLE001 - report, keep shutting down
+            print(f'[ERROR] {node.get_name()}: safe_stop failed: {exc}', file=sys.stderr,
+                  flush=True)
+    node.destroy_node()
