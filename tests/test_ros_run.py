@@ -66,10 +66,10 @@ def test_recorder_reads_sample_and_status_from_the_cdr_of_an_encoder_sample():
     """The recorder ends at the hardware's FINISHED sample, read from the CDR without
     deserialising (any frame_id length: the alignment after it differs)."""
     from rclpy.serialization import serialize_message
-    from xytable_bag.recorder_node import _encoder_sample
+    from xytable_bag.cdr_peek import encoder_sample
     from xytable_msgs.msg import EncoderSample
     for frame_id in ('', 'x', 'xytable', 'a_longer_frame_name'):
         msg = EncoderSample(sample=123456789, sample_period_ns=5_000_000, x_counts=-7,
                             y_counts=9, status=EncoderSample.STATUS_FINISHED)
         msg.header.frame_id = frame_id
-        assert _encoder_sample(serialize_message(msg)) == (123456789, EncoderSample.STATUS_FINISHED)
+        assert encoder_sample(serialize_message(msg)) == (123456789, EncoderSample.STATUS_FINISHED)

@@ -18,7 +18,7 @@ def _packaged(package, name, node):
 def _schemas():
     from xytable_bag.params import RECORDER_PARAMS
     from xytable_control.identify_settings import identify_schema
-    from xytable_control.settings import controller_schema, trajectory_schema
+    from xytable_control.schemas import controller_schema, trajectory_schema
     from xytable_driver.params import driver_schema
     from xytable_hw_sim.params import emulator_schema
     return {'emulator': emulator_schema(), 'driver': driver_schema(), 'recorder': RECORDER_PARAMS,
@@ -74,7 +74,7 @@ def test_scenarios_are_data_that_fit_the_controller_schema():
     """One YAML per paper case, installed to share/ (the launch file and ./xytable run read
     the same files); each one's overrides pass the controller's schema."""
     from xytable_bringup.scenarios import default_scenario, load_scenarios, scenario_dir
-    from xytable_control.settings import controller_schema
+    from xytable_control.schemas import controller_schema
     scenarios = load_scenarios()
     assert len(scenarios) == 10 and default_scenario() == 'full-unknown-adaptive'
     assert scenario_dir().endswith(os.path.join('share', 'xytable_bringup', 'scenarios'))

@@ -26,71 +26,24 @@ from __future__ import annotations
 
 import json
 import os
-import struct
 import time
 
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 import yaml
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError, declare_schema, log_info, run_node
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
 from diagnostic_msgs.msg import DiagnosticArray
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt64
-from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample, PlantTruth,
-                              ReferenceChunk)  # noqa: F401 - the classes of MSG_CLASSES
+from xytable_msgs.msg import EncoderSample
 
+from xytable_bag.cdr_peek import encoder_sample, stamp_ns
+from xytable_bag.rig_io import _parse_expect, _rosbags_qos, MSG_CLASSES, topic_qos
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
-from xytable_contract.codes import HARDWARE_STATUS
+from xytable_contract.codes import HARDWARE_STATUS, RUN_INFO_FILE
 from xytable_contract.topics import absolute
-
-RUN_INFO_FILE = 'xytable_run.yaml'
-MSG_CLASSES = {
-    'rosgraph_msgs/msg/Clock': Clock, 'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray,
-    'xytable_msgs/msg/EncoderSample': EncoderSample,
-    'xytable_msgs/msg/AmplifierSetpoint': AmplifierSetpoint,
-    'xytable_msgs/msg/PlantTruth': PlantTruth, 'xytable_msgs/msg/ReferenceChunk': ReferenceChunk,
-    'xytable_msgs/msg/ControllerState': ControllerState, 'std_msgs/msg/UInt64': UInt64,
-}
-_ZERO = QosTime(0, 0)
-
-
-def _rosbags_qos(profile) -> Qos:
-    """rclpy QoSProfile -> rosbags Qos (for the bag's offered_qos_profiles)."""
-    return Qos(QosHistory(int(profile.history)), int(profile.depth),
-               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
-               _ZERO, _ZERO, QosLiveliness.AUTOMATIC, _ZERO, False)
-
-
-def topic_qos(topic: str):
-    """The QoS the rig's publishers offer on a topic (the contract)."""
-    if topic == absolute(contract.REFERENCE_TOPIC):
-        return contract.REFERENCE_QOS
-    if topic == contract.DIAGNOSTICS_TOPIC:
-        return contract.DIAGNOSTICS_QOS
-    if topic == contract.CLOCK_TOPIC:
-        return contract.CLOCK_QOS
-    if topic == absolute(contract.RUN_END_TOPIC):
-        return contract.RUN_END_QOS
-    return contract.STREAM_QOS
-
-
-def _parse_expect(entries) -> dict:
-    """``['/table/encoder', '/diagnostics=2']`` -> {topic: publishers required}."""
-    expect = {}
-    for entry in entries:
-        if not entry:
-            continue
-        topic, _, count = entry.partition('=')
-        try:
-            expect[topic] = int(count) if count else 1
-        except ValueError:
-            raise ConfigError(f'xytable_recorder: wait_for_publishers entry {entry!r}: COUNT must '
-                              'be an integer, e.g. /diagnostics=2') from None
-    return expect
 
 
 class RecorderNode(Node):
@@ -105,29 +58,8 @@ class RecorderNode(Node):
         poll, compression, info_file, topics = (p['poll_period_s'], p['compression'],
                                                 p['run_info_file'], p['topics'])
         self._expect = _parse_expect(p['wait_for_publishers'])
-        if not self._path:
-            raise ConfigError('xytable_recorder: parameter bag_path is empty; set it to a new '
-                              'directory, e.g. -p bag_path:=runs/my_run')
-        if os.path.exists(self._path):
-            raise ConfigError(f'xytable_recorder: bag_path {self._path} exists already; '
-                              'choose a new directory (bags are never overwritten)')
-        unknown = [t for t in topics if t not in RIG_TOPICS]
-        if unknown:
-            raise ConfigError(f'xytable_recorder: unknown topics {unknown}; known: {list(RIG_TOPICS)}')
-        self._run_info = {}
-        if info_file:
-            try:
-                with open(info_file, encoding='utf-8') as fh:
-                    self._run_info = yaml.safe_load(fh) or {}
-            except (OSError, yaml.YAMLError) as exc:
-                raise ConfigError(f'xytable_recorder: run_info_file {info_file}: {exc}') from None
-        store = rig_typestore()
-        self._writer = Writer(self._path, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compression == 'zstd':
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        self._writer.open()
-        with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
-            yaml.safe_dump(self._run_info, fh, sort_keys=False)
+        self._check_topics(topics)
+        self._open_bag(compression, info_file)
         self._finished_at = None
         self._final_sample = None         # the hardware's last sample, from its 'finished'
         self._last_msg_at = time.monotonic()
@@ -144,6 +76,47 @@ class RecorderNode(Node):
         # samples ahead of this progress report, so no subscription queue overflows.
         self._progress_pub = self.create_publisher(UInt64, contract.RECORDER_PROGRESS_TOPIC,
                                                    contract.STREAM_QOS)
+        self._subscribe(topics)
+        self._last_flush = time.monotonic()
+        self._subs_encoder = self._subs.get(absolute(contract.ENCODER_TOPIC))
+        self._hw_seen, self._hw_gone_at = False, None
+        from rclpy.clock import Clock as RclClock, ClockType
+        wall = RclClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(poll, self._take_all, clock=wall)
+        self.create_timer(0.05, self._on_timer, clock=wall)
+        self.get_logger().info(f'recording {len(topics)} topics to {self._path}')
+
+    def _check_topics(self, topics) -> None:
+        """bag_path is new and every topic is one of the rig's."""
+        if not self._path:
+            raise ConfigError('xytable_recorder: parameter bag_path is empty; set it to a new '
+                              'directory, e.g. -p bag_path:=runs/my_run')
+        if os.path.exists(self._path):
+            raise ConfigError(f'xytable_recorder: bag_path {self._path} exists already; '
+                              'choose a new directory (bags are never overwritten)')
+        unknown = [t for t in topics if t not in RIG_TOPICS]
+        if unknown:
+            raise ConfigError(f'xytable_recorder: unknown topics {unknown}; known: {list(RIG_TOPICS)}')
+
+    def _open_bag(self, compression: str, info_file: str) -> None:
+        """The MCAP bag and the run's description beside it."""
+        self._run_info = {}
+        if info_file:
+            try:
+                with open(info_file, encoding='utf-8') as fh:
+                    self._run_info = yaml.safe_load(fh) or {}
+            except (OSError, yaml.YAMLError) as exc:
+                raise ConfigError(f'xytable_recorder: run_info_file {info_file}: {exc}') from None
+        self._writer = Writer(self._path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compression == 'zstd':
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self._writer.open()
+        with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
+            yaml.safe_dump(self._run_info, fh, sort_keys=False)
+
+    def _subscribe(self, topics) -> None:
+        """A connection in the bag and a raw subscription (on the tap node) per topic."""
+        store = rig_typestore()
         self._conns = {}
         self.counts = {}
         for topic in topics:
@@ -154,14 +127,6 @@ class RecorderNode(Node):
             self.counts[topic] = 0
             self._subs[topic] = self._tap.create_subscription(
                 MSG_CLASSES[msgtype], topic, lambda _m: None, qos, raw=True)
-        self._last_flush = time.monotonic()
-        self._subs_encoder = self._subs.get(absolute(contract.ENCODER_TOPIC))
-        self._hw_seen, self._hw_gone_at = False, None
-        from rclpy.clock import Clock as RclClock, ClockType
-        wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(poll, self._take_all, clock=wall)
-        self.create_timer(0.05, self._on_timer, clock=wall)
-        self.get_logger().info(f'recording {len(topics)} topics to {self._path}')
 
     def _take_all(self) -> None:
         """Take every queued message of every topic; write them in arrival order."""
@@ -184,9 +149,9 @@ class RecorderNode(Node):
         newest = self._last_progress
         for received_ns, topic, data in batch:
             if topic == contract.CLOCK_TOPIC:
-                self._clock_ns = _stamp_ns(data)
+                self._clock_ns = stamp_ns(data)
             elif topic == encoder:
-                sample, status = _encoder_sample(data)
+                sample, status = encoder_sample(data)
                 newest = max(newest, sample)
                 if status == EncoderSample.STATUS_FINISHED and self._finished_at is None:
                     # the hardware's end, from its sample stream (its 'finished' diagnostics
@@ -281,25 +246,12 @@ class RecorderNode(Node):
 
 
 FINAL_WAIT_S = 10.0     # how long the recorder waits for the hardware's last sample [s]
+
+
 # An unsupervised graph (ros2 run): a hardware whose table/encoder publisher has been gone
 # this long without a FINISHED sample that reached the recorder has ended (or died); the
 # controller reports a silent hardware after its hardware_timeout_s (1 s), recorded first.
 HARDWARE_GONE_S = 5.0
-
-
-def _stamp_ns(cdr: bytes) -> int:
-    """The builtin_interfaces/Time that opens a CDR message (rosgraph_msgs/Clock) [ns]."""
-    sec, nanosec = struct.unpack_from('<iI', cdr, 4)
-    return sec * 1_000_000_000 + nanosec
-
-
-def _encoder_sample(cdr: bytes) -> tuple[int, int]:
-    """The ``sample`` and ``status`` fields of an xytable_msgs/EncoderSample in CDR, without
-    deserialising: after the header (Time, then frame_id as uint32 length + characters) at
-    8-byte alignment, then sample_period_ns, x_counts, y_counts and status."""
-    end = 16 + struct.unpack_from('<I', cdr, 12)[0]
-    at = 4 + ((end - 4 + 7) // 8) * 8
-    return struct.unpack_from('<Q', cdr, at)[0], cdr[at + 20]
 
 
 def main(args=None) -> int:

@@ -22,8 +22,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 import yaml
+from xytable_contract.codes import RUN_INFO_FILE
 
-RUN_INFO_FILE = 'xytable_run.yaml'
 
 
 class RepairError(Exception):

@@ -17,7 +17,7 @@ from rosgraph_msgs.msg import Clock
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError, declare, log_info, run_node
 
-from xytable_bag.recorder_node import MSG_CLASSES, topic_qos
+from xytable_bag.rig_io import MSG_CLASSES, topic_qos
 
 
 class ReplayNode(Node):

@@ -12,10 +12,10 @@ import os
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
 from xytable_contract import topics as T
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_control.schemas import controller_schema, trajectory_schema
 from xytable_control.settings import (CONTROLLER_NODE, controller_config_from_params,
-                                      controller_schema, default_controller_params,
-                                      default_trajectory_params, TRAJECTORY_NODE,
-                                      trajectory_params_from_params, trajectory_schema)
+                                      default_controller_params, default_trajectory_params,
+                                      TRAJECTORY_NODE, trajectory_params_from_params)
 from xytable_control.trajectory import extent, start_position, total_samples
 
 from xytable_bringup.run_params import (check_sets, hardware_schema, nominal_overrides,

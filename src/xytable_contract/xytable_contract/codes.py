@@ -23,6 +23,9 @@ IDENTIFY_NODE = 'xytable_identify'
 HARDWARE_NODE = 'xytable_hw_sim'
 HARDWARE_STATUS = HARDWARE_NODE + ': amplifiers'
 
+# The run's description in a bag directory (written at the start, kept through a crash).
+RUN_INFO_FILE = 'xytable_run.yaml'
+
 # The sample rates the rig supports [Hz], and the default (the paper's Ts = 5 ms).
 SAMPLE_RATE_MIN_HZ = 100.0
 SAMPLE_RATE_MAX_HZ = 2000.0

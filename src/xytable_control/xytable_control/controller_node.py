@@ -18,9 +18,8 @@ from __future__ import annotations
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import UInt64
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
@@ -31,8 +30,9 @@ from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
 from xytable_control import conversions
 from xytable_control.controller import XYTableController
 from xytable_control.friction_model import parameter_names
-from xytable_control.input_gate import EncoderInput, InputGate
-from xytable_control.settings import (controller_config_from_params, controller_schema,
+from xytable_control.input_gate import controller_status, EncoderInput, InputGate
+from xytable_control.schemas import controller_schema
+from xytable_control.settings import (controller_config_from_params, describe_controller,
                                       safety_from_params, save_parameter_vector)
 
 
@@ -72,8 +72,19 @@ class ControllerNode(Node):
         self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
         self.counts = {k: 0 for k in ('bad_reference', 'non_finite', 'saturated')}
+        self._connect(params['clock_mode'])
+        from rclpy.clock import Clock as RclClock, ClockType
+        wall = RclClock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.01, self._on_watch, clock=wall)
+        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        self.get_logger().info(describe_controller(self._cfg, params['clock_mode']))
+
+    def _connect(self, clock_mode: str) -> None:
+        """Publishers and the sample path's subscriptions (the reference first, so that a
+        chunk taken in the same wait as an encoder sample is in before the sample is acted
+        on); the executor serves timers, parameters and services between samples."""
         qos = contract.STREAM_QOS
-        encoder_qos = (contract.REALTIME_ENCODER_QOS if params['clock_mode'] == 'realtime'
+        encoder_qos = (contract.REALTIME_ENCODER_QOS if clock_mode == 'realtime'
                        else qos)
         self._sp_pub = self.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC, qos)
         self._req_pub = self.create_publisher(UInt64, contract.REFERENCE_REQUEST_TOPIC, qos)
@@ -82,34 +93,16 @@ class ControllerNode(Node):
         self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        # The sample path is served by a HotPath (the reference first, so that a chunk taken
-        # in the same wait as an encoder sample is in before the sample is acted on); the
-        # executor serves timers, parameters and services between samples.
         self.hot_path = HotPath(self)
         self.hot_path.subscribe(ReferenceChunk, contract.REFERENCE_TOPIC,
                                 lambda raw, _info: self._on_reference(raw),
                                 contract.REFERENCE_QOS, raw=True)
         self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
                                 lambda msg, _info: self._on_encoder(msg), encoder_qos)
-        from rclpy.clock import Clock as RclClock, ClockType
-        wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.01, self._on_watch, clock=wall)
-        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
-        c = self._cfg
-        self.get_logger().info(
-            f'{c.mode} control, friction model {c.friction_model}'
-            f'{" (direction dependent)" if c.direction_dependent else ""}, '
-            f'initial estimate {"file" if c.initial_parameters else f"{c.initial_fraction:g} x nominal"}, '
-            f'{1.0 / c.sample_period_s:g} Hz, {params["clock_mode"]} input')
 
     # ------------------------------------------------------------------------ callbacks
     def _on_reference(self, raw: bytes) -> None:
-        decoded = conversions.decode_reference_chunk(raw)
-        if decoded is None:                     # not little-endian CDR: the slow path
-            chunk = deserialize_message(raw, ReferenceChunk)
-            decoded = (int(chunk.sample_period_ns), int(chunk.total_samples),
-                       conversions.samples_array(chunk))
-        period_ns, total, samples = decoded
+        period_ns, total, samples = conversions.reference_from_cdr(raw)
         if period_ns != self._period_ns:
             self._gate.counts['period_mismatch'] += 1
             self.get_logger().error(
@@ -221,7 +214,10 @@ class ControllerNode(Node):
             da = (0, 0)
         else:
             da = out.da
-        stamp = msg.header.stamp
+        self._publish_output(msg.header.stamp, k, da, status, out, ref_now)
+
+    def _publish_output(self, stamp, k: int, da, status: int, out, ref_now) -> None:
+        """The setpoint first (what the hardware waits for), then the record-only state."""
         sp = self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]), int(da[1]))
         self._sp_pub.publish(sp)
         self._last_setpoint = sp
@@ -272,21 +268,11 @@ class ControllerNode(Node):
             self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
-        c = dict(self._gate.counts, **self.counts)
-        if self._safety.trip:
-            level, message = DiagnosticStatus.ERROR, f'SAFETY TRIP, {self._safety.trip}'
-        elif self._hw_lost:
-            level, message = DiagnosticStatus.ERROR, 'hardware silent: not commanding'
-        elif c['held'] or c['backwards'] or c['bad_reference']:
-            level, message = DiagnosticStatus.WARN, 'running; some samples held'
-        elif c['bridged']:
-            level, message = DiagnosticStatus.WARN, 'running; some samples bridged'
-        else:
-            level, message = DiagnosticStatus.OK, 'running' if self._gate.last >= 0 else 'waiting'
-        values = c
-        values.update(safety_trip=self._safety.trip, cpu_s=f'{time.process_time():.3f}', sample=self._gate.last, mode=self._cfg.mode,
-                      friction_model=self._cfg.friction_model,
-                      buffered_reference=len(self._refs))
+        level, message, values = controller_status(
+            dict(self._gate.counts, **self.counts), self._safety.trip, self._hw_lost,
+            self._gate.last)
+        values.update(cpu_s=f'{time.process_time():.3f}', mode=self._cfg.mode,
+                      friction_model=self._cfg.friction_model, buffered_reference=len(self._refs))
         arr = DiagnosticArray()
         arr.header.stamp = self._last_stamp      # the sample clock
         arr.status = [diagnostic_status('xytable_controller', self._frame, level, message, values)]

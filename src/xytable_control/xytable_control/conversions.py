@@ -80,6 +80,17 @@ def decode_reference_chunk(raw: bytes):
     return int(period_ns), int(total), samples
 
 
+def reference_from_cdr(raw: bytes):
+    """(sample_period_ns, total_samples, samples) of a ReferenceChunk's CDR: the fast decoder,
+    or rclpy's deserialisation for what it does not take (not little-endian CDR)."""
+    decoded = decode_reference_chunk(raw)
+    if decoded is None:
+        from rclpy.serialization import deserialize_message
+        chunk = deserialize_message(raw, ReferenceChunk)
+        decoded = (int(chunk.sample_period_ns), int(chunk.total_samples), samples_array(chunk))
+    return decoded
+
+
 def unpack_samples(samples) -> list[tuple[int, BufferedRef | None]]:
     """Decoded reference samples -> [(sample, buffered reference)]; None where a value is NaN
     or Inf."""

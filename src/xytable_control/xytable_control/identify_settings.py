@@ -9,7 +9,7 @@ from xytable_contract.params import Param
 
 from xytable_control.identification import AXES, AxisExperiment, ExperimentConfig
 from xytable_control.settings import (_axis_specs, CALIBRATION_SPECS, calibration_from_params,
-                                      load_param_file, package_config, schema_of, Spec)
+                                      load_param_file, package_config, Spec)
 
 AXIS_CHOICES = ('x', 'y', 'both')
 
@@ -35,6 +35,7 @@ IDENTIFY_SPECS: list[Spec] = [
 
 def identify_schema() -> list[Param]:
     """Every parameter of the identification node."""
+    from xytable_control.schemas import schema_of
     return schema_of(IDENTIFY_SPECS, default_identify_params()) + [
         Param('frame_id', 'xytable', 'frame_id of published headers')]
 

@@ -124,3 +124,21 @@ class InputGate:
         """Count a held sample (also for a non-finite result found after the step)."""
         self.counts['held'] += 1
         return Decision('hold', k, bridged=bridged, adapt=False, reason=reason)
+
+
+def controller_status(counts: dict, safety_trip: str, hardware_lost: bool,
+                      last_sample: int) -> tuple[int, str, dict]:
+    """(level, message, values) of the controller's /diagnostics status: the gate's and the
+    node's counters, the safety trip, the sample; levels as diagnostic_msgs (0 OK, 1 WARN,
+    2 ERROR)."""
+    if safety_trip:
+        level, message = 2, f'SAFETY TRIP, {safety_trip}'
+    elif hardware_lost:
+        level, message = 2, 'hardware silent: not commanding'
+    elif counts['held'] or counts['backwards'] or counts['bad_reference']:
+        level, message = 1, 'running; some samples held'
+    elif counts['bridged']:
+        level, message = 1, 'running; some samples bridged'
+    else:
+        level, message = 0, 'running' if last_sample >= 0 else 'waiting'
+    return level, message, dict(counts, safety_trip=safety_trip, sample=last_sample)

@@ -14,7 +14,6 @@ from typing import Any, Mapping
 
 import yaml
 from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
-from xytable_contract.params import Param
 
 from xytable_control.controller import (AxisCalibration, ControllerConfig, FRICTION_SWITCHES,
                                         KALMAN_INPUTS, KALMAN_MASS_SOURCES, MODES)
@@ -163,32 +162,6 @@ def default_controller_params() -> dict[str, Any]:
     return load_param_file(package_config('controller.yaml'), CONTROLLER_NODE)
 
 
-# The controller node's own parameters (beside the core's CONTROLLER_SPECS).
-CONTROLLER_NODE_PARAMS: list[Param] = [
-    Param('frame_id', 'xytable', 'frame_id of published headers'),
-    Param('reference_horizon_s', 1.0, 'ask the trajectory for the reference this far ahead [s]',
-          0.05, 600.0),
-    Param('hardware_timeout_s', 1.0, 'no encoder sample for this long (wall) -> report [s]',
-          0.01, 600.0),
-]
-
-
-def schema_of(specs: list[Spec], defaults: Mapping[str, Any]) -> list[Param]:
-    """A node's typed schema: its specs with the packaged defaults (which fix the types)."""
-    return [Param(s.name, defaults[s.name], s.description, s.low, s.high, s.choices)
-            for s in specs]
-
-
-def controller_schema() -> list[Param]:
-    """Every parameter of the controller node."""
-    return schema_of(CONTROLLER_SPECS, default_controller_params()) + CONTROLLER_NODE_PARAMS
-
-
-def trajectory_schema() -> list[Param]:
-    """Every parameter of the trajectory node."""
-    return schema_of(TRAJECTORY_SPECS, default_trajectory_params())
-
-
 def default_trajectory_params() -> dict[str, Any]:
     """Defaults of the trajectory node (its packaged trajectory.yaml)."""
     return load_param_file(package_config('trajectory.yaml'), TRAJECTORY_NODE)
@@ -304,3 +277,11 @@ def trajectory_params_from_params(p: Mapping[str, Any]) -> TrajectoryParams:
         end_hold_s=float(p['end_hold_s']))
     tp.validate()
     return tp
+
+
+def describe_controller(c: ControllerConfig, clock_mode: str) -> str:
+    """One line saying how the controller runs (its start-up log)."""
+    return (f'{c.mode} control, friction model {c.friction_model}'
+            f'{" (direction dependent)" if c.direction_dependent else ""}, initial estimate '
+            f'{"file" if c.initial_parameters else f"{c.initial_fraction:g} x nominal"}, '
+            f'{1.0 / c.sample_period_s:g} Hz, {clock_mode} input')

@@ -7,10 +7,11 @@ samples for its reference horizon). The controller therefore holds the reference
 it computes without a request/reply per sample, in lockstep and in real time, and this node
 does no work per sample. A request of REFERENCE_DONE ends the node.
 
-The requests are served on the node's sample path (:class:`HotPath`), every queued one at once:
-composed with the other nodes in one process (``rig_container``), an executor callback per
-request at the housekeeping rate fell behind the controller's requests, the published horizon
-shrank to the controller's sample, and lockstep ran at the rate of the requests served.
+Every request callback takes all the requests queued behind it and acts on the newest:
+composed with the other nodes in one process (``rig_container``) the executor serves this
+node only between samples (about 100 times a second), one request per wake-up; they fell
+behind the controller's requests, the published horizon shrank to the controller's sample and
+lockstep ran at the rate of the requests served.
 """
 from __future__ import annotations
 
@@ -18,12 +19,13 @@ import time
 
 from rclpy.node import Node
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare_schema, HotPath, run_node
+from xytable_common.node_utils import ConfigError, declare_schema, run_node
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import ReferenceChunk
 
 from xytable_control import conversions
-from xytable_control.settings import trajectory_params_from_params, trajectory_schema
+from xytable_control.schemas import trajectory_schema
+from xytable_control.settings import trajectory_params_from_params
 from xytable_control.trajectory import reference_at, total_samples
 
 
@@ -49,9 +51,8 @@ class TrajectoryNode(Node):
         self._next = 0
         self._pub = self.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC,
                                           contract.REFERENCE_QOS)
-        self.hot_path = HotPath(self)
-        self.hot_path.subscribe(UInt64, contract.REFERENCE_REQUEST_TOPIC,
-                                lambda msg, _info: self._on_request(msg), contract.STREAM_QOS)
+        self._req_sub = self.create_subscription(UInt64, contract.REFERENCE_REQUEST_TOPIC,
+                                                 self._on_request, contract.STREAM_QOS)
         self._publish_until(self._lookahead)
         self.get_logger().info(
             f'{self._traj.cycles} cycles of {self._traj.cycle_s:g} s, {self._total} samples at '
@@ -66,8 +67,22 @@ class TrajectoryNode(Node):
                                                           self._total, first * self._period_ns))
             self._next = last
 
+    def _queued_requests(self, first: int) -> int:
+        """The newest of the requests queued behind ``first`` (taken, so not served again);
+        REFERENCE_DONE wins."""
+        newest = first
+        handle = self._req_sub.handle
+        with handle:
+            while newest != contract.REFERENCE_DONE:
+                taken = handle.take_message(UInt64, False)
+                if taken is None:
+                    break
+                newest = max(newest, int(taken[0].data))
+        return newest
+
     def _on_request(self, msg: UInt64) -> None:
-        if msg.data == contract.REFERENCE_DONE:
+        request = self._queued_requests(int(msg.data))
+        if request == contract.REFERENCE_DONE:
             # A writer that goes away drops what its readers have not acknowledged: a recorder
             # behind on a loaded machine lost the last chunks (750 of 6,251 samples at 1 kHz).
             # Waited in short slices, so that a SIGINT of the supervisor is not held up (one
@@ -82,7 +97,7 @@ class TrajectoryNode(Node):
                         break
             self.done = True
             return
-        self._publish_until(int(msg.data) + 1)
+        self._publish_until(request + 1)
 
 
 def main(args=None) -> int:

@@ -51,6 +51,40 @@ class DriverNode(Node):
         super().__init__(HARDWARE_NODE)    # the same node name as the emulator: a drop-in
         self.done = False
         self.exit_code = 0
+        rate = self._configure()
+        self._tx = P.Sequencer()
+        self._parser = P.FrameParser()
+        self._lock = threading.Lock()
+        self.counts = {'samples': 0, 'setpoints_sent': 0, 'rejected_range': 0, 'board_resets': 0,
+                       'board_timeouts': 0, 'link_write_errors': 0}
+        self._board = {}
+        self._boot_id = None
+        self._armed = False
+        self._fault = ''
+        self._board_fault = ''      # the board's latched amplifier fault (protocol FAULT)
+        self._last_rx = time.monotonic()
+        self._last_counts = (0, 0)
+        self._last_k = -1
+        self._finished = False
+        self._finish_deadline = None
+        self._recorded = -1
+        self._held_setpoint = None        # lockstep: waiting for the recorder to catch up
+        self._recorder_wait_since = None
+        self._connect()
+        wall = RclClock(clock_type=ClockType.STEADY_TIME)
+        self._created = time.monotonic()
+        self._ready_since = None
+        self._last_probe = 0.0
+        self.create_timer(0.02, self._on_poll, clock=wall)
+        self.create_timer(self._diag_period, self._publish_diagnostics, clock=wall)
+        self._running = True
+        self._reader = threading.Thread(target=self._read_loop, name='board-reader', daemon=True)
+        self._reader.start()
+        log_info(self, f'driver on {self._port}: {self._mode} at {rate:g} Hz; waiting for the board '
+                       f'and {self._required} subscriber(s)')
+
+    def _configure(self) -> float:
+        """Declare the schema (xytable_driver.params) and open the board's port; the rate."""
         p = declare_schema(self, driver_schema())
         self._port, self._baud, self._mode = p['port'], p['baud'], p['clock_mode']
         rate = p['sample_rate_hz']
@@ -76,21 +110,10 @@ class DriverNode(Node):
             self._link = open_transport(self._port, self._baud)
         except (OSError, ValueError) as exc:
             raise ConfigError(f'xytable driver: cannot open port {self._port!r}: {exc}') from None
-        self._tx = P.Sequencer()
-        self._parser = P.FrameParser()
-        self._lock = threading.Lock()
-        self.counts = {'samples': 0, 'setpoints_sent': 0, 'rejected_range': 0, 'board_resets': 0,
-                       'board_timeouts': 0, 'link_write_errors': 0}
-        self._board = {}
-        self._boot_id = None
-        self._armed = False
-        self._fault = ''
-        self._board_fault = ''      # the board's latched amplifier fault (protocol FAULT)
-        self._last_rx = time.monotonic()
-        self._last_counts = (0, 0)
-        self._last_k = -1
-        self._finished = False
-        self._finish_deadline = None
+        return rate
+
+    def _connect(self) -> None:
+        """Publishers, the sample path's subscriptions, the rearm service."""
         qos = contract.STREAM_QOS
         self._enc_pub = self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos)
         self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
@@ -102,25 +125,11 @@ class DriverNode(Node):
         self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC,
                                 lambda msg, _info: self._on_setpoint(msg),
                                 qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS)
-        self._recorded = -1
-        self._held_setpoint = None        # lockstep: waiting for the recorder to catch up
-        self._recorder_wait_since = None
         self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
                                 lambda msg, _info: self._on_progress(msg), qos)
         self.hot_path.subscribe(UInt64, contract.RUN_END_TOPIC,
                                 lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
-        wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        self._created = time.monotonic()
-        self._ready_since = None
-        self._last_probe = 0.0
-        self.create_timer(0.02, self._on_poll, clock=wall)
-        self.create_timer(self._diag_period, self._publish_diagnostics, clock=wall)
-        self._running = True
-        self._reader = threading.Thread(target=self._read_loop, name='board-reader', daemon=True)
-        self._reader.start()
-        log_info(self, f'driver on {self._port}: {self._mode} at {rate:g} Hz; waiting for the board '
-                       f'and {self._required} subscriber(s)')
 
     # ------------------------------------------------------------------------ the wire
     def _send(self, ftype: int, *fields) -> None:

@@ -27,9 +27,8 @@ from array import array
 import math
 import time
 
-import numpy as np
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
@@ -47,7 +46,8 @@ from xytable_hw_sim import conversions
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.params import EMULATOR_PARAMS, plant_params, validate
 from xytable_hw_sim.plant import XYTablePlant
-from xytable_hw_sim.sample_clock import percentiles_of, SampleClock, warm_up
+from xytable_hw_sim.sample_clock import SampleClock, warm_up
+from xytable_hw_sim.status import hardware_status, timing_stats
 
 # Periodic diagnostics summarise the newest samples only: their percentiles cost about 0.5 ms
 # over 5000 samples, 0.15 ms over 1000, and run between two samples. The final report at the
@@ -63,6 +63,19 @@ class XYTableSimNode(Node):
         self.done = False
         self.exit_code = 0
         self._declare_and_build()
+        self._init_state()
+        self._connect()
+        self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
+        self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
+        warm_up()
+        self.get_logger().info(
+            f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
+            f'{"on" if self._rig.ripple_enabled else "off"}; waiting for '
+            f'{self._required} subscriber(s) on {contract.ENCODER_TOPIC}')
+
+    # ----------------------------------------------------------------------------- set-up
+    def _connect(self) -> None:
+        """Publishers, the sample path's subscriptions and deadline, the rearm service."""
         qos = contract.STREAM_QOS
         setpoint_qos = qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS
         self._enc_pub = self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos)
@@ -83,6 +96,9 @@ class XYTableSimNode(Node):
                                 lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS)
         self.hot_path.set_deadline(self._next_instant, self._on_sample_tick)
         self.create_service(Trigger, '~/rearm', self._on_rearm)
+
+    def _init_state(self) -> None:
+        """The run's state before the first sample."""
         self._recorded = -1               # last sample the recorder reported as written
         self._clock = SampleClock(self._dt)     # realtime sampling and the coast-down
         self._tick_times = array('d')        # wall time of each sample-timer callback [s]
@@ -105,15 +121,7 @@ class XYTableSimNode(Node):
         self._free_running = False        # lockstep after a watchdog trip: real-time pacing
         self._last_rec = None
         self._warn_rejected = Throttle(1.0)
-        self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
-        self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
-        warm_up()
-        self.get_logger().info(
-            f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
-            f'{"on" if self._rig.ripple_enabled else "off"}; waiting for '
-            f'{self._required} subscriber(s) on {contract.ENCODER_TOPIC}')
 
-    # ----------------------------------------------------------------------------- set-up
     def _declare_and_build(self) -> None:
         """Declare the schema (xytable_hw_sim.params), check it, build plant and amplifiers."""
         from rclpy.clock import Clock as RclClock, ClockType
@@ -208,49 +216,60 @@ class XYTableSimNode(Node):
     def _on_poll(self) -> None:
         now = time.monotonic()
         if self._finish_deadline is not None:
-            waiting = (self._recorder_deadline is not None and self._recorded < self._k
-                       and now < self._recorder_deadline)
-            if now >= self._finish_deadline and not waiting:
-                if self._recorder_deadline is not None and self._recorded < self._k:
-                    self.get_logger().error(
-                        f'recorder reported sample {self._recorded} of {self._k} at the end; '
-                        'stopping anyway (its bag may lack the tail)')
-                self._publish_sample()   # a second FINISHED sample for late subscribers
-                self.done = True
+            self._poll_end(now)
+        elif not self._started:
+            self._poll_start(now)
+        elif self._mode == 'lockstep' and not self._free_running and not self._finished:
+            self._poll_lockstep(now)
+
+    def _poll_end(self, now: float) -> None:
+        """After the last sample: stay until the recorder has it (bounded), then end."""
+        waiting = (self._recorder_deadline is not None and self._recorded < self._k
+                   and now < self._recorder_deadline)
+        if now >= self._finish_deadline and not waiting:
+            if self._recorder_deadline is not None and self._recorded < self._k:
+                self.get_logger().error(
+                    f'recorder reported sample {self._recorded} of {self._k} at the end; '
+                    'stopping anyway (its bag may lack the tail)')
+            self._publish_sample()   # a second FINISHED sample for late subscribers
+            self.done = True
+
+    def _graph_ready(self, subs: int) -> bool:
+        """Both modes: the controller's setpoint publisher is matched (a realtime run must not
+        lose its first setpoints to discovery), every wait_for_subscribers entry is, and with
+        a recorder_lag_limit the recorder has said it is ready (nothing of the run is lost at
+        its start)."""
+        return subs >= self._required and (
+            self._required == 0 or self.count_publishers(contract.SETPOINT_TOPIC) > 0) and all(
+            self.count_subscribers(t) >= c for t, c in self._extra_waits) and (
+            not self._lag_limit or self._recorded >= 0)
+
+    def _poll_start(self, now: float) -> None:
+        """Start sampling once the graph is connected (0.3 s after, so that the reverse
+        matches complete too); give up after start_timeout_s."""
+        subs = self._enc_pub.get_subscription_count()
+        if self._graph_ready(subs):
+            if self._ready_since is None:
+                self._ready_since = now
+            if now - self._ready_since > 0.3:
+                self._start()
             return
-        if not self._started:
-            subs = self._enc_pub.get_subscription_count()
-            # Both modes: the controller's setpoint publisher is matched (a realtime run must
-            # not lose its first setpoints to discovery) and, with a recorder_lag_limit, the
-            # recorder has said it is ready (nothing of the run is lost at its start).
-            ready = subs >= self._required and (
-                self._required == 0 or self.count_publishers(contract.SETPOINT_TOPIC) > 0) and all(
-                self.count_subscribers(t) >= c for t, c in self._extra_waits) and (
-                not self._lag_limit or self._recorded >= 0)
-            if ready:
-                if self._ready_since is None:
-                    self._ready_since = now
-                if now - self._ready_since > 0.3:   # let the reverse match complete too
-                    self._start()
-            else:
-                self._ready_since = None
-                self.get_logger().info(
-                    f'waiting: {subs}/{self._required} subscribers on {contract.ENCODER_TOPIC}, '
-                    f'{self.count_publishers(contract.SETPOINT_TOPIC)} setpoint publisher(s), '
-                    + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits)
-                    + ('' if not self._lag_limit or self._recorded >= 0
-                       else ', recorder not ready'),
-                    throttle_duration_sec=0.5)
-                if now - self._created > self._start_timeout:
-                    self.get_logger().error(
-                        f'only {subs} of {self._required} subscribers on '
-                        f'{contract.ENCODER_TOPIC} after {self._start_timeout} s; '
-                        'is the controller running?')
-                    self.exit_code = EXIT_RUNTIME_FAULT
-                    self.done = True
-            return
-        if self._mode != 'lockstep' or self._free_running or self._finished:
-            return
+        self._ready_since = None
+        self.get_logger().info(
+            f'waiting: {subs}/{self._required} subscribers on {contract.ENCODER_TOPIC}, '
+            f'{self.count_publishers(contract.SETPOINT_TOPIC)} setpoint publisher(s), '
+            + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits)
+            + ('' if not self._lag_limit or self._recorded >= 0 else ', recorder not ready'),
+            throttle_duration_sec=0.5)
+        if now - self._created > self._start_timeout:
+            self.get_logger().error(
+                f'only {subs} of {self._required} subscribers on {contract.ENCODER_TOPIC} after '
+                f'{self._start_timeout} s; is the controller running?')
+            self.exit_code = EXIT_RUNTIME_FAULT
+            self.done = True
+
+    def _poll_lockstep(self, now: float) -> None:
+        """Lockstep: the sample-0 handshake, a silent recorder, the controller's watchdog."""
         if self._k == 0 and now - self._last_send > 0.2:
             self._publish_sample()   # handshake: repeat sample 0 until the controller answers
         if self._recorder_wait_since is not None:
@@ -395,63 +414,16 @@ class XYTableSimNode(Node):
         return response
 
     def _publish_diagnostics(self, final: bool = False) -> None:
-        c = self._amp.counters
-        level = DiagnosticStatus.ERROR if self._amp.fault else (
-            DiagnosticStatus.WARN if (c.late or c.missing or c.rejected or self._clock.overruns)
-            else DiagnosticStatus.OK)
-        if self._finished:
-            message = 'finished'
-        elif self._amp.fault:
-            message = f'FAULT latched: {self._amp.fault_reason}'
-        elif not self._started:
-            message = 'waiting for the graph'
-        else:
-            message = 'running'
-        values = {
-            'sample': self._k, 'max_samples': self._max_samples, 'clock_mode': self._mode,
-            'sample_rate_hz': f'{1.0 / self._dt:g}', 'samples': c.samples, 'on_time': c.on_time,
-            'late': c.late, 'missing': c.missing, 'saturated': self._plant.saturation_count,
-            'rejected': c.rejected, 'rejected_stale': c.rejected_stale,
-            'rejected_wrong_sample': c.rejected_wrong_sample,
-            'rejected_range': c.rejected_range, 'rejected_faulted': c.rejected_faulted,
-            'overruns': self._clock.overruns, 'faults': c.faults, 'fault': self._amp.fault,
-            'fault_reason': self._amp.fault_reason,
-            'applied_x_da': self._amp.applied[0], 'applied_y_da': self._amp.applied[1],
-        }
-        values.update(self._timing_stats(None if final or self._finished else STATS_WINDOW))
+        level, message, values = hardware_status(
+            self._amp, self._clock, self._plant, sample=self._k, max_samples=self._max_samples,
+            mode=self._mode, dt=self._dt, started=self._started, finished=self._finished)
+        values.update(timing_stats(self._tick_times, self._clock, self._latencies, self._dt,
+                                   None if final or self._finished else STATS_WINDOW))
         values['cpu_s'] = f'{time.process_time():.3f}'
         arr = DiagnosticArray()
         arr.header.stamp = conversions.stamp(self._t_ns(self._k))   # the sample clock
-        arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame, level,
-                                        message, values)]
+        arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame, level, message, values)]
         self._diag_pub.publish(arr)
-
-    def _timing_stats(self, window: int | None = None) -> dict:
-        """Sample-timer jitter, sampling lateness and encoder->setpoint latency [us].
-
-        Realtime latency runs from the sample instant t_k to the arrival of setpoint k+1: a
-        setpoint is on time exactly when its latency is below one period, so
-        ``latency_over_period`` agrees with the late and missing counters.
-        """
-        out = {}
-        if len(self._tick_times) > 2:
-            ticks = np.frombuffer(self._tick_times)
-            jitter = np.abs(np.diff(ticks if window is None else ticks[-window:]) - self._dt) * 1e6
-            out.update(period_jitter_p50_us=f'{np.percentile(jitter, 50):.1f}',
-                       period_jitter_p99_us=f'{np.percentile(jitter, 99):.1f}',
-                       period_jitter_max_us=f'{jitter.max():.1f}')
-        if len(self._clock.lateness_s):
-            p50, p99 = self._clock.lateness_percentiles_s(50, 99, window=window)
-            out.update(lateness_p50_us=f'{p50 * 1e6:.1f}', lateness_p99_us=f'{p99 * 1e6:.1f}',
-                       lateness_max_us=f'{self._clock.max_lateness_s * 1e6:.1f}',
-                       lateness_max_at=self._clock.max_lateness_instant)
-        if len(self._latencies):
-            p50, p99, p100 = percentiles_of(self._latencies, 50, 99, 100, window=window)
-            over = int(np.count_nonzero(np.frombuffer(self._latencies) > self._dt))
-            out.update(latency_p50_us=f'{p50 * 1e6:.1f}', latency_p99_us=f'{p99 * 1e6:.1f}',
-                       latency_max_us=f'{p100 * 1e6:.1f}', latency_count=len(self._latencies),
-                       latency_over_period=over)
-        return out
 
     def safe_stop(self) -> None:
         """Zero current on every way out; report the final counters."""

@@ -1,0 +1,58 @@
+"""The rig's topics as the recorder and the replay meet them: the message class of each type,
+the QoS the contract's publishers offer on each topic (and its rosbags form for a bag's
+offered_qos_profiles), and the recorder's readiness entries."""
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import UInt64
+from xytable_common import contract
+from xytable_common.node_utils import ConfigError
+from xytable_contract.topics import absolute
+from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample, PlantTruth,
+                              ReferenceChunk)
+
+MSG_CLASSES = {
+    'rosgraph_msgs/msg/Clock': Clock, 'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray,
+    'xytable_msgs/msg/EncoderSample': EncoderSample,
+    'xytable_msgs/msg/AmplifierSetpoint': AmplifierSetpoint,
+    'xytable_msgs/msg/PlantTruth': PlantTruth, 'xytable_msgs/msg/ReferenceChunk': ReferenceChunk,
+    'xytable_msgs/msg/ControllerState': ControllerState, 'std_msgs/msg/UInt64': UInt64,
+}
+_ZERO = QosTime(0, 0)
+
+
+def _rosbags_qos(profile) -> Qos:
+    """rclpy QoSProfile -> rosbags Qos (for the bag's offered_qos_profiles)."""
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               _ZERO, _ZERO, QosLiveliness.AUTOMATIC, _ZERO, False)
+
+
+def topic_qos(topic: str):
+    """The QoS the rig's publishers offer on a topic (the contract)."""
+    if topic == absolute(contract.REFERENCE_TOPIC):
+        return contract.REFERENCE_QOS
+    if topic == contract.DIAGNOSTICS_TOPIC:
+        return contract.DIAGNOSTICS_QOS
+    if topic == contract.CLOCK_TOPIC:
+        return contract.CLOCK_QOS
+    if topic == absolute(contract.RUN_END_TOPIC):
+        return contract.RUN_END_QOS
+    return contract.STREAM_QOS
+
+
+def _parse_expect(entries) -> dict:
+    """``['/table/encoder', '/diagnostics=2']`` -> {topic: publishers required}."""
+    expect = {}
+    for entry in entries:
+        if not entry:
+            continue
+        topic, _, count = entry.partition('=')
+        try:
+            expect[topic] = int(count) if count else 1
+        except ValueError:
+            raise ConfigError(f'xytable_recorder: wait_for_publishers entry {entry!r}: COUNT must '
+                              'be an integer, e.g. /diagnostics=2') from None
+    return expect

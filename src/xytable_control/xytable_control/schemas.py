@@ -1,0 +1,37 @@
+"""The typed parameter schemas of the control nodes (pure: no rclpy): each node's specs
+(:mod:`xytable_control.settings`, :mod:`xytable_control.identify_settings`) with the packaged
+defaults, which fix the types, as :class:`xytable_contract.params.Param` lists."""
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from xytable_contract.params import Param
+
+from xytable_control.settings import (CONTROLLER_SPECS, default_controller_params,
+                                      default_trajectory_params, Spec, TRAJECTORY_SPECS)
+
+
+# The controller node's own parameters (beside the core's CONTROLLER_SPECS).
+CONTROLLER_NODE_PARAMS: list[Param] = [
+    Param('frame_id', 'xytable', 'frame_id of published headers'),
+    Param('reference_horizon_s', 1.0, 'ask the trajectory for the reference this far ahead [s]',
+          0.05, 600.0),
+    Param('hardware_timeout_s', 1.0, 'no encoder sample for this long (wall) -> report [s]',
+          0.01, 600.0),
+]
+
+
+def schema_of(specs: list[Spec], defaults: Mapping[str, Any]) -> list[Param]:
+    """A node's typed schema: its specs with the packaged defaults (which fix the types)."""
+    return [Param(s.name, defaults[s.name], s.description, s.low, s.high, s.choices)
+            for s in specs]
+
+
+def controller_schema() -> list[Param]:
+    """Every parameter of the controller node."""
+    return schema_of(CONTROLLER_SPECS, default_controller_params()) + CONTROLLER_NODE_PARAMS
+
+
+def trajectory_schema() -> list[Param]:
+    """Every parameter of the trajectory node."""
+    return schema_of(TRAJECTORY_SPECS, default_trajectory_params())

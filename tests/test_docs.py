@@ -1,0 +1,52 @@
+"""The README's layout and the topic tables are checked against the tree: every module of
+src/ is named in the layout, every path the layout names exists, and every recorded topic of
+the contract is in the README's and docs/hardware_contract.md's topic tables."""
+import os
+import re
+
+from helpers.cli import ROOT
+
+
+def _layout() -> str:
+    text = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read()
+    start = text.index('## Layout')
+    return text[start:text.index('```', text.index('```', start) + 3)]
+
+
+def test_readme_layout_names_every_module_of_the_tree():
+    layout = _layout()
+    missing = []
+    for pkg in sorted(os.listdir(os.path.join(ROOT, 'src'))):
+        inner = os.path.join(ROOT, 'src', pkg, pkg)
+        if not os.path.isdir(inner):
+            continue
+        for name in sorted(os.listdir(inner)):
+            if name.endswith('.py') and name != '__init__.py' and name not in layout:
+                missing.append(f'{pkg}/{name}')
+    assert not missing, f'README layout lacks: {missing}'
+
+
+def test_paths_in_the_readme_layout_exist():
+    for line in _layout().splitlines():
+        m = re.match(r'^\s*((?:src|docs|tools|tests|bags)/[\w./*-]+|[\w.-]+\.(?:md|in|meta))\s', line)
+        if m and '*' not in m.group(1):
+            assert os.path.exists(os.path.join(ROOT, m.group(1))), m.group(1)
+
+
+def test_every_recorded_topic_is_in_the_topic_tables():
+    from xytable_contract.topics import RIG_TOPIC_TYPES
+    readme = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read()
+    contract = open(os.path.join(ROOT, 'docs', 'hardware_contract.md'), encoding='utf-8').read()
+    for topic in RIG_TOPIC_TYPES:
+        name = topic.lstrip('/') if topic.count('/') > 1 else topic
+        assert f'`{name}`' in readme, topic
+        if topic not in ('/trajectory/reference', '/controller/state'):   # not the hardware's
+            assert f'`{name}`' in contract, topic
+
+
+def test_the_contract_lists_the_shared_hardware_parameters():
+    from xytable_contract.params import HARDWARE_PARAMS
+    text = open(os.path.join(ROOT, 'docs', 'hardware_contract.md'), encoding='utf-8').read()
+    para = text[text.index('- Parameters shared by both'):text.index('- Service `~/rearm`')]
+    assert re.findall(r'`([a-z_]+)`', para.split('):', 1)[1].split('.', 1)[0]) == \
+        [p.name for p in HARDWARE_PARAMS]
