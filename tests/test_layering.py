@@ -17,6 +17,7 @@ PURE = [
     'xytable_contract.params', 'xytable_hw_sim.params', 'xytable_driver.params',
     'xytable_bag.params', 'xytable_control.settings', 'xytable_control.schemas',
     'xytable_hw_sim.status', 'xytable_bringup.run_params', 'xytable_bag.cdr_peek',
+    'xytable_hw_sim.rig_params', 'xytable_control.controller_config',
     'xytable_common.scheduling',
     'xytable_hw_sim.plant', 'xytable_hw_sim.amplifier', 'xytable_hw_sim.sample_clock',
     'xytable_hw_sim.table2', 'xytable_hw_sim.board',

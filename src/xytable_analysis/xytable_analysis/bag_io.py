@@ -112,46 +112,55 @@ def _dedup(sample: np.ndarray) -> np.ndarray:
 
 def load_run(path: str) -> RunData:
     """Read a bag into a RunData."""
-    from rosbags.highlevel import AnyReader
     bag, folder = _bag_paths(path)
     run = RunData(path=str(path))
     info_path = folder / RUN_INFO_FILE if folder else None
     if info_path is not None and info_path.exists():
         with open(info_path, encoding='utf-8') as fh:
             run.info = yaml.safe_load(fh) or {}
-    raws: dict[str, list] = {STATE: [], TRUTH: [], ENCODER: []}
-    rf_s, rf_p, rf_ph, rf_cy = ([] for _ in range(4))
-    decoded: dict[str, dict] = {}
     try:
-        with AnyReader([bag]) as reader:
-            run.topics = {c.topic: c.msgcount for c in reader.connections}
-            types = {c.topic: c.msgtype for c in reader.connections}
-            wanted = [c for c in reader.connections
-                      if c.topic in (STATE, TRUTH, ENCODER, REFERENCE, DIAGNOSTICS)]
-            for conn, _t, raw in reader.messages(connections=wanted):
-                topic = conn.topic
-                if topic in raws:
-                    raws[topic].append(raw)
-                    continue
-                msg = reader.deserialize(raw, conn.msgtype)
-                if topic == REFERENCE:
-                    for s in msg.samples:
-                        rf_s.append(s.sample)
-                        rf_p.append(s.position)
-                        rf_ph.append(s.phase)
-                        rf_cy.append(s.cycle)
-                else:
-                    for status in msg.status:
-                        run.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
-                        run.diagnostics[status.name]['_message'] = status.message
-            for topic, fields in FIELDS.items():
-                if raws[topic]:
-                    decoded[topic] = _decode(reader, types[topic], raws[topic], fields)
+        decoded, ref = _read(bag, run)
     except BagError:
         raise
     except Exception as exc:  # noqa: BLE001 - rosbags raises many reader errors
         raise BagError(f'{path}: cannot be read ({type(exc).__name__}: {exc}). If the recorder '
                        f'was killed, run ./xytable repair {path}') from None
+    _fill(run, decoded, ref)
+    return run
+
+
+def _read(bag, run: RunData) -> tuple[dict, list]:
+    """The fixed-layout topics decoded in bulk, the reference samples, and the diagnostics
+    (into ``run``), from one pass over the bag."""
+    from rosbags.highlevel import AnyReader
+    raws: dict[str, list] = {STATE: [], TRUTH: [], ENCODER: []}
+    ref: list[tuple] = []
+    decoded: dict[str, dict] = {}
+    with AnyReader([bag]) as reader:
+        run.topics = {c.topic: c.msgcount for c in reader.connections}
+        types = {c.topic: c.msgtype for c in reader.connections}
+        wanted = [c for c in reader.connections
+                  if c.topic in (STATE, TRUTH, ENCODER, REFERENCE, DIAGNOSTICS)]
+        for conn, _t, raw in reader.messages(connections=wanted):
+            topic = conn.topic
+            if topic in raws:
+                raws[topic].append(raw)
+                continue
+            msg = reader.deserialize(raw, conn.msgtype)
+            if topic == REFERENCE:
+                ref += [(s.sample, s.position, s.phase, s.cycle) for s in msg.samples]
+            else:
+                for status in msg.status:
+                    run.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+                    run.diagnostics[status.name]['_message'] = status.message
+        for topic, fields in FIELDS.items():
+            if raws[topic]:
+                decoded[topic] = _decode(reader, types[topic], raws[topic], fields)
+    return decoded, ref
+
+
+def _fill(run: RunData, decoded: dict, ref: list) -> None:
+    """The per-sample series of ``run`` (each deduplicated by sample index)."""
     enc = decoded.get(ENCODER)
     if enc:
         period = enc['sample_period_ns']
@@ -165,28 +174,23 @@ def load_run(path: str) -> RunData:
         idx = _dedup(st['sample'].astype(np.int64))
         run.state_sample = st['sample'].astype(np.int64)[idx]
         run.state_time_s = run.state_sample * run.sample_period_s
-        run.phase = st['phase'].astype(np.int64)[idx]
-        run.cycle = st['cycle'].astype(np.int64)[idx]
-        run.mode = st['mode'].astype(np.int64)[idx]
-        run.status = st['status'].astype(np.int64)[idx]
-        run.tracking_error = st['tracking_error'][idx]
-        run.position_desired = st['position_desired'][idx]
-        run.parameters = st['parameters'][idx]
-        run.force = st['force'][idx]
-        run.da_command = st['da_command'].astype(np.int64)[idx]
+        for name in ('phase', 'cycle', 'mode', 'status', 'da_command'):
+            setattr(run, name, st[name].astype(np.int64)[idx])
+        for name in ('tracking_error', 'position_desired', 'parameters', 'force'):
+            setattr(run, name, st[name][idx])
         run.saturated = st['saturated'].astype(bool)[idx]
     tr = decoded.get(TRUTH)
     if tr:
         idx = _dedup(tr['sample'].astype(np.int64))
         run.truth_sample = tr['sample'].astype(np.int64)[idx]
         run.truth_position = tr['position'][idx]
-    if rf_s:
-        idx = _dedup(np.asarray(rf_s, dtype=np.int64))
-        run.ref_sample = np.asarray(rf_s, dtype=np.int64)[idx]
-        run.ref_position = np.asarray(rf_p, dtype=float)[idx]
-        run.ref_phase = np.asarray(rf_ph, dtype=np.int64)[idx]
-        run.ref_cycle = np.asarray(rf_cy, dtype=np.int64)[idx]
-    return run
+    if ref:
+        s, pos, ph, cy = (np.asarray(c) for c in zip(*ref))
+        idx = _dedup(s.astype(np.int64))
+        run.ref_sample = s.astype(np.int64)[idx]
+        run.ref_position = pos.astype(float)[idx]
+        run.ref_phase = ph.astype(np.int64)[idx]
+        run.ref_cycle = cy.astype(np.int64)[idx]
 
 
 def bag_files(path: str) -> list[str]:

@@ -79,21 +79,9 @@ def scan(mcap_path: Path) -> tuple[dict, dict, list, str]:
     return schemas, channels, messages, end
 
 
-def repair(path: str) -> str:
-    """Repair the bag at ``path`` in place; return a report of what was recovered."""
-    folder, mcap_path = _locate(path)
-    if _is_intact(folder):
-        return f'{folder}: bag is intact (metadata.yaml present, every message readable); nothing to do'
-    schemas, channels, messages, end = scan(mcap_path)
-    if not channels:
-        raise RepairError(f'{mcap_path}: no channel survived (the recorder was killed before its '
-                          'first chunk was written); nothing can be recovered')
-    store = get_typestore(Stores.ROS2_JAZZY)
-    for sch in schemas.values():
-        store.register(get_types_from_msg(sch.data.decode('utf-8'), sch.name))
-    tmp = folder.parent / (folder.name + '.repairing')
-    if tmp.exists():
-        shutil.rmtree(tmp)
+def _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path) -> tuple[Counter, int]:
+    """A new bag in ``tmp`` with every channel and message that survived, the run's
+    description from its xytable_run.yaml; (messages per topic, last log time [ns])."""
     writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
     info = {}
     info_path = folder / RUN_INFO_FILE
@@ -127,6 +115,25 @@ def repair(path: str) -> str:
         per_topic[conn.topic] += 1
         last_t = max(last_t, t)
     writer.close()
+    return per_topic, last_t
+
+
+def repair(path: str) -> str:
+    """Repair the bag at ``path`` in place; return a report of what was recovered."""
+    folder, mcap_path = _locate(path)
+    if _is_intact(folder):
+        return f'{folder}: bag is intact (metadata.yaml present, every message readable); nothing to do'
+    schemas, channels, messages, end = scan(mcap_path)
+    if not channels:
+        raise RepairError(f'{mcap_path}: no channel survived (the recorder was killed before its '
+                          'first chunk was written); nothing can be recovered')
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for sch in schemas.values():
+        store.register(get_types_from_msg(sch.data.decode('utf-8'), sch.name))
+    tmp = folder.parent / (folder.name + '.repairing')
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    per_topic, last_t = _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path)
     damaged = folder / (mcap_path.name + '.damaged')
     os.replace(mcap_path, damaged)
     new_mcap = next(tmp.glob('*.mcap'))

@@ -70,6 +70,17 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     cfg = controller_config_from_params(cp)
     traj = trajectory_params_from_params(tp_flat)
     dt = 1.0 / sample_rate_hz
+    plant = _plant(plant_overrides, dt, ripple, seed, start_position(traj))
+    ctrl = XYTableController(cfg)
+    n = total_samples(traj, dt)
+    refs = [reference_at(traj, k * dt) for k in range(n + 1)]
+    if engine == 'numba':
+        return _run_compiled(ctrl, plant, refs, n, start_position(traj))
+    return _run_python(ctrl, plant, refs, n, start_position(traj))
+
+
+def _plant(plant_overrides: dict | None, dt: float, ripple: bool, seed: int, start) -> XYTablePlant:
+    """The emulator's plant with Table 2 and the overrides (``x.mass_kg``, ``da_min``, ...)."""
     axes = dict(zip('xy', table2_axes()))
     converter = {}                   # plant_overrides da_min / da_max: the rig's DA range
     for key, value in (plant_overrides or {}).items():
@@ -78,19 +89,16 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
             continue
         axis, _, name = key.partition('.')
         axes[axis] = dataclasses.replace(axes[axis], **{name: float(value)})
-    ax, ay = axes['x'], axes['y']
-    plant = XYTablePlant(RigParams(ax, ay, dt, ripple_enabled=ripple, **converter), seed,
-                         start_position(traj))
-    ctrl = XYTableController(cfg)
-    n = total_samples(traj, dt)
-    refs = [reference_at(traj, k * dt) for k in range(n + 1)]
+    return XYTablePlant(RigParams(axes['x'], axes['y'], dt, ripple_enabled=ripple, **converter),
+                        seed, start)
+
+
+def _run_python(ctrl, plant, refs, n: int, pred) -> HeadlessResult:
+    """The reference loop: the pure cores, sample by sample."""
     rows = []                   # per sample: cycle, phase, meas x/y, true x/y, pred x/y
     thetas = []
     das = []
     setpoint_now = (0, 0)       # applied over [t_k, t_(k+1))
-    pred = start_position(traj)
-    if engine == 'numba':
-        return _run_compiled(ctrl, plant, refs, n, pred)
     update, step, counts_of = ctrl.update, plant.step, plant.encoder_counts
     t0 = time.perf_counter()
     for k in range(n):
@@ -110,10 +118,7 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     em = ref_pos - a[:, 2:4]
     et = ref_pos - a[:, 4:6]
     pe = a[:, 6:8] - a[:, 4:6]
-    th = np.asarray(thetas)
-    das = np.asarray(das, dtype=int)
-    return HeadlessResult(cyc, ph, em, et, th, das, pe, wall)
-
+    return HeadlessResult(cyc, ph, em, et, np.asarray(thetas), np.asarray(das, dtype=int), pe, wall)
 
 
 def _run_compiled(ctrl, plant, refs, n: int, pred) -> HeadlessResult:

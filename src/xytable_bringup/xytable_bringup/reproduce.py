@@ -57,10 +57,7 @@ def _stats(values: list[float]) -> dict:
 def reproduce(out: str, seeds: int = 3, rate: float = DEFAULT_SAMPLE_RATE_HZ, quick: bool = False,
               jobs: int | None = None, log=print, compose: bool = True) -> dict:
     """Run every case, analyse, write results.json, report.md and figures into ``out``."""
-    from xytable_analysis.bag_io import load_run
-    from xytable_analysis.metrics import cycles_from_encoder, cycles_from_truth
     from xytable_analysis import plots
-    root = os.environ.get('XYTABLE_ROOT', os.getcwd())
     os.makedirs(os.path.join(out, 'figures'), exist_ok=True)
     seeds = 1 if quick else seeds
     # A composed run is one thread, part of its time waiting at start and end: one more run
@@ -68,47 +65,14 @@ def reproduce(out: str, seeds: int = 3, rate: float = DEFAULT_SAMPLE_RATE_HZ, qu
     # four-process graph needs about 2.5 cores (BENCHMARKS.md): one of its runs per two cores.
     cores = os.cpu_count() or 1
     jobs = jobs or (cores + 1 if compose else max(1, cores // 2))
-    plan = []
-    for i, case in enumerate(CASES):
-        cycles = CASES[case][1]
-        if quick:
-            cycles = 3 if case == 'full-unknown-adaptive' else 2
-        for seed in range(1, seeds + 1):
-            plan.append((case, seed, cycles))
+    plan = [(case, seed, (3 if case == 'full-unknown-adaptive' else 2) if quick else CASES[case][1])
+            for case in CASES for seed in range(1, seeds + 1)]
     log(f'[xytable] reproduce: {len(plan)} runs ({len(CASES)} cases x {seeds} seed(s)), '
         f'{jobs} in parallel, {rate:g} Hz, into {out}')
     t0 = time.monotonic()
-    base_domain = int(os.environ.get('XYTABLE_REPRODUCE_DOMAIN_BASE', '20'))
-    results = []
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(_run_case, root, out, case, seed, rate, cycles,
-                               base_domain + (i % 50), compose)
-                   for i, (case, seed, cycles) in enumerate(plan)]
-        for f in futures:
-            r = f.result()
-            results.append(r)
-            log(f'[xytable]   {r["case"]:<24} seed {r["seed"]}  {r["wall_s"]:5.1f} s')
+    results = _run_plan(plan, out, rate, jobs, compose, log)
     wall = time.monotonic() - t0
-    per_case: dict[str, dict] = {}
-    runs_by_case: dict[str, list] = {}
-    for r in results:
-        run = load_run(r['bag'])
-        enc, tru = cycles_from_encoder(run), cycles_from_truth(run)
-        runs_by_case.setdefault(r['case'], []).append((r['seed'], run, enc, tru))
-    for case, runs in runs_by_case.items():
-        entry = {'label': CASES[case][2], 'seeds': [s for s, *_ in runs]}
-        for source, idx in (('encoder', 2), ('truth', 3)):
-            c2 = [next(c for c in rr[idx] if c['cycle'] == 2) for rr in runs]
-            entry[f'cycle2_{source}'] = {k: _stats([c[k] for c in c2])
-                                         for k in ('x_max_mm', 'x_rms_mm', 'y_max_mm', 'y_rms_mm')}
-        ncyc = min(len(rr[2]) for rr in runs)
-        entry['per_cycle_encoder'] = [
-            {'cycle': c + 1, **{k: _stats([rr[2][c][k] for rr in runs])['mean']
-                                for k in ('x_max_mm', 'x_rms_mm', 'y_max_mm', 'y_rms_mm')}}
-            for c in range(ncyc)]
-        final = runs[0][1].parameters[-1].tolist() if len(runs[0][1].parameters) else []
-        entry['final_parameters_seed1'] = final
-        per_case[case] = entry
+    per_case, runs_by_case = _per_case(results)
     figures = _figures(out, runs_by_case, plots)
     claims = _claims(per_case, runs_by_case)
     result = {'sample_rate_hz': rate, 'seeds': seeds, 'quick': quick, 'wall_s': wall,
@@ -121,6 +85,49 @@ def reproduce(out: str, seeds: int = 3, rate: float = DEFAULT_SAMPLE_RATE_HZ, qu
         fh.write(_report_md(result))
     log(f'[xytable] reproduce: done in {wall:.0f} s; report {os.path.join(out, "report.md")}')
     return result
+
+
+def _run_plan(plan, out: str, rate: float, jobs: int, compose: bool, log) -> list[dict]:
+    """Every (case, seed, cycles) through the graph, ``jobs`` at a time."""
+    root = os.environ.get('XYTABLE_ROOT', os.getcwd())
+    base_domain = int(os.environ.get('XYTABLE_REPRODUCE_DOMAIN_BASE', '20'))
+    results = []
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_run_case, root, out, case, seed, rate, cycles,
+                               base_domain + (i % 50), compose)
+                   for i, (case, seed, cycles) in enumerate(plan)]
+        for f in futures:
+            r = f.result()
+            results.append(r)
+            log(f'[xytable]   {r["case"]:<24} seed {r["seed"]}  {r["wall_s"]:5.1f} s')
+    return results
+
+
+def _per_case(results: list[dict]) -> tuple[dict, dict]:
+    """Per case: cycle-2 statistics over the seeds (encoder and truth), the mean per cycle,
+    the final parameters of seed 1; and the loaded runs."""
+    from xytable_analysis.bag_io import load_run
+    from xytable_analysis.metrics import cycles_from_encoder, cycles_from_truth
+    keys = ('x_max_mm', 'x_rms_mm', 'y_max_mm', 'y_rms_mm')
+    per_case: dict[str, dict] = {}
+    runs_by_case: dict[str, list] = {}
+    for r in results:
+        run = load_run(r['bag'])
+        runs_by_case.setdefault(r['case'], []).append(
+            (r['seed'], run, cycles_from_encoder(run), cycles_from_truth(run)))
+    for case, runs in runs_by_case.items():
+        entry = {'label': CASES[case][2], 'seeds': [s for s, *_ in runs]}
+        for source, idx in (('encoder', 2), ('truth', 3)):
+            c2 = [next(c for c in rr[idx] if c['cycle'] == 2) for rr in runs]
+            entry[f'cycle2_{source}'] = {k: _stats([c[k] for c in c2]) for k in keys}
+        ncyc = min(len(rr[2]) for rr in runs)
+        entry['per_cycle_encoder'] = [
+            {'cycle': c + 1, **{k: _stats([rr[2][c][k] for rr in runs])['mean'] for k in keys}}
+            for c in range(ncyc)]
+        final = runs[0][1].parameters[-1].tolist() if len(runs[0][1].parameters) else []
+        entry['final_parameters_seed1'] = final
+        per_case[case] = entry
+    return per_case, runs_by_case
 
 
 def _figures(out, runs_by_case, plots) -> list[str]:
@@ -184,6 +191,13 @@ def _claims(cases: dict, runs_by_case: dict) -> list[dict]:
                    'paper': 'factor >= 10 (12 in the experiments)',
                    'measured': f'factor {r:.1f} in cycle 2, {r_last:.1f} PD cycle 2 vs last cycle from 0 %',
                    'verdict': _verdict(r >= 10.0, r >= 5.0)})
+    return claims + _shape_claims(cases, y2, x2)
+
+
+def _shape_claims(cases: dict, y2, x2) -> list[dict]:
+    """The claims about the course of the error: convergence from 0 %, y against x, the
+    order of the friction terms."""
+    claims = []
     conv = cases['full-unknown-adaptive']['per_cycle_encoder']
     target = 2.0 * conv[-1]['y_max_mm']
     first = next((c['cycle'] for c in conv if c['y_max_mm'] <= target), None)

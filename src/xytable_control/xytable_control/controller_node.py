@@ -11,8 +11,7 @@ ignored; samples that never arrived are bridged by the Kalman prediction (up to
 ``max_bridged_samples`` in a row, adaptation paused); a hardware fault, a longer gap, a missing
 or non-finite reference, a sample period that differs from the configured one, or a
 non-finite result make the controller hold the safe output (0 DA counts) for that sample. In
-realtime (``clock_mode``) the encoder subscription keeps only the newest sample. Everything is
-counted on /diagnostics.
+realtime the encoder subscription keeps only the newest sample. All is on /diagnostics.
 """
 from __future__ import annotations
 

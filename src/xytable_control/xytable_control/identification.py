@@ -11,13 +11,12 @@ Pure core, no ROS. Per identified axis (the other axis holds its place with a PD
    makes the steady state inside the travel.)
 2. *Constant-DA strokes*, the paper's experiment: from rest at one end, a constant DA level
    until the braking point before the far end (or a time limit), then a PD-tracked stop and a
-   hold. Their transients carry the inertia; on an axis whose time constant fits the travel
-   (y) they reach the steady state too.
+   hold. Their transients carry the inertia; on y they reach the steady state too.
 3. Back to the middle of the window.
 
 Every segment has a fixed length in samples, so the experiment's length is known before it
-starts (the hardware's run length). The analysis (``xytable_analysis.identify``) uses the
-commanded setpoints and the encoder positions only, as it would on a real rig.
+starts (the run end it tells the hardware). The analysis (``xytable_analysis.identify``) uses
+only the commanded setpoints and the encoder positions, as on a real rig.
 """
 from __future__ import annotations
 
@@ -31,7 +30,7 @@ from xytable_contract.codes import (IDENTIFY_PHASE_BRAKE as PHASE_BRAKE,  # noqa
                                     IDENTIFY_PHASE_MOVE as PHASE_MOVE,
                                     IDENTIFY_PHASE_NAMES as PHASE_NAMES)
 
-from xytable_control.controller import AxisCalibration
+from xytable_control.controller_config import AxisCalibration
 AXES = ('x', 'y')
 
 

@@ -15,8 +15,9 @@ from typing import Any, Mapping
 import yaml
 from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
-from xytable_control.controller import (AxisCalibration, ControllerConfig, FRICTION_SWITCHES,
-                                        KALMAN_INPUTS, KALMAN_MASS_SOURCES, MODES)
+from xytable_control.controller_config import (AxisCalibration, ControllerConfig,
+                                               FRICTION_SWITCHES, KALMAN_INPUTS,
+                                               KALMAN_MASS_SOURCES, MODES)
 from xytable_control.friction_model import AxisNominal, MODEL_CLASSES, N_PARAMS
 from xytable_control.trajectory import TrajectoryParams
 
