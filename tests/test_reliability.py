@@ -153,7 +153,7 @@ def test_supervisor_lets_a_starting_recorder_open_its_bag_before_stopping_it(tmp
     """The cause of the early-death flake, isolated: a recorder process that is still starting
     (no signal handling yet) must not get the SIGINT before it logged that its bag is open."""
     from xytable_bringup.graph import Graph
-    from xytable_bringup.processes import _await_recorder
+    from xytable_bringup.processes import await_recorder
     log = tmp_path / 'recorder.log'
     marker = tmp_path / 'closed'
     child = subprocess.Popen([sys.executable, '-c', (
@@ -175,7 +175,7 @@ def test_supervisor_lets_a_starting_recorder_open_its_bag_before_stopping_it(tmp
     graph = Graph()
     graph.nodes.append(Proc())
     try:
-        _await_recorder(graph)
+        await_recorder(graph)
         child.send_signal(signal.SIGINT)
         assert child.wait(timeout=10) == 0
         assert marker.exists(), 'the recorder was stopped before it could close its bag'

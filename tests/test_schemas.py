@@ -80,3 +80,13 @@ def test_scenarios_are_data_that_fit_the_controller_schema():
     assert scenario_dir().endswith(os.path.join('share', 'xytable_bringup', 'scenarios'))
     for name, (_desc, overrides) in scenarios.items():
         check_overrides(f'scenario {name}', controller_schema(), overrides)
+
+
+def test_ints_in_a_list_of_floats_are_taken_as_floats():
+    """``--set hw_sim.travel_limits_m=[0, 1, 0, 1]`` means floats, as a scalar int does; a
+    boolean is not a number there."""
+    p = Param('limits', [0.3, 1.3], 'limits [m]', -1.0, 3.0)
+    assert p.check('n', [0, 1]) == [0.0, 1.0]
+    assert all(isinstance(v, float) for v in p.check('n', [0, 1]))
+    with pytest.raises(ValueError, match='wrong type'):
+        p.check('n', [True, 1.0])

@@ -40,7 +40,7 @@ from std_msgs.msg import UInt64
 from xytable_msgs.msg import EncoderSample
 
 from xytable_bag.cdr_peek import encoder_sample, stamp_ns
-from xytable_bag.rig_io import _parse_expect, _rosbags_qos, MSG_CLASSES, topic_qos
+from xytable_bag.rig_io import parse_expect, rosbags_qos, MSG_CLASSES, topic_qos
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
 from xytable_contract.codes import HARDWARE_STATUS, RUN_INFO_FILE
 from xytable_contract.topics import absolute
@@ -57,7 +57,7 @@ class RecorderNode(Node):
         self._path, self._flush_period, self._linger = p['bag_path'], p['flush_period_s'], p['linger_s']
         poll, compression, info_file, topics = (p['poll_period_s'], p['compression'],
                                                 p['run_info_file'], p['topics'])
-        self._expect = _parse_expect(p['wait_for_publishers'])
+        self._expect = parse_expect(p['wait_for_publishers'])
         self._check_topics(topics)
         self._open_bag(compression, info_file)
         self._finished_at = None
@@ -123,7 +123,7 @@ class RecorderNode(Node):
             msgtype = RIG_TOPICS[topic]
             qos = topic_qos(topic)
             self._conns[topic] = self._writer.add_connection(
-                topic, msgtype, typestore=store, offered_qos_profiles=[_rosbags_qos(qos)])
+                topic, msgtype, typestore=store, offered_qos_profiles=[rosbags_qos(qos)])
             self.counts[topic] = 0
             self._subs[topic] = self._tap.create_subscription(
                 MSG_CLASSES[msgtype], topic, lambda _m: None, qos, raw=True)
@@ -205,11 +205,10 @@ class RecorderNode(Node):
     def _watch_hardware(self, now: float) -> None:
         """The end of a run whose FINISHED sample never reached this recorder (it matched
         the hardware late, or the hardware died): the encoder publisher is gone."""
-        if self._finished_at is not None:
+        if self._finished_at is not None or self._subs_encoder is None:
             return
-        if self._subs_encoder is None or self._subs_encoder.get_publisher_count():
-            self._hw_seen = self._hw_seen or self._subs_encoder is not None
-            self._hw_gone_at = None
+        if self._subs_encoder.get_publisher_count():
+            self._hw_seen, self._hw_gone_at = True, None
             return
         if not self._hw_seen:
             return

@@ -23,7 +23,7 @@ MSG_CLASSES = {
 _ZERO = QosTime(0, 0)
 
 
-def _rosbags_qos(profile) -> Qos:
+def rosbags_qos(profile) -> Qos:
     """rclpy QoSProfile -> rosbags Qos (for the bag's offered_qos_profiles)."""
     return Qos(QosHistory(int(profile.history)), int(profile.depth),
                QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
@@ -43,7 +43,7 @@ def topic_qos(topic: str):
     return contract.STREAM_QOS
 
 
-def _parse_expect(entries) -> dict:
+def parse_expect(entries) -> dict:
     """``['/table/encoder', '/diagnostics=2']`` -> {topic: publishers required}."""
     expect = {}
     for entry in entries:

@@ -24,7 +24,7 @@ def _domain(spec: RunSpec) -> int:
     return int(env) if env.isdigit() else 0
 
 
-class _Launch:
+class Launch:
     """The run's processes: their environment, parameter files, logs, start and stop."""
 
     def __init__(self, prep: PreparedRun) -> None:
@@ -69,7 +69,7 @@ class _Launch:
         (metadata.yaml); only a recorder that does not end in 30 s is killed (composed: the
         rig stops its nodes in that order itself)."""
         graph = self.graph
-        _await_recorder(graph)
+        await_recorder(graph)
         graph.stop(order=['rig'], grace_s=30.0, kill_rest=False)
         graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory'],
                    kill_rest=False)
@@ -84,7 +84,7 @@ class _Launch:
 RECORDER_UP = 'recording '      # the recorder's log line once its bag is open
 
 
-def _await_recorder(graph: Graph, timeout_s: float = 20.0) -> None:
+def await_recorder(graph: Graph, timeout_s: float = 20.0) -> None:
     """A recorder still starting up (a node died in the first second) is given time to open
     its bag, so that the SIGINT that stops it closes a bag instead of ending a process that has
     not yet installed its signal handling (the run then left no bag at all)."""

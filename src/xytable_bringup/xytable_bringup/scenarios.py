@@ -20,10 +20,9 @@ def scenario_dir() -> str:
 
 
 @functools.lru_cache(maxsize=None)
-def load_scenarios(directory: str | None = None) -> dict[str, tuple[str, dict]]:
-    """name -> (description, controller overrides), in listing order; ValueError naming a
-    malformed file."""
-    folder = directory or scenario_dir()
+def _read(folder: str) -> tuple[dict[str, tuple[str, dict]], str | None]:
+    """Every scenario file of ``folder`` read once: (name -> (description, controller
+    overrides) in listing order, the name marked ``default: true``)."""
     found = []
     for path in glob.glob(os.path.join(folder, '*.yaml')):
         with open(path, encoding='utf-8') as fh:
@@ -37,17 +36,23 @@ def load_scenarios(directory: str | None = None) -> dict[str, tuple[str, dict]]:
     if not found:
         raise ValueError(f'no scenario files (*.yaml) in {folder}; is xytable_bringup built?')
     found.sort()
-    return {name: (desc, ctl) for _, name, desc, ctl, _ in found}
+    default = next((name for _, name, _, _, is_default in found if is_default), None)
+    return {name: (desc, ctl) for _, name, desc, ctl, _ in found}, default
+
+
+def load_scenarios(directory: str | None = None) -> dict[str, tuple[str, dict]]:
+    """name -> (description, controller overrides), in listing order; ValueError naming a
+    malformed file."""
+    return _read(directory or scenario_dir())[0]
 
 
 def default_scenario() -> str:
     """The scenario marked ``default: true`` (the headline experiment)."""
     folder = scenario_dir()
-    for name in load_scenarios():
-        with open(os.path.join(folder, f'{name}.yaml'), encoding='utf-8') as fh:
-            if (yaml.safe_load(fh) or {}).get('default'):
-                return name
-    raise ValueError(f'no scenario in {folder} says "default: true"')
+    default = _read(folder)[1]
+    if default is None:
+        raise ValueError(f'no scenario in {folder} says "default: true"')
+    return default
 
 
 def scenario_overrides(name: str) -> dict:

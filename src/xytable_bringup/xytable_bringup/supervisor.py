@@ -13,7 +13,7 @@ import time
 from xytable_contract.codes import HARDWARE_STATUS
 
 from xytable_bringup.graph import Graph, NodeProcess
-from xytable_bringup.processes import _Launch
+from xytable_bringup.processes import Launch
 from xytable_bringup.run import (CONTROLLER_NODE, EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S,
                                  PreparedRun, RunError, SIM_NODE)
 
@@ -68,7 +68,7 @@ class _Monitor:
 def execute(prep: PreparedRun, out=sys.stdout) -> int:
     """Run the prepared graph; return the exit code (0 = the run completed)."""
     spec = prep.spec
-    run = _Launch(prep)
+    run = Launch(prep)
     say = (lambda *a: None) if spec.quiet else (lambda msg: print(msg, file=out, flush=True))
     interrupted = {'flag': False}
 

@@ -39,27 +39,40 @@ class Param:
         return 'any value of the declared type'
 
     def check(self, node: str, value: Any) -> Any:
-        """The value, checked (type, finite, range, choices) and an int made a float where the
-        default is one; ValueError naming the node, the parameter, the value and the fix."""
-        if isinstance(self.default, float) and isinstance(value, int) and not isinstance(value, bool):
-            value = float(value)
-        if not _same_type(self.default, value):
-            raise ValueError(f'{node}: parameter {self.name!r} = {value!r} has the wrong type '
-                             f'(expected {_type_name(self.default)}); allowed: {self.allowed()}; '
-                             f'{self.description}')
-        for v in (value if isinstance(value, (list, tuple)) else [value]):
-            number = isinstance(v, (int, float)) and not isinstance(v, bool)
-            if isinstance(v, float) and not math.isfinite(v):
-                raise ValueError(f'{node}: parameter {self.name!r} = {value!r} is not finite; '
-                                 f'allowed: {self.allowed()}; {self.description}')
-            if number and ((self.low is not None and v < self.low)
-                           or (self.high is not None and v > self.high)):
-                raise ValueError(f'{node}: parameter {self.name!r} = {value!r} is out of range; '
-                                 f'allowed: {self.allowed()}; {self.description}')
-        if self.choices and value not in self.choices:
-            raise ValueError(f'{node}: parameter {self.name!r} = {value!r} is not one of '
+        """The value, checked (type, finite, range, choices), with ints made floats where the
+        default is a float (or a list of floats); ValueError naming the node, the parameter,
+        the value and the fix."""
+        value = _floats_where_floats(self.default, value)
+
+        def fail(what: str):
+            raise ValueError(f'{node}: parameter {self.name!r} = {value!r} {what}; allowed: '
                              f'{self.allowed()}; {self.description}')
+        if not _same_type(self.default, value):
+            fail(f'has the wrong type (expected {_type_name(self.default)})')
+        for v in (value if isinstance(value, (list, tuple)) else [value]):
+            if isinstance(v, float) and not math.isfinite(v):
+                fail('is not finite')
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and (
+                    (self.low is not None and v < self.low)
+                    or (self.high is not None and v > self.high)):
+                fail('is out of range')
+        if self.choices and value not in self.choices:
+            fail('is not one of the choices')
         return value
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _floats_where_floats(default: Any, value: Any) -> Any:
+    """An int given for a float (alone or in a list of floats) as the float it means."""
+    if isinstance(default, float) and _is_int(value):
+        return float(value)
+    if isinstance(default, (list, tuple)) and default and isinstance(default[0], float) \
+            and isinstance(value, (list, tuple)):
+        return [float(v) if _is_int(v) else v for v in value]
+    return value
 
 
 def _same_type(default: Any, value: Any) -> bool:
@@ -68,10 +81,7 @@ def _same_type(default: Any, value: Any) -> bool:
     if isinstance(default, (list, tuple)):
         if not isinstance(value, (list, tuple)):
             return False
-        if default and value:
-            return all(_same_type(default[0], v) or (isinstance(default[0], float)
-                                                     and isinstance(v, int)) for v in value)
-        return True
+        return not (default and value) or all(_same_type(default[0], v) for v in value)
     if isinstance(default, float):
         return isinstance(value, (int, float))
     return isinstance(value, type(default))

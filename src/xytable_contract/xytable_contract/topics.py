@@ -19,6 +19,11 @@ def run_length(max_samples: int, run_end: int | None) -> int:
     none) and the run end the controller said (None: not said); 0 = no end."""
     ends = [int(v) for v in (max_samples, run_end) if v]
     return min(ends) if ends else 0
+
+
+def run_end_reason(end: int, max_samples: int) -> str:
+    """Why the hardware finishes at ``end`` (its own cap, or the run end it was told)."""
+    return 'reached max_samples' if end == max_samples else 'end of the run'
 # std_msgs/UInt64, controller -> trajectory: publish the reference up to this sample index;
 # REFERENCE_DONE says the run is over.
 REFERENCE_REQUEST_TOPIC = 'trajectory/request'

@@ -34,7 +34,7 @@ from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time
 
 from xytable_contract import wire as P
-from xytable_contract.topics import run_length
+from xytable_contract.topics import run_end_reason, run_length
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
 from xytable_driver.params import driver_schema
 from xytable_driver.transport import open_transport
@@ -292,8 +292,8 @@ class DriverNode(Node):
         self._send(P.STOP)
         self._publish_sample(self._last_k, *self._last_counts, EncoderSample.STATUS_FINISHED)
         self._publish_diagnostics()
-        log_info(self, f'finished after {self._last_k} samples ('
-                 f'{"reached max_samples" if self._max_samples == self._cap else "end of the run"})')
+        log_info(self, f'finished after {self._last_k} samples '
+                       f'({run_end_reason(self._max_samples, self._cap)})')
 
     def _on_run_end(self, msg: UInt64) -> None:
         """The controller said the run's length (the contract's run end); the board's next

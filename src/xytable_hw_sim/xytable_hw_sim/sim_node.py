@@ -33,7 +33,7 @@ from rclpy.node import Node
 from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
-from xytable_contract.topics import run_length
+from xytable_contract.topics import run_end_reason, run_length
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
 from xytable_contract.params import HARDWARE_PARAMS
 from xytable_common.node_utils import (ConfigError, declare_schema, HotPath, diagnostic_status,
@@ -388,7 +388,7 @@ class XYTableSimNode(Node):
             self._finish(self._end_reason())
 
     def _end_reason(self) -> str:
-        return 'reached max_samples' if self._max_samples == self._cap else 'end of the run'
+        return run_end_reason(self._max_samples, self._cap)
 
     def _on_progress(self, msg: UInt64) -> None:
         self._recorded = max(self._recorded, int(msg.data))
