@@ -14,7 +14,8 @@ SRC = os.path.join(ROOT, 'src')
 # modules that are pure by design (no rclpy, no message classes)
 PURE = [
     'xytable_contract.topics', 'xytable_contract.codes', 'xytable_contract.wire',
-    'xytable_contract.params', 'xytable_hw_sim.params', 'xytable_driver.params',
+    'xytable_contract.params', 'xytable_contract.run_gate', 'xytable_hw_sim.emulator',
+    'xytable_driver.board_session', 'xytable_hw_sim.params', 'xytable_driver.params',
     'xytable_bag.params', 'xytable_control.settings', 'xytable_control.schemas',
     'xytable_hw_sim.status', 'xytable_bringup.run_params', 'xytable_bag.cdr_peek',
     'xytable_hw_sim.rig_params', 'xytable_control.controller_config',
@@ -97,10 +98,12 @@ def test_topic_names_are_spelled_once():
 
 def test_contract_codes_match_the_messages():
     from xytable_contract import codes
-    from xytable_msgs.msg import ControllerState, EncoderSample
+    from xytable_msgs.msg import ControllerState, EncoderSample, ReferenceSample
     assert (EncoderSample.STATUS_OK, EncoderSample.STATUS_FAULT, EncoderSample.STATUS_FINISHED) \
         == (codes.ENCODER_OK, codes.ENCODER_FAULT, codes.ENCODER_FINISHED)
     assert ControllerState.MODE_IDENTIFY == codes.CONTROLLER_MODE_IDENTIFY
+    assert (ReferenceSample.PHASE_RUN_IN, ReferenceSample.PHASE_PATH, ReferenceSample.PHASE_HOLD) \
+        == (codes.REFERENCE_RUN_IN, codes.REFERENCE_PATH, codes.REFERENCE_HOLD)
 
 
 def test_absolute_topic_names():

@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 
 from xytable_contract import topics as _t
-from xytable_contract.codes import RUN_INFO_FILE
+from xytable_contract.codes import REFERENCE_PATH as PHASE_PATH, RUN_INFO_FILE
 
 STATE = _t.absolute(_t.CONTROLLER_STATE_TOPIC)
 TRUTH = _t.absolute(_t.TRUTH_TOPIC)
@@ -22,7 +22,6 @@ ENCODER = _t.absolute(_t.ENCODER_TOPIC)
 REFERENCE = _t.absolute(_t.REFERENCE_TOPIC)
 DIAGNOSTICS = _t.DIAGNOSTICS_TOPIC
 SETPOINT = _t.absolute(_t.SETPOINT_TOPIC)
-PHASE_PATH = 1
 
 
 class BagError(Exception):

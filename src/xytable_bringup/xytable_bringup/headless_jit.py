@@ -15,7 +15,7 @@ sample, 38x real time at 1 kHz, and the sweeps of the adaptation study run thous
 closed loops. numba is a mainstream wheel on the registries (0.68.1, with llvmlite); it is
 imported only when this engine is used, and compiled functions are cached next to this file.
 
-Size: this module (316 lines) and :func:`closed_loop` (135 lines) are over the house's 300/50
+Size: this module and :func:`closed_loop` are over the house's 300-line / 50-line
 limits on purpose. ``closed_loop`` is the whole sample loop of the reference cores, plant and
 controller, written out operation for operation in their order, so that a reader checks it
 against them line by line and numba compiles it as one loop without calls in the per-sample

@@ -6,6 +6,11 @@ ENCODER_OK = 0          # amplifiers enabled, setpoints are being applied
 ENCODER_FAULT = 1       # watchdog or safety fault latched: current is zero until re-armed
 ENCODER_FINISHED = 2    # the hardware has stopped sampling (end of run); current is zero
 
+# xytable_msgs/ReferenceSample.phase
+REFERENCE_RUN_IN = 0    # smooth run-in from rest onto the path
+REFERENCE_PATH = 1      # on the periodic path of eq. (8)
+REFERENCE_HOLD = 2      # holding the end point at rest
+
 # xytable_msgs/ControllerState.mode of the identification node, and its phases (the
 # ControllerState.phase field in that mode; xytable_control.identification runs them)
 CONTROLLER_MODE_IDENTIFY = 3

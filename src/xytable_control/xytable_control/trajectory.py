@@ -21,9 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-PHASE_RUN_IN = 0
-PHASE_PATH = 1
-PHASE_HOLD = 2
+from xytable_contract.codes import (REFERENCE_HOLD as PHASE_HOLD, REFERENCE_PATH as PHASE_PATH,
+                                    REFERENCE_RUN_IN as PHASE_RUN_IN)
 
 
 @dataclass(frozen=True)

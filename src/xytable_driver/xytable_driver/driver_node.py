@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclClock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -34,10 +34,13 @@ from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time
 
 from xytable_contract import wire as P
-from xytable_contract.topics import run_end_reason, run_length
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
+from xytable_contract.run_gate import RunGate
+from xytable_driver.board_session import BoardSession
 from xytable_driver.params import driver_schema
 from xytable_driver.transport import open_transport
+
+PROBE_PERIOD_S = 0.2     # STOP frames to a board not yet seen (a UDP board learns its peer)
 
 
 def _stamp(t_ns: int) -> Time:
@@ -55,25 +58,8 @@ class DriverNode(Node):
         self._tx = P.Sequencer()
         self._parser = P.FrameParser()
         self._lock = threading.Lock()
-        self.counts = {'samples': 0, 'setpoints_sent': 0, 'rejected_range': 0, 'board_resets': 0,
-                       'board_timeouts': 0, 'link_write_errors': 0}
-        self._board = {}
-        self._boot_id = None
-        self._armed = False
-        self._fault = ''
-        self._board_fault = ''      # the board's latched amplifier fault (protocol FAULT)
-        self._last_rx = time.monotonic()
-        self._last_counts = (0, 0)
-        self._last_k = -1
-        self._finished = False
-        self._finish_deadline = None
-        self._recorded = -1
-        self._held_setpoint = None        # lockstep: waiting for the recorder to catch up
-        self._recorder_wait_since = None
         self._connect()
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        self._created = time.monotonic()
-        self._ready_since = None
         self._last_probe = 0.0
         self.create_timer(0.02, self._on_poll, clock=wall)
         self.create_timer(self._diag_period, self._publish_diagnostics, clock=wall)
@@ -84,28 +70,26 @@ class DriverNode(Node):
                        f'and {self._required} subscriber(s)')
 
     def _configure(self) -> float:
-        """Declare the schema (xytable_driver.params) and open the board's port; the rate."""
+        """Declare the schema (xytable_driver.params), open the board's port, build the
+        session; the rate."""
         p = declare_schema(self, driver_schema())
         self._port, self._baud, self._mode = p['port'], p['baud'], p['clock_mode']
         rate = p['sample_rate_hz']
-        self._cap = p['max_samples']
-        self._max_samples = self._cap     # the sample to finish at (0: none yet)
-        watchdog_s = p['setpoint_timeout_s']
-        self._board_timeout = p['board_timeout_s']
         self._required = p['required_subscribers']
-        waits = p['wait_for_subscribers']
-        self._start_timeout = p['start_timeout_s']
         self._frame_id = p['frame_id']
         self._diag_period = p['diagnostics_period_s']
-        self._lag_limit = p['recorder_lag_limit']
-        self._recorder_timeout = p['recorder_timeout_s']
         if not self._port:
             raise ConfigError('xytable driver: parameter port is empty; give the board port, e.g. '
                               '-p port:=/dev/ttyUSB0 or -p port:=udp:192.0.2.10:9870')
-        self._extra_waits = parse_subscriber_waits(waits)
+        self._extra_waits = parse_subscriber_waits(p['wait_for_subscribers'])
         self._dt = 1.0 / rate
         self._period_ns = int(round(1e9 * self._dt))
-        self._watchdog_samples = max(1, int(round(watchdog_s / self._dt + 0.4999)))
+        self._watchdog_samples = max(1, int(round(p['setpoint_timeout_s'] / self._dt + 0.4999)))
+        gate = RunGate(max_samples=p['max_samples'], lag_limit=p['recorder_lag_limit'],
+                       recorder_timeout_s=p['recorder_timeout_s'],
+                       start_timeout_s=p['start_timeout_s'], created_s=time.monotonic())
+        self.session = BoardSession(gate=gate, board_timeout_s=p['board_timeout_s'],
+                                    now=time.monotonic())
         try:
             self._link = open_transport(self._port, self._baud)
         except (OSError, ValueError) as exc:
@@ -137,14 +121,15 @@ class DriverNode(Node):
             with self._lock:
                 self._link.write(P.encode(ftype, self._tx.next(), *fields))
         except OSError as exc:       # pyserial's write timeout is one: the board stopped reading
-            self.counts['link_write_errors'] += 1
-            if not self._fault:
-                self._fault = (f'board link: a frame could not be written ({exc}) after sample '
-                               f'{self._last_k}: the board is not reading (hung, or the cable '
-                               'pulled); not commanding, the board\'s watchdog zeroes the current')
-                self.get_logger().error(self._fault)
-                self._publish_fault_sample()
-                self._publish_diagnostics()
+            message = self.session.link_failed(exc)
+            if message:
+                self._fault(message)
+
+    def _fault(self, message: str) -> None:
+        """A host-side fault latched: say so, and tell the controller (STATUS_FAULT)."""
+        self.get_logger().error(message)
+        self._publish_fault_sample()
+        self._publish_diagnostics()
 
     def _read_loop(self) -> None:
         while self._running:
@@ -153,46 +138,23 @@ class DriverNode(Node):
             except OSError:
                 time.sleep(0.05)
                 continue
-            if not data:
-                continue
-            for frame in self._parser.feed(data):
-                self._last_rx = time.monotonic()
+            for frame in self._parser.feed(data) if data else ():
                 self._on_frame(frame)
 
-    def _on_frame(self, f: P.Frame) -> None:
-        if f.type == P.HELLO:
-            boot_id, _fw, state = f.fields
-            if self._boot_id is not None and boot_id != self._boot_id and self._armed:
-                self.counts['board_resets'] += 1
-                self._fault = f'board reset (boot id {self._boot_id:#x} -> {boot_id:#x}); re-arm'
-                self._armed = False
-                self._parser.reset_sequence()
-                self.get_logger().error(self._fault)
-                self._publish_fault_sample()
-            self._boot_id = boot_id
-        elif f.type == P.SAMPLE:
-            k, cx, cy, status = f.fields
-            if self._finished:
-                return
-            self._last_counts = (cx, cy)
-            self._last_k = k
-            self.counts['samples'] += 1
-            if self._max_samples and k >= self._max_samples:
-                self._finish()
-                return
-            self._publish_sample(k, cx, cy, EncoderSample.STATUS_FAULT if (status or self._fault)
-                                 else EncoderSample.STATUS_OK)
-        elif f.type == P.COUNTERS:
-            names = ('crc_errors', 'seq_gaps', 'late', 'missing', 'rejected', 'saturated', 'faults')
-            self._board = dict(zip(names, f.fields))
-        elif f.type == P.FAULT:
-            k, cause, axes, cx, cy = f.fields
-            if not self._board_fault:
-                where = ', '.join(f'{a} = {c} counts' for i, (a, c) in enumerate((('x', cx), ('y', cy)))
-                                  if axes & (1 << i)) or f'x = {cx}, y = {cy} counts'
-                self._board_fault = (f'{P.FAULT_CAUSES.get(cause, f"cause {cause}")} at sample '
-                                     f'{k}: {where}')
-                self.get_logger().error(f'board tripped: {self._board_fault}')
+    def _on_frame(self, frame: P.Frame) -> None:
+        action = self.session.on_frame(frame, time.monotonic())
+        if action is None:
+            return
+        s = self.session
+        if action[0] == 'sample':
+            self._publish_sample(s.last_k, *s.last_counts, action[1])
+        elif action[0] == 'finish':
+            self._finish()
+        elif action[0] == 'reset':
+            self._parser.reset_sequence()
+            self._fault(action[1])
+        else:
+            self.get_logger().error(action[1])
 
     def _publish_sample(self, k: int, cx: int, cy: int, status: int) -> None:
         t_ns = k * self._period_ns
@@ -205,132 +167,101 @@ class DriverNode(Node):
             self._clock_pub.publish(Clock(clock=_stamp(t_ns)))
 
     def _publish_fault_sample(self) -> None:
-        if self._last_k >= 0:
-            self._publish_sample(self._last_k, *self._last_counts, EncoderSample.STATUS_FAULT)
+        s = self.session
+        if s.last_k >= 0:
+            self._publish_sample(s.last_k, *s.last_counts, EncoderSample.STATUS_FAULT)
 
     # ------------------------------------------------------------------------- ROS side
     def _on_setpoint(self, msg: AmplifierSetpoint) -> None:
-        if not self._armed or self._fault or self._finished:
+        s = self.session
+        if not s.accepts_setpoint(int(msg.x_da), int(msg.y_da)):
             return
-        if not (-32768 <= msg.x_da <= 32767 and -32768 <= msg.y_da <= 32767):
-            self.counts['rejected_range'] += 1
-            return
-        if self._mode == 'lockstep' and self._lag_limit and \
-                self._last_k - self._recorded > self._lag_limit:
-            # the board waits for this setpoint: holding it paces the run to the recorder
-            self._held_setpoint = msg
-            self._recorder_wait_since = self._recorder_wait_since or time.monotonic()
+        if self._mode == 'lockstep' and s.gate.recorder_holds(s.last_k, time.monotonic()):
+            s.held = msg      # the board waits for this setpoint: holding it paces the run
             return
         self._forward(msg)
 
     def _on_progress(self, msg: UInt64) -> None:
-        self._recorded = max(self._recorded, int(msg.data))
-        held = self._held_setpoint
-        if held is not None and self._last_k - self._recorded <= self._lag_limit:
-            self._held_setpoint = self._recorder_wait_since = None
-            self._forward(held)
+        s = self.session
+        s.gate.progress(int(msg.data))
+        if s.held is not None and not s.gate.recorder_holds(s.last_k, time.monotonic()):
+            self._forward(s.held)
 
     def _forward(self, msg: AmplifierSetpoint) -> None:
+        self.session.held = None
         self._send(P.SETPOINT, int(msg.sample) & 0xFFFFFFFF, int(msg.x_da), int(msg.y_da))
-        self.counts['setpoints_sent'] += 1
+        self.session.counts['setpoints_sent'] += 1
 
     def _arm(self) -> None:
         mode = P.MODE_LOCKSTEP if self._mode == 'lockstep' else P.MODE_REALTIME
         self._send(P.ARM, self._period_ns // 1000, mode, self._watchdog_samples)
-        self._armed = True
-        self._fault = ''
-        self._board_fault = ''
-        self._last_rx = time.monotonic()
+        self.session.armed_now(time.monotonic())
 
     def _on_poll(self) -> None:
         now = time.monotonic()
-        if self._finished:
+        s = self.session
+        if s.finished:
             # stay until the recorder has written the FINISHED sample (bounded)
-            waiting = self._recorded >= 0 and self._recorded < self._last_k and \
-                now < self._finish_deadline + min(self._recorder_timeout, 10.0)
-            if now >= self._finish_deadline and not waiting:
-                self.done = True
+            self.done = s.gate.exit_check(now, s.last_k) != 'stay'
             return
-        if self._held_setpoint is not None and now - self._recorder_wait_since > self._recorder_timeout:
-            self.get_logger().error(f'recorder silent for {self._recorder_timeout} s at sample '
-                                    f'{self._last_k}; continuing without waiting for it')
-            self._lag_limit = 0
-            held, self._held_setpoint = self._held_setpoint, None
-            self._forward(held)
-        if self._boot_id is None and now - self._last_probe > 0.2:
+        if s.held is not None and s.gate.recorder_given_up(now):
+            self.get_logger().error(f'recorder silent for {s.gate.recorder_timeout_s} s at sample '
+                                    f'{s.last_k}; continuing without waiting for it')
+            self._forward(s.held)
+        if s.boot_id is None and now - self._last_probe > PROBE_PERIOD_S:
             # Announce ourselves (a UDP board learns its peer from the first datagram); STOP
             # is harmless to an idle board.
             self._send(P.STOP)
             self._last_probe = now
-        if not self._armed and not self._fault:
-            subs = self._enc_pub.get_subscription_count()
-            ready = (self._boot_id is not None and subs >= self._required
-                     and all(self.count_subscribers(t) >= c for t, c in self._extra_waits)
-                     and (not self._lag_limit or self._recorded >= 0))
-            if ready:
-                self._ready_since = self._ready_since or now
-                if now - self._ready_since > 0.3:
-                    self._arm()
-                    log_info(self, 'board armed: sampling started')
-            elif now - self._created > self._start_timeout:
-                why = 'no HELLO from the board' if self._boot_id is None else 'too few subscribers'
-                self.get_logger().error(f'not started after {self._start_timeout} s: {why}')
-                self.exit_code = EXIT_RUNTIME_FAULT
-                self.done = True
+        if not s.armed and not s.fault:
+            self._poll_start(now)
             return
-        if self._armed and not self._fault and now - self._last_rx > self._board_timeout:
-            self.counts['board_timeouts'] += 1
-            self._fault = (f'board silent for {now - self._last_rx:.2f} s after sample '
-                           f'{self._last_k} (cable pulled?)')
-            self.get_logger().error(self._fault + '; not commanding')
-            self._publish_fault_sample()
-            self._publish_diagnostics()
+        message = s.board_silent(now)
+        if message:
+            self._fault(message + '; not commanding')
+
+    def _poll_start(self, now: float) -> None:
+        s = self.session
+        ready = (s.boot_id is not None
+                 and self._enc_pub.get_subscription_count() >= self._required
+                 and all(self.count_subscribers(t) >= c for t, c in self._extra_waits))
+        verdict = s.gate.start_check(now, ready)
+        if verdict == 'start':
+            self._arm()
+            log_info(self, 'board armed: sampling started')
+        elif verdict == 'timeout':
+            why = 'no HELLO from the board' if s.boot_id is None else 'too few subscribers'
+            self.get_logger().error(f'not started after {s.gate.start_timeout_s} s: {why}')
+            self.exit_code = EXIT_RUNTIME_FAULT
+            self.done = True
 
     def _finish(self) -> None:
-        self._finish_deadline = time.monotonic() + 0.5   # before _finished: the poll reads it
-        self._finished = True
+        s = self.session
+        s.finish(time.monotonic())
         self._send(P.STOP)
-        self._publish_sample(self._last_k, *self._last_counts, EncoderSample.STATUS_FINISHED)
+        self._publish_sample(s.last_k, *s.last_counts, EncoderSample.STATUS_FINISHED)
         self._publish_diagnostics()
-        log_info(self, f'finished after {self._last_k} samples '
-                       f'({run_end_reason(self._max_samples, self._cap)})')
+        log_info(self, f'finished after {s.last_k} samples ({s.gate.end_reason()})')
 
     def _on_run_end(self, msg: UInt64) -> None:
         """The controller said the run's length (the contract's run end); the board's next
         sample at or past it finishes the run."""
-        end = run_length(self._cap, int(msg.data))
-        if end != self._max_samples:
-            self._max_samples = end
-            self.get_logger().info(f'the run ends at sample {end}')
+        if self.session.gate.set_run_end(int(msg.data)):
+            self.get_logger().info(f'the run ends at sample {self.session.gate.end}')
 
     def _on_rearm(self, request, response):
-        if self._boot_id is None:
+        if self.session.boot_id is None:
             response.success, response.message = False, 'no board seen'
             return response
         self._arm()
-        response.success, response.message = True, f're-armed at sample {self._last_k}'
+        response.success = True
+        response.message = f're-armed at sample {self.session.last_k}'
         return response
 
     def _publish_diagnostics(self) -> None:
-        p = self._parser
-        if self._finished:
-            level, message = DiagnosticStatus.OK, 'finished'
-        elif self._fault or self._board_fault:
-            level, message = (DiagnosticStatus.ERROR,
-                              f'FAULT latched: {self._fault or self._board_fault}')
-        elif not self._armed:
-            level, message = DiagnosticStatus.OK, 'waiting for the graph'
-        else:
-            level, message = DiagnosticStatus.OK, 'running'
-        values = dict(self.counts, sample=max(self._last_k, 0), clock_mode=self._mode,
-                      port=self._port, crc_errors_host=p.crc_errors, lost_frames_host=p.seq_gaps,
-                      bad_frames_host=p.bad_frames, fault=bool(self._fault) or bool(self._board.get('faults')),
-                      fault_reason=self._fault or self._board_fault, max_samples=self._max_samples)
-        values.update({f'board_{k}': v for k, v in self._board.items()})
-        for key in ('late', 'missing', 'saturated', 'rejected', 'faults'):
-            values[key] = self._board.get(key, 0)
+        level, message, values = self.session.status(self._parser, self._mode, self._port)
         arr = DiagnosticArray()
-        arr.header.stamp = _stamp(max(self._last_k, 0) * self._period_ns)
+        arr.header.stamp = _stamp(max(self.session.last_k, 0) * self._period_ns)
         arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame_id, level,
                                         message, values)]
         self._diag_pub.publish(arr)

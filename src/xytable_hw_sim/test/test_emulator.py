@@ -1,0 +1,137 @@
+"""The emulator's sample loop (pure core) on a scripted clock: the lockstep handshake and
+stepping, recorder pacing, the watchdog, the run end, real-time sampling through a host pause,
+and the safe stop."""
+import pytest
+
+from xytable_contract.run_gate import SETTLE_S, RunGate
+from xytable_hw_sim.amplifier import AmplifierStage
+from xytable_hw_sim.emulator import Emulator, STATUS_FAULT, STATUS_FINISHED, STATUS_OK
+from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.table2 import table2_axes
+
+TS = 0.005
+TRAVEL = (0.3, 1.3, 0.3, 1.3)
+
+
+class Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def _emulator(mode='lockstep', max_samples=0, lag_limit=0, lockstep_timeout_s=1.0):
+    x, y = table2_axes()
+    clock, out, logs, diags = Clock(), [], [], []
+    gate = RunGate(max_samples=max_samples, lag_limit=lag_limit, recorder_timeout_s=2.0,
+                   start_timeout_s=10.0, created_s=clock.t)
+    emu = Emulator(plant=XYTablePlant(RigParams(x, y, TS), 1, (0.8, 0.8)), travel=TRAVEL,
+                   amp=AmplifierStage(timeout_samples=4), mode=mode, dt=TS, gate=gate,
+                   lockstep_timeout_s=lockstep_timeout_s, linger_s=0.5, now=clock,
+                   wall_ns=lambda: 1_000_000_000,
+                   publish=lambda: out.append((emu.k, emu.status(), emu.t_ns(emu.k))),
+                   diagnostics=lambda: diags.append(emu.diagnostic_values(None)),
+                   log=lambda level, text: logs.append((level, text)))
+    return emu, clock, out, logs, diags
+
+
+def _started(emu, clock):
+    assert emu.poll(True) == 'wait'
+    clock.t += SETTLE_S + 0.01
+    assert emu.poll(True) == 'start'
+    assert emu.started
+
+
+def test_lockstep_handshake_then_one_step_per_answered_setpoint():
+    emu, clock, out, _logs, _ = _emulator()
+    _started(emu, clock)
+    assert out == [(0, STATUS_OK, 0)]
+    clock.t += 0.25
+    emu.poll(True)
+    assert [k for k, *_ in out] == [0, 0]             # sample 0 repeated until answered
+    for k in range(1, 6):
+        assert emu.setpoint(k, 100, -100, clock.t) is None
+    assert [k for k, *_ in out][-5:] == [1, 2, 3, 4, 5]
+    assert out[-1][2] == 5 * emu.period_ns            # lockstep stamps t_k = k Ts
+    assert emu.setpoint(3, 0, 0, clock.t) == 'stale'  # an old sample's setpoint: rejected
+    assert emu.k == 5 and len(emu.latencies) == 5
+
+
+def test_a_recorder_behind_holds_the_run_and_its_progress_releases_it():
+    emu, clock, out, logs, _ = _emulator(lag_limit=2)
+    emu.progress(0)
+    _started(emu, clock)
+    for k in (1, 2, 3):
+        emu.setpoint(k, 0, 0, clock.t)
+    assert emu.k == 3
+    emu.setpoint(4, 0, 0, clock.t)                    # 3 ahead of the recorder: held
+    assert emu.k == 3 and emu.gate.holding
+    emu.progress(2)
+    assert emu.k == 4 and not emu.gate.holding
+    emu.setpoint(5, 0, 0, clock.t)
+    emu.setpoint(6, 0, 0, clock.t)
+    assert emu.k == 5 and emu.gate.holding            # recorder at 2
+    clock.t += 2.5                                    # recorder silent for 2.5 s > 2 s
+    emu.poll(True)
+    assert emu.k == 6 and emu.gate.lag_limit == 0
+    assert any('recorder silent' in text for _, text in logs)
+    assert not emu.amp.fault                          # a silent recorder is not a watchdog case
+
+
+def test_a_silent_controller_trips_the_watchdog_and_the_emulator_runs_free():
+    emu, clock, out, logs, diags = _emulator(lockstep_timeout_s=0.5)
+    _started(emu, clock)
+    emu.setpoint(1, 2000, 2000, clock.t)
+    clock.t += 0.6
+    emu.poll(True)
+    assert emu.amp.fault and emu.free_running and emu.amp.applied == (0, 0)
+    assert diags and diags[-1][0] == 2               # an ERROR report at once
+    assert emu.next_instant() == pytest.approx(clock.t + TS)
+    clock.t += 3 * TS + 1e-4
+    emu.tick()
+    assert [k for k, *_ in out][-3:] == [2, 3, 4]     # the coast-down, every instant
+    assert out[-1][1] == STATUS_FAULT
+    assert 'watchdog' in logs[-1][1]
+
+
+def test_the_run_ends_where_the_controller_said():
+    emu, clock, out, logs, diags = _emulator(max_samples=100)
+    _started(emu, clock)
+    emu.run_end(3)
+    assert emu.gate.end == 3
+    for k in (1, 2, 3):
+        emu.setpoint(k, 500, 500, clock.t)
+    assert emu.finished and out[-1][:2] == (3, STATUS_FINISHED)
+    assert emu.amp.applied == (0, 0) and diags[-1][1] == 'finished'
+    assert emu.setpoint(4, 500, 500, clock.t) is None and emu.k == 3
+    clock.t += 0.6
+    emu.poll(True)
+    assert emu.done and out[-1][:2] == (3, STATUS_FINISHED)   # the second FINISHED sample
+
+
+def test_realtime_publishes_every_instant_through_a_host_pause_in_order():
+    emu, clock, out, _logs, _ = _emulator(mode='realtime', max_samples=40)
+    _started(emu, clock)
+    assert out[0] == (0, STATUS_OK, 1_000_000_000)    # stamped on the wall clock
+    t0 = clock.t
+    for k in range(1, 5):
+        clock.t = t0 + k * TS + 1e-4
+        emu.setpoint(k + 1, 300, 300, clock.t)
+        emu.tick()
+    clock.t = t0 + 14 * TS + 1e-4                     # a 50 ms pause of the host
+    emu.tick()
+    ks = [k for k, *_ in out]
+    assert ks == list(range(15)) and emu.clock.overruns == 9
+    clock.t = t0 + 40 * TS + 1e-4
+    emu.tick()
+    assert emu.finished and [k for k, *_ in out][-1] == 40 and out[-1][1] == STATUS_FINISHED
+
+
+def test_safe_stop_zeroes_the_current_and_reports():
+    emu, clock, out, _logs, diags = _emulator()
+    _started(emu, clock)
+    emu.setpoint(1, 3000, -3000, clock.t)
+    emu.safe_stop()
+    assert emu.amp.applied == (0, 0) and emu.finished
+    assert out[-1][1] == STATUS_FINISHED and diags

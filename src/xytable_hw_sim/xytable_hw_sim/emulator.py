@@ -1,0 +1,271 @@
+"""The emulator's sample loop as a pure state machine (no rclpy; the time comes from a clock
+function passed in): the plant, the amplifiers, the sample clock and the run protocol
+(xytable_contract.run_gate), driven by the node's callbacks. The node (:mod:`sim_node`)
+converts messages, calls this and publishes what it is told to.
+
+Clock modes (see :mod:`sim_node` for the user's view):
+
+lockstep
+    After sample k is out, the setpoint of sample k + 1 steps the plant over [t_k, t_(k+1))
+    with the setpoint of sample k. A controller silent for ``lockstep_timeout_s`` trips the
+    watchdog: zero current, latched fault, and the emulator runs on in real time (free running)
+    so the coast-down is recorded.
+realtime
+    Every instant t_k = t_0 + k Ts of the wall-clock sample clock produces sample k, in order;
+    instants the host missed are integrated with the setpoints latched for them and published
+    late (overruns). A setpoint is latched at instant k only if it arrived by t_k.
+"""
+from __future__ import annotations
+
+from array import array
+from typing import Callable
+
+from xytable_contract.run_gate import RunGate
+from xytable_hw_sim.amplifier import AmplifierStage
+from xytable_hw_sim.plant import XYTablePlant
+from xytable_hw_sim.sample_clock import SampleClock
+from xytable_hw_sim.status import hardware_status, timing_stats
+
+STATUS_OK, STATUS_FAULT, STATUS_FINISHED = 0, 1, 2      # xytable_contract.codes.ENCODER_*
+HANDSHAKE_REPEAT_S = 0.2     # lockstep: sample 0 is repeated this often until answered [s]
+
+
+class Emulator:
+    """One run of the emulated rig.
+
+    ``now()`` is the sample loop's clock [s] (time.monotonic), ``wall_ns()`` the wall clock
+    that stamps a realtime run (time.time_ns). ``publish()`` is called for every encoder sample to send (the node reads ``k``, ``t_ns(k)``,
+    ``status()``, ``plant`` and ``last_step``), ``diagnostics()`` when a report is due at once
+    (a fault, the end), ``log(level, text)`` with level 'info' | 'warn' | 'error'.
+    """
+
+    def __init__(self, *, plant: XYTablePlant, travel, amp: AmplifierStage, mode: str, dt: float,
+                 gate: RunGate, lockstep_timeout_s: float, linger_s: float,
+                 now: Callable[[], float], wall_ns: Callable[[], int], publish: Callable[[], None],
+                 diagnostics: Callable[[], None], log: Callable[[str, str], None]) -> None:
+        self.plant, self.travel, self.amp, self.mode, self.dt = plant, travel, amp, mode, dt
+        self.period_ns = int(round(1e9 * dt))
+        self.gate = gate
+        self.lockstep_timeout_s = lockstep_timeout_s
+        self.linger_s = linger_s
+        self._now, self._wall_ns = now, wall_ns
+        self._publish, self._diagnostics, self._log = publish, diagnostics, log
+        self.clock = SampleClock(dt)          # realtime sampling and the coast-down
+        self.tick_times = array('d')          # time of each real-time sampling callback [s]
+        self.latencies = array('d')           # t_k (realtime) or publication (lockstep) of
+        #                                       sample k -> arrival of setpoint k+1 [s]
+        self._pub_times: dict[int, float] = {}    # lockstep: when sample k was published
+        self.k = 0                            # last sample instant published
+        self.last_step = None                 # the plant's record of the last step
+        self.epoch_ns = 0
+        self.started = self.finished = False
+        self.free_running = False             # lockstep after a watchdog trip: real-time pacing
+        self.done = False                     # the node may exit
+        self._answered = False                # lockstep: the setpoint of k + 1 is in
+        self._wait_since = now()
+        self._last_send = 0.0
+
+    # ------------------------------------------------------------------------ state
+    @property
+    def lockstep(self) -> bool:
+        """Stepping on the controller's setpoints (lockstep and not free running)."""
+        return self.mode == 'lockstep' and not self.free_running
+
+    def t_ns(self, k: int) -> int:
+        return self.epoch_ns + k * self.period_ns
+
+    def status(self) -> int:
+        if self.finished:
+            return STATUS_FINISHED
+        return STATUS_FAULT if self.amp.fault else STATUS_OK
+
+    def diagnostic_values(self, window: int | None) -> tuple[int, str, dict]:
+        """(level, message, values) of the amplifiers' status; timing over the newest
+        ``window`` samples (None or a finished run: all of them)."""
+        level, message, values = hardware_status(
+            self.amp, self.clock, self.plant, sample=self.k, max_samples=self.gate.end,
+            mode=self.mode, dt=self.dt, started=self.started, finished=self.finished)
+        values.update(timing_stats(self.tick_times, self.clock, self.latencies, self.dt,
+                                   None if self.finished else window))
+        return level, message, values
+
+    # ---------------------------------------------------------------------- sampling
+    def _emit(self) -> None:
+        if self.lockstep:
+            self._pub_times[self.k] = self._now()
+        self._publish()
+        self._last_send = self._now()
+
+    def start(self, epoch_ns: int) -> None:
+        """Sampling starts: sample 0 is t = epoch_ns (lockstep: 0)."""
+        self.started = True
+        self.epoch_ns = epoch_ns
+        self._wait_since = self._now()
+        if self.mode == 'realtime':
+            self.clock.start(self._now(), 0)
+        self._emit()
+        if self.mode == 'realtime':
+            self.amp.latch(0, self.clock.time_of(0))
+        self._log('info', 'sampling started')
+
+    def _advance(self) -> None:
+        """Lockstep: latch the setpoint of instant k, integrate [t_k, t_(k+1)), publish k+1."""
+        ux, uy = self.amp.latch(self.k)
+        self.last_step = self.plant.step(ux, uy)
+        self._end_stops()
+        self.k += 1
+        if self.gate.ends_at(self.k):
+            self.finish(self.gate.end_reason())
+            return
+        self._emit()
+        self._wait_since = self._now()
+
+    def _end_stops(self) -> None:
+        """The hardware travel limit: an axis on an end stop trips the amplifiers."""
+        hits = self.plant.hit_end_stops(self.travel)
+        if hits and not self.amp.fault:
+            self.amp.trip('travel limit: ' + '; '.join(hits))
+            self._log('error', f'{self.amp.fault_reason}; zero current, fault latched')
+
+    def finish(self, why: str) -> None:
+        """Zero current, the FINISHED sample, the final report; exit after the linger."""
+        self.finished = True
+        self.amp.applied = (0, 0)
+        self._emit()
+        self._diagnostics()
+        self._log('info', f'finished after {self.k} samples ({why})')
+        self.gate.finish(self._now(), self.linger_s)
+
+    def next_instant(self) -> float | None:
+        """The next real-time sample instant (None: not sampling on the wall clock)."""
+        if not self.started or self.finished or self.lockstep:
+            return None
+        return self.clock.next_deadline()
+
+    def tick(self) -> None:
+        """Real-time sampling: every instant t_n that has passed, oldest first.
+
+        Integrate [t_(n-1), t_n) with the setpoint latched at t_(n-1), publish sample n, then
+        latch the setpoint that applies from t_n: the newest that had arrived by t_n (a later
+        one is applied from the next instant and counted late). Instants the host missed are
+        integrated, published and latched the same way, late (overruns).
+        """
+        if self.next_instant() is None:
+            return
+        now = self._now()
+        self.tick_times.append(now)
+        for n in self.clock.due(now):
+            self.last_step = self.plant.step(*self.amp.applied)
+            self._end_stops()
+            self.k = n
+            if self.gate.ends_at(n):
+                self.finish(self.gate.end_reason())
+                return
+            self._emit()
+            self.amp.latch(n, self.clock.time_of(n))
+
+    # ------------------------------------------------------------------------ inputs
+    def setpoint(self, sample: int, x_da: int, y_da: int, arrival: float) -> str | None:
+        """A setpoint arrived (at ``arrival``, on the clock's scale); the verdict if it was
+        rejected and worth a warning, else None."""
+        if not self.started or self.finished:
+            return None
+        if self.lockstep:
+            sent = self._pub_times.pop(sample - 1, None)
+            if sent is not None:
+                self.latencies.append(arrival - sent)
+                if len(self._pub_times) > 1000:
+                    self._pub_times = {k: v for k, v in self._pub_times.items() if k > self.k - 100}
+        elif 1 <= sample <= self.k + 1:
+            self.latencies.append(arrival - self.clock.time_of(sample - 1))
+        verdict = self.amp.offer(sample, x_da, y_da, self.k, arrival)
+        answers = self.lockstep and sample == self.k + 1
+        if verdict == 'accepted' or (verdict == 'faulted' and answers):
+            # a latched fault (e.g. an end stop) with the controller still answering: lockstep
+            # goes on, deterministically, at zero current (the coast-down is recorded)
+            if answers:
+                self._answered = True
+                self._try_advance()
+            return None
+        return verdict
+
+    def _try_advance(self) -> None:
+        """Lockstep: step once the controller answered and the recorder keeps up."""
+        if not self._answered or self.finished:
+            return
+        if self.gate.recorder_holds(self.k, self._now()):
+            return
+        self._answered = False
+        self._advance()
+
+    def progress(self, written: int) -> None:
+        """The recorder reported the last sample it wrote."""
+        self.gate.progress(written)
+        self._try_advance()
+
+    def run_end(self, said: int) -> None:
+        """The controller said the run's length (the contract's run end)."""
+        if not self.gate.set_run_end(said):
+            return
+        self._log('info', f'the run ends at sample {self.gate.end} ({self.gate.end_reason()})')
+        if self.started and not self.finished and self.gate.ends_at(self.k):
+            self.finish(self.gate.end_reason())
+
+    def rearm(self) -> str:
+        self.amp.rearm(self.k)
+        if self.free_running and self.mode == 'lockstep':
+            self.free_running = False
+            self._wait_since = self._now()
+            self._emit()
+        return f're-armed at sample {self.k}'
+
+    # ------------------------------------------------------------------- housekeeping
+    def poll(self, graph_ready: bool) -> str | None:
+        """Every few tens of ms: start, the lockstep watchdog and handshake, the exit. Before
+        the start, the gate's verdict ('wait', 'start', 'timeout'); else None."""
+        now = self._now()
+        if self.gate.finished:
+            verdict = self.gate.exit_check(now, self.k)
+            if verdict != 'stay':
+                if verdict == 'exit-lagging':
+                    self._log('error', f'recorder reported sample {self.gate.recorded} of '
+                              f'{self.k} at the end; stopping anyway (its bag may lack the tail)')
+                self._emit()         # a second FINISHED sample for late subscribers
+                self.done = True
+            return None
+        if not self.started:
+            verdict = self.gate.start_check(now, graph_ready)
+            if verdict == 'start':
+                self.start(0 if self.mode == 'lockstep' else self._wall_ns())
+            return verdict
+        if self.lockstep and not self.finished:
+            self._poll_lockstep(now)
+        return None
+
+    def _poll_lockstep(self, now: float) -> None:
+        """Lockstep: the sample-0 handshake, a silent recorder, the controller's watchdog."""
+        if self.k == 0 and now - self._last_send > HANDSHAKE_REPEAT_S:
+            self._emit()             # handshake: repeat sample 0 until the controller answers
+        if self.gate.holding:
+            if self.gate.recorder_given_up(now):
+                self._log('error', f'recorder silent for {self.gate.recorder_timeout_s} s at '
+                          f'sample {self.k} (recorder_lag_limit); continuing without waiting '
+                          'for it')
+                self._try_advance()
+            return                     # the controller has answered: not a watchdog case
+        if now - self._wait_since > self.lockstep_timeout_s:
+            self.amp.trip(f'controller silent for {now - self._wait_since:.2f} s at sample '
+                          f'{self.k} (lockstep_timeout_s = {self.lockstep_timeout_s})')
+            self._log('error', f'watchdog: {self.amp.fault_reason}; zero current, fault latched')
+            self._diagnostics()
+            self.clock.start(self._now(), self.k)
+            self.free_running = True
+
+    def safe_stop(self) -> None:
+        """Zero current on every way out; the final sample and report if not finished."""
+        self.amp.applied = (0, 0)
+        if not self.finished:
+            self.finished = True
+            if self.started:
+                self._emit()
+            self._diagnostics()
