@@ -24,6 +24,7 @@ PURE = [
     'xytable_hw_sim.table2', 'xytable_hw_sim.board',
     'xytable_control.trajectory', 'xytable_control.kalman', 'xytable_control.friction_model',
     'xytable_control.controller', 'xytable_control.input_gate', 'xytable_control.safety',
+    'xytable_control.reference_buffer', 'xytable_control.adaptation',
     'xytable_control.identification', 'xytable_control.identify_settings',
     'xytable_analysis.identify', 'xytable_analysis.identify_report',
     'xytable_analysis.bag_io', 'xytable_analysis.metrics', 'xytable_analysis.fast_decode',

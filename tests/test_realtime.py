@@ -1,7 +1,13 @@
 """Realtime mode judged as its user judges it: tracking against lockstep for the same seed."""
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 
-from helpers.cli import xytable
+from helpers.cli import ROOT, xytable
+from helpers.procs import children
 
 
 def _summary(bag, env):
@@ -29,3 +35,49 @@ def test_headline_in_realtime_tracks_like_lockstep(reference_runs, ros_env, tmp_
     # never had to hold zero output
     assert rt['encoder_gaps'] == 0, rt['hardware']
     assert rt['controller']['held'] == '0', rt['controller']
+
+
+def _stall_while_running(run, exe: bytes, bag: str, stall_s: float, every_s: float) -> int:
+    """SIGSTOP the run's node process ``exe`` for stall_s every every_s once sampling runs
+    (the bag has grown); the number of stalls."""
+    mcap = os.path.join(bag, os.path.basename(bag) + '.mcap')
+    pid, stalls = None, 0
+    while run.poll() is None:
+        if pid is None:
+            pid = next((p for p, cmd in children(run).items() if exe in cmd), None)
+        if pid is not None and os.path.exists(mcap) and os.path.getsize(mcap) > 100_000:
+            try:
+                os.kill(pid, signal.SIGSTOP)
+                time.sleep(stall_s)
+                os.kill(pid, signal.SIGCONT)
+            except ProcessLookupError:
+                break
+            stalls += 1
+        time.sleep(every_s)
+    return stalls
+
+
+def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(reference_runs,
+                                                                           ros_env, tmp_path):
+    """The controller's process stops for 25 ms (5 samples at 200 Hz) every 0.4 s, a host
+    stall: the samples of each stall arrive together afterwards. The controller acts on the
+    newest and its Kalman filter takes the older ones (counted stale), so no stall is a gap
+    longer than max_bridged_samples (3): nothing is held, and tracking stays within 2x of
+    lockstep. (With the stall's samples lost, 4 missing > 3: zero output after every stall.)
+    The hardware watchdog is set to 0.2 s so that a stall stretched by a loaded test host
+    cannot trip it; what is tested is the controller's input path."""
+    bag = str(tmp_path / 'stalled')
+    run = subprocess.Popen(
+        [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--mode', 'realtime', '--cycles', '2',
+         '--seed', '5', '--bag', bag, '--set', 'hw_sim.setpoint_timeout_s=0.2'],
+        cwd=ROOT, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    stalls = _stall_while_running(run, b'controller_node', bag, 0.025, 0.4)
+    out, _ = run.communicate(timeout=60)
+    assert run.returncode == 0, out
+    assert stalls >= 10, stalls
+    rt, ls = _summary(bag, ros_env), _summary(reference_runs['adaptive'], ros_env)
+    ctl = rt['controller']
+    assert ctl['held'] == '0' and ctl['long_gaps'] == '0', ctl
+    assert int(ctl['stale']) >= 2 * stalls, ctl          # each stall: a burst, observed
+    ratio = _last_cycle_y_max(rt) / _last_cycle_y_max(ls)
+    assert ratio <= 2.0, (ratio, rt['cycles_truth'], ctl)

@@ -49,7 +49,7 @@ class HotPath:
         self._node = node
         self._context = node.context
         self._group = _Unserved()
-        self._entries: list = []        # (node, handle, msg_type, raw, handler)
+        self._entries: list = []        # (node, handle, msg_type, raw, handler, batch)
         self._deadlines: list = []      # (node, deadline(), on_deadline(), margin [s])
         self._wait_set = None
         self._housekeeping_s = housekeeping_s
@@ -57,12 +57,14 @@ class HotPath:
         self._max_callbacks = max_callbacks
         self._next_housekeeping = 0.0
 
-    def subscribe(self, msg_type, topic: str, handler: Callable[[Any, dict], None], qos,
-                  raw: bool = False):
-        """A subscription of the sample path: ``handler(msg, message_info)`` per message."""
+    def subscribe(self, msg_type, topic: str, handler: Callable[..., None], qos,
+                  raw: bool = False, batch: bool = False):
+        """A subscription of the sample path: ``handler(msg, message_info)`` per message, or
+        with ``batch`` ``handler([(msg, message_info), ...])`` once per wake-up with every
+        message taken in it, oldest first (a burst after a host stall is seen whole)."""
         sub = self._node.create_subscription(msg_type, topic, _never_called, qos,
                                              callback_group=self._group, raw=raw)
-        self._entries.append((self._node, sub.handle, sub.msg_type, raw, handler))
+        self._entries.append((self._node, sub.handle, sub.msg_type, raw, handler, batch))
         self._wait_set = None
         return sub
 
@@ -103,6 +105,22 @@ class HotPath:
             if handler.exception() is not None:
                 raise handler.exception()
 
+    @staticmethod
+    def _take(handle, msg_type, raw: bool, handler, batch: bool) -> None:
+        """Every message queued on one subscription, to its handler."""
+        taken_all = []
+        with handle:
+            while True:
+                taken = handle.take_message(msg_type, raw)
+                if taken is None:
+                    break
+                if batch:
+                    taken_all.append(taken)
+                else:
+                    handler(*taken)
+        if taken_all:
+            handler(taken_all)
+
     def spin_once(self, executor, timeout_s: float = 0.1) -> None:
         """Serve what is due: housekeeping, arrived messages, passed deadlines."""
         now = time.monotonic()
@@ -128,14 +146,9 @@ class HotPath:
         ws.wait(max(0, int((wake - now) * 1e9)))
         ready = ws.get_ready_entities('subscription')
         if ready:
-            for _node, handle, msg_type, raw, handler in self._entries:
+            for _node, handle, msg_type, raw, handler, batch in self._entries:
                 if handle.pointer in ready:
-                    with handle:
-                        while True:
-                            taken = handle.take_message(msg_type, raw)
-                            if taken is None:
-                                break
-                            handler(*taken)
+                    self._take(handle, msg_type, raw, handler, batch)
         if self._deadlines:
             now = time.monotonic()
             for _node, deadline_fn, on_deadline, _m in self._deadlines:

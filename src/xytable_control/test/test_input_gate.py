@@ -36,18 +36,45 @@ def test_a_burst_of_stale_samples_only_the_newest_is_acted_on():
     _feed(gate, [0, 1, 2])
     for k in range(3, 7):                       # four samples arrive before the node runs
         gate.push(EncoderInput(k, period_ns=P))
-    newest = gate.pop()
-    assert newest.sample == 6 and gate.pop() is None
+    superseded, newest = gate.take()
+    assert newest.sample == 6 and [s.sample for s in superseded] == [3, 4, 5]
+    assert gate.take() == ([], None)
     assert gate.counts['stale'] == 3
+    # the superseded ones arrived: their measurements are taken, nothing is bridged
+    assert [gate.observe(s).action for s in superseded] == ['observe'] * 3
     d = gate.decide(newest, True)
-    assert d.action == 'step' and d.bridged == 3 and not d.adapt   # 3..5 bridged
+    assert d.action == 'step' and d.bridged == 0 and d.adapt
+    assert gate.counts['bridged'] == 0 and gate.counts['held'] == 0
+
+
+def test_a_burst_longer_than_max_bridged_samples_after_a_stall_is_not_a_long_gap():
+    gate = _gate(max_bridged_samples=3)
+    _feed(gate, [0, 1, 2])
+    for k in (3, 4, 6, 7, 8, 9, 10, 12):        # a 10-sample burst; 5 and 11 were lost
+        gate.push(EncoderInput(k, period_ns=P))
+    superseded, newest = gate.take()
+    obs = [gate.observe(s) for s in superseded]
+    assert [o.bridged for o in obs] == [0, 0, 1, 0, 0, 0, 0]     # 5 bridged
+    d = gate.decide(newest, True)
+    assert d.action == 'step' and d.bridged == 1 and not d.adapt   # 11 bridged
+    assert gate.counts['bridged'] == 2 and gate.counts['long_gaps'] == 0
+
+
+def test_a_superseded_sample_after_a_long_gap_or_a_fault_is_not_observed():
+    gate = _gate(max_bridged_samples=3)
+    _feed(gate, [0, 1])
+    assert gate.observe(EncoderInput(6, period_ns=P)) is None          # 4 missing before it
+    assert gate.observe(EncoderInput(2, status=1, period_ns=P)) is None   # a fault
+    assert gate.observe(EncoderInput(1, period_ns=P)) is None          # not newer
+    d = gate.decide(EncoderInput(7, period_ns=P), True)
+    assert d.action == 'hold' and gate.counts['long_gaps'] == 1        # the gap decides
 
 
 def test_an_older_sample_does_not_replace_a_newer_one_waiting():
     gate = _gate()
     gate.push(EncoderInput(9, period_ns=P))
     gate.push(EncoderInput(8, period_ns=P))
-    assert gate.pop().sample == 9 and gate.counts['stale'] == 1
+    assert gate.take()[1].sample == 9 and gate.counts['stale'] == 1
 
 
 def test_a_gap_longer_than_max_bridged_samples_holds_zero_and_is_counted():
@@ -120,3 +147,13 @@ def test_hold_with_counts_measures_and_commands_zero():
     assert out.da == (0, 0) and out.position_measured_m[0] == pytest.approx(0.801, abs=1e-5)
     assert all(math.isnan(v) for v in out.s_mps)
     assert ctrl.hold() is None
+
+
+def test_burst_gives_the_newest_and_the_observations_with_their_messages():
+    gate = _gate()
+    _feed(gate, [0, 1])
+    newest, observed = gate.burst([EncoderInput(k, period_ns=P, payload=f'm{k}')
+                                   for k in (2, 4, 5)])
+    assert newest.sample == 5 and newest.payload == 'm5'
+    assert [(d.sample, d.bridged, d.payload) for d in observed] == [(2, 0, 'm2'), (4, 1, 'm4')]
+    assert gate.decide(newest, True).bridged == 0 and gate.counts['stale'] == 2

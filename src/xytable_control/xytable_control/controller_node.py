@@ -11,7 +11,8 @@ ignored; samples that never arrived are bridged by the Kalman prediction (up to
 ``max_bridged_samples`` in a row, adaptation paused); a hardware fault, a longer gap, a missing
 or non-finite reference, a sample period that differs from the configured one, or a
 non-finite result make the controller hold the safe output (0 DA counts) for that sample. In
-realtime the encoder subscription keeps only the newest sample. All is on /diagnostics.
+realtime a burst (after a host stall) is acted on at its newest sample, its older samples
+observed by the Kalman filter. All is on /diagnostics.
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ from xytable_control import conversions
 from xytable_control.controller import XYTableController
 from xytable_control.friction_model import parameter_names
 from xytable_control.input_gate import controller_status, EncoderInput, InputGate
+from xytable_control.reference_buffer import ReferenceBuffer
 from xytable_control.schemas import controller_schema
 from xytable_control.settings import (controller_config_from_params, describe_controller,
                                       safety_from_params, save_parameter_vector)
@@ -44,7 +46,6 @@ class ControllerNode(Node):
         self.exit_code = 0
         params = declare_schema(self, controller_schema())
         self._frame = params['frame_id']
-        self._horizon_s = params['reference_horizon_s']
         self._hw_timeout = params['hardware_timeout_s']
         try:
             self._cfg = controller_config_from_params(params)
@@ -59,18 +60,16 @@ class ControllerNode(Node):
                                                                self._cfg.friction_model)
         self._setpoint_packer = conversions.SetpointPacker(self._frame)
         self._gate = InputGate(self._period_ns, int(params['max_bridged_samples']))
-        self._refs: dict[int, conversions.BufferedRef | None] = {}
-        self._total_samples = None
+        self._refs = ReferenceBuffer(
+            int(round(params['reference_horizon_s'] / self._cfg.sample_period_s)))
         self._last_setpoint: AmplifierSetpoint | bytes | None = None   # for resends
-        self._next_request = 0            # encoder sample at which to ask for more reference
-        self._ref_floor = 0               # no buffered reference below this sample
         self._warn_held, self._warn_ignored = Throttle(1.0), Throttle(1.0)
         self._pending: tuple[EncoderSample, float] | None = None
         self._last_rx = None
         self._done_at = None
         self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
-        self.counts = {k: 0 for k in ('bad_reference', 'non_finite', 'saturated')}
+        self.counts = {k: 0 for k in ('non_finite', 'saturated')}
         self._connect(params['clock_mode'])
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -96,8 +95,12 @@ class ControllerNode(Node):
         self.hot_path.subscribe(ReferenceChunk, contract.REFERENCE_TOPIC,
                                 lambda raw, _info: self._on_reference(raw),
                                 contract.REFERENCE_QOS, raw=True)
-        self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
-                                lambda msg, _info: self._on_encoder(msg), encoder_qos)
+        if clock_mode == 'realtime':     # a burst after a host stall is handed over whole
+            self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC, self._on_burst,
+                                    encoder_qos, batch=True)
+        else:
+            self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
+                                    lambda msg, _info: self._on_encoder(msg), encoder_qos)
 
     # ------------------------------------------------------------------------ callbacks
     def _on_reference(self, raw: bytes) -> None:
@@ -109,23 +112,11 @@ class ControllerNode(Node):
                 f'{self._period_ns} ns: set the same sample_rate_hz on both nodes',
                 throttle_duration_sec=5.0)
             return
-        if total != self._total_samples:
+        if self._refs.add(total, conversions.unpack_samples(samples), self._gate.last):
             self._end_pub.publish(UInt64(data=int(total)))
-        self._total_samples = total
-        last = self._gate.last
-        for k, ref in conversions.unpack_samples(samples):
-            if ref is None:
-                self.counts['bad_reference'] += 1
-            if k > last:
-                self._refs[k] = ref
-        if self._pending is not None:
-            msg, _ = self._pending
-            if (int(msg.sample) + 1) in self._refs or self._final_sample(int(msg.sample)):
-                self._pending = None
-                self._act(msg)
-
-    def _final_sample(self, k: int) -> bool:
-        return self._total_samples is not None and k + 1 >= self._total_samples
+        if self._pending is not None and self._refs.ready(int(self._pending[0].sample)):
+            msg, self._pending = self._pending[0], None
+            self._act(msg)
 
     def _on_encoder(self, msg: EncoderSample) -> None:
         self._last_rx = time.monotonic()
@@ -146,11 +137,20 @@ class ControllerNode(Node):
         try:
             self._on_sample(msg, k)
         finally:
-            if k >= self._next_request:   # keep the trajectory streaming ahead (low rate),
-                # after the setpoint is out
-                horizon = int(round(self._horizon_s / self._cfg.sample_period_s))
-                self._req_pub.publish(UInt64(data=k + horizon))
-                self._next_request = k + 25
+            horizon = self._refs.request(k)
+            if horizon is not None:   # keep the trajectory streaming ahead, after the setpoint
+                self._req_pub.publish(UInt64(data=horizon))
+
+    def _on_burst(self, taken: list) -> None:
+        """Realtime: the encoder samples of one wake-up. The newest is acted on; the older ones
+        it supersedes (a burst after a host stall) are observed: their measurements correct
+        the Kalman filter (input_gate.py)."""
+        newest, observed = self._gate.burst(
+            [EncoderInput(int(m.sample), m.status, m.sample_period_ns, m) for m, _ in taken])
+        for d in observed:
+            self._core.bridge(d.bridged)
+            self._core.observe((d.payload.x_counts, d.payload.y_counts))
+        self._on_encoder(newest.payload)
 
     def _on_sample(self, msg: EncoderSample, k: int) -> None:
         if self._pending is not None:
@@ -161,10 +161,9 @@ class ControllerNode(Node):
             self._pending = None              # a newer sample: the waiting one is acted on now
             self._act(waiting)
         self._gate.push(EncoderInput(k, msg.status, msg.sample_period_ns, msg))
-        msg = self._gate.pop().payload
+        msg = self._gate.take()[1].payload
         k = int(msg.sample)
-        if (k > self._gate.last and k + 1 not in self._refs and not self._final_sample(k)
-                and self._ref_wait > 0.0):
+        if k > self._gate.last and not self._refs.ready(k) and self._ref_wait > 0.0:
             self._pending = (msg, time.monotonic() + self._ref_wait)   # lockstep: wait for it
             return
         self._act(msg)
@@ -172,9 +171,7 @@ class ControllerNode(Node):
     def _act(self, msg: EncoderSample) -> None:
         """Decide (input gate), compute or hold, publish the setpoint and the state."""
         k = int(msg.sample)
-        ref_next = self._refs.get(k + 1)
-        if ref_next is None and self._final_sample(k):
-            ref_next = self._refs.get(k)
+        ref_next = self._refs.next_for(k)
         d = self._gate.decide(EncoderInput(k, msg.status, msg.sample_period_ns),
                               ref_next is not None)
         if d.action == 'resend':
@@ -186,10 +183,7 @@ class ControllerNode(Node):
                 self.get_logger().warn(f'encoder {d.reason}: ignored')
             return
         self._last_stamp = msg.header.stamp
-        ref_now = self._refs.pop(k, None)
-        while self._ref_floor < k:          # drop what is behind (keys are sample indices)
-            self._refs.pop(self._ref_floor, None)
-            self._ref_floor += 1
+        ref_now = self._refs.take(k)
         counts = (msg.x_counts, msg.y_counts)
         if self._safety_tripped(k, msg, counts, ref_now):
             return
@@ -268,7 +262,8 @@ class ControllerNode(Node):
 
     def _publish_diagnostics(self) -> None:
         level, message, values = controller_status(
-            dict(self._gate.counts, **self.counts), self._safety.trip, self._hw_lost,
+            dict(self._gate.counts, **self.counts, bad_reference=self._refs.bad),
+            self._safety.trip, self._hw_lost,
             self._gate.last)
         values.update(cpu_s=f'{time.process_time():.3f}', mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model, buffered_reference=len(self._refs))

@@ -60,8 +60,11 @@ class IdentifyNode(Node):
         self._end_pub = self.create_publisher(UInt64, contract.RUN_END_TOPIC, contract.RUN_END_QOS)
         self._end_pub.publish(UInt64(data=int(self._core.total)))
         self.hot_path = HotPath(self)
+        # realtime: a burst after a host stall is handed over whole, and the newest acted on
+        # (the older ones count as missing)
         self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
-                                lambda msg, _info: self._on_encoder(msg), encoder_qos)
+                                lambda taken: self._on_encoder(taken[-1][0]), encoder_qos,
+                                batch=True)
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._on_watch, clock=wall)

@@ -18,13 +18,16 @@ received, one of
 ``ignore``
     an older sample than the one acted on last (out of order): never acted on.
 
-In realtime the newest sample wins: :meth:`push` keeps only the newest sample waiting to be
-acted on and counts the older ones it replaces as stale (the node's encoder subscription has
-depth 1, so the transport applies the same policy before the gate sees a burst).
+In realtime the newest sample wins. After a host stall the samples of the stall arrive
+together (the node's encoder subscription keeps a short history and hands a burst over whole):
+:meth:`push` queues them, :meth:`take` gives the newest to act on and the older ones it
+supersedes (counted ``stale``). A superseded sample is not acted on, but it did arrive:
+:meth:`observe` lets its measurement correct the Kalman filter, so only samples that never
+arrived count as a gap (``bridged``), and a burst after a stall is not mistaken for a long gap.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 STATUS_OK = 0       # EncoderSample.STATUS_* (the message package is not imported here)
 STATUS_FAULT = 1
@@ -48,11 +51,12 @@ class EncoderInput:
 class Decision:
     """What to do with one sample."""
 
-    action: str                 # step | hold | resend | ignore
+    action: str                 # step | hold | resend | ignore | observe
     sample: int
     bridged: int = 0            # samples to bridge by prediction before this one
     adapt: bool = True          # adaptation may run on this sample
     reason: str = ''            # why a sample is held
+    payload: object = None      # observe: the sample's message
 
 
 @dataclass
@@ -63,7 +67,7 @@ class InputGate:
     max_bridged_samples: int = 3
     last: int = -1                          # last sample acted on (stepped or held)
     counts: dict = field(default_factory=lambda: dict.fromkeys(COUNTER_NAMES, 0))
-    _waiting: EncoderInput | None = None
+    _waiting: list = field(default_factory=list)     # arrived, not yet acted on (ascending)
 
     def __post_init__(self) -> None:
         if self.period_ns <= 0:
@@ -73,17 +77,47 @@ class InputGate:
 
     # ----------------------------------------------------------------- newest wins
     def push(self, sample: EncoderInput) -> None:
-        """A sample arrived; it replaces an older one still waiting (counted stale)."""
-        if self._waiting is not None:
-            self.counts['stale'] += 1           # one of the two is never acted on
-            if sample.sample <= self._waiting.sample:
-                return
-        self._waiting = sample
+        """A sample arrived; one not newer than the newest waiting is dropped (counted stale)."""
+        if self._waiting and sample.sample <= self._waiting[-1].sample:
+            self.counts['stale'] += 1
+            return
+        self._waiting.append(sample)
 
-    def pop(self) -> EncoderInput | None:
-        """The newest sample waiting, or None."""
-        sample, self._waiting = self._waiting, None
-        return sample
+    def take(self) -> tuple[list[EncoderInput], EncoderInput | None]:
+        """(the superseded samples, oldest first; the newest) of those waiting, which are
+        cleared; the superseded are counted stale."""
+        waiting, self._waiting = self._waiting, []
+        if not waiting:
+            return [], None
+        self.counts['stale'] += len(waiting) - 1
+        return waiting[:-1], waiting[-1]
+
+    def burst(self, samples: list[EncoderInput]) -> tuple[EncoderInput, list[Decision]]:
+        """The samples of one wake-up: (the newest, to act on; the observations of the older
+        ones it supersedes, each with its payload's measurement to take)."""
+        for sample in samples:
+            self.push(sample)
+        superseded, newest = self.take()
+        seen = [(self.observe(s), s) for s in superseded]
+        return newest, [replace(d, payload=s.payload) for d, s in seen if d is not None]
+
+    def observe(self, sample: EncoderInput) -> Decision | None:
+        """A superseded sample (it arrived, a newer one is acted on): 'observe' with the samples
+        to bridge before it, for the filter to take its measurement; None when it is not
+        usable (not newer than the last, a fault, another period, a gap longer than
+        max_bridged_samples: the sample acted on next then decides)."""
+        k = sample.sample
+        if self.last < 0 or k <= self.last or sample.status != STATUS_OK \
+                or sample.period_ns != self.period_ns:
+            return None
+        gap = k - self.last - 1
+        if gap > self.max_bridged_samples:
+            return None
+        self.last = k
+        if gap:
+            self.counts['gaps'] += 1
+            self.counts['bridged'] += gap
+        return Decision('observe', k, bridged=gap, adapt=False)
 
     # -------------------------------------------------------------------- policy
     def decide(self, sample: EncoderInput, have_reference: bool) -> Decision:

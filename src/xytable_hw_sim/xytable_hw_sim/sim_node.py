@@ -156,7 +156,13 @@ class XYTableSimNode(Node):
         self._diag_pub.publish(arr)
 
     def _log(self, level: str, text: str) -> None:
-        getattr(self.get_logger(), level)(text)
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        if level == 'error':
+            self.get_logger().error(text)
+        elif level == 'warn':
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
 
     # ------------------------------------------------------------------------- callbacks
     def _on_poll(self) -> None:
