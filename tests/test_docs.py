@@ -50,3 +50,11 @@ def test_the_contract_lists_the_shared_hardware_parameters():
     para = text[text.index('- Parameters shared by both'):text.index('- Service `~/rearm`')]
     assert re.findall(r'`([a-z_]+)`', para.split('):', 1)[1].split('.', 1)[0]) == \
         [p.name for p in HARDWARE_PARAMS]
+
+
+def test_the_contract_lists_the_hardware_status_keys():
+    from xytable_contract.codes import HARDWARE_KEYS
+    text = open(os.path.join(ROOT, 'docs', 'hardware_contract.md'), encoding='utf-8').read()
+    para = text[text.index('- /diagnostics keys of both'):]
+    para = para[para.index('):') + 2:para.index('; the emulator adds')]
+    assert re.findall(r'`([a-z_]+)`', para) == list(HARDWARE_KEYS)

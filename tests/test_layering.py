@@ -113,3 +113,27 @@ def test_absolute_topic_names():
     assert absolute('table/encoder', '/rig2') == '/rig2/table/encoder'
     assert absolute('table/encoder', 'rig2/') == '/rig2/table/encoder'
     assert absolute('/clock', '/rig2') == '/clock'
+
+
+def test_both_hardware_implementations_report_the_contracts_status_keys():
+    """The emulator's and the driver's /diagnostics status carry every key of
+    xytable_contract.codes.HARDWARE_KEYS (what the supervisor and the analysis read)."""
+    from xytable_contract import wire
+    from xytable_contract.codes import HARDWARE_KEYS
+    from xytable_contract.run_gate import RunGate
+    from xytable_driver.board_session import BoardSession
+    from xytable_hw_sim.amplifier import AmplifierStage
+    from xytable_hw_sim.plant import RigParams, XYTablePlant
+    from xytable_hw_sim.sample_clock import SampleClock
+    from xytable_hw_sim.status import hardware_status
+    from xytable_hw_sim.table2 import table2_axes
+    plant = XYTablePlant(RigParams(*table2_axes(), 0.005), 1, (0.8, 0.8))
+    _, _, emulator = hardware_status(AmplifierStage(timeout_samples=4), SampleClock(0.005), plant,
+                                     sample=0, max_samples=0, mode='realtime', dt=0.005,
+                                     started=True, finished=False)
+    gate = RunGate(max_samples=0, lag_limit=0, recorder_timeout_s=1.0, start_timeout_s=1.0,
+                   created_s=0.0)
+    _, _, driver = BoardSession(gate=gate, board_timeout_s=1.0, now=0.0).status(
+        wire.FrameParser(), 'realtime', 'pty')
+    for values in (emulator, driver):
+        assert set(HARDWARE_KEYS) <= set(values), set(HARDWARE_KEYS) - set(values)

@@ -6,6 +6,7 @@ import math
 import numpy as np
 
 from xytable_analysis.bag_io import PHASE_PATH, RunData
+from xytable_contract.codes import HARDWARE_COUNTERS
 
 PARAMETER_NAMES = ['theta_1_x_kg', 'theta_2_y_kg'] + [
     f'{axis}_{term}_{sign}' for sign in ('pos', 'neg') for axis in ('x', 'y')
@@ -102,8 +103,7 @@ def summary(run: RunData) -> dict:
         'force_rms_n': [float(v) for v in force_rms],
         'saturated_samples': [int(v) for v in sat],
         'final_parameters': dict(zip(PARAMETER_NAMES, final)),
-        'hardware': {k: hw.get(k) for k in ('late', 'missing', 'saturated', 'rejected',
-                                             'overruns', 'faults', 'fault_reason') if k in hw},
+        'hardware': {k: hw.get(k) for k in (*HARDWARE_COUNTERS, 'fault_reason') if k in hw},
         'controller': {k: ctl.get(k) for k in ('held', 'missing_reference', 'gaps', 'bridged',
                                                'long_gaps', 'stale', 'backwards', 'resends')
                        if k in ctl},

@@ -27,6 +27,11 @@ IDENTIFY_NODE = 'xytable_identify'
 # the name of its /diagnostics status.
 HARDWARE_NODE = 'xytable_hw_sim'
 HARDWARE_STATUS = HARDWARE_NODE + ': amplifiers'
+# The keys of that status both implementations report (docs/hardware_contract.md; each adds
+# its own): where the run is, the counters of what went wrong, and the latched fault.
+HARDWARE_COUNTERS = ('late', 'missing', 'saturated', 'rejected', 'overruns', 'faults')
+HARDWARE_KEYS = ('sample', 'max_samples', 'clock_mode', 'samples', *HARDWARE_COUNTERS, 'fault',
+                 'fault_reason')
 
 # The run's description in a bag directory (written at the start, kept through a crash).
 RUN_INFO_FILE = 'xytable_run.yaml'

@@ -6,7 +6,7 @@ publishes what it returns.
 from __future__ import annotations
 
 from xytable_contract import wire as P
-from xytable_contract.codes import ENCODER_FAULT, ENCODER_OK
+from xytable_contract.codes import ENCODER_FAULT, ENCODER_OK, HARDWARE_COUNTERS
 from xytable_contract.run_gate import RunGate
 
 OK, ERROR = 0, 2                  # diagnostic_msgs/DiagnosticStatus levels
@@ -124,7 +124,7 @@ class BoardSession:
                       fault=bool(self.fault) or bool(self.board.get('faults')),
                       fault_reason=self.fault or self.board_fault, max_samples=self.gate.end)
         values.update({f'board_{k}': v for k, v in self.board.items()})
-        for key in ('late', 'missing', 'saturated', 'rejected', 'faults'):
+        for key in HARDWARE_COUNTERS:     # the board's (it has no overruns: it keeps time)
             values[key] = self.board.get(key, 0)
         return level, message, values
 
