@@ -13,11 +13,12 @@ from xytable_control.settings import controller_config_from_params, default_cont
 POOR_EXCITATION = {'radius_m': 0.002, 'omega_rad_s': 0.5, 'cycles': 20}
 B_P_X = 12.5   # the periodic friction amplitude of x [N] (Table 2): |a_p1|, |a_p2| <= b_p
 PERIODIC_X = [4, 5, 12, 13]
-# The paper's loop (commanded Kalman input, estimated-velocity friction switch, T_a = 1 s):
+# The paper's loop (commanded Kalman input, estimated-velocity friction switch, T_a = 1 s,
+# one gain per parameter):
 # with the defaults of docs/adaptation/report.md the drift is smaller (measured 2.7 b_p here),
 # the demonstration weaker; the robustness options are the same for both loops.
 LOOP = {'kalman.input': 'commanded', 'friction_switch': 'estimate',
-        'adaptation.convergence_time_s': 1.0}
+        'adaptation.convergence_time_s': 1.0, 'adaptation.gain': 'diagonal'}
 
 
 @pytest.fixture(scope='module')

@@ -44,9 +44,10 @@ def test_y_is_worse_than_x(runs):
 
 
 # The loop kalman.py's measurements were made with: the paper's (commanded Kalman input,
-# estimated-velocity friction switch, T_a = 1 s); docs/adaptation/report.md changed the defaults.
+# estimated-velocity friction switch, T_a = 1 s, the diagonal gain); docs/adaptation/report.md
+# changed the defaults.
 PAPER_LOOP = {'kalman.input': 'commanded', 'friction_switch': 'estimate',
-              'adaptation.convergence_time_s': 1.0}
+              'adaptation.convergence_time_s': 1.0, 'adaptation.gain': 'diagonal'}
 
 
 def test_ca_kalman_model_predicts_better_than_cv():

@@ -26,6 +26,11 @@ CASES = {
                                                      'friction_switch': 'reference'}, {}),
     'no friction model, sticky rig': ({'friction_model': 'none', 'mode': 'fixed'},
                                       {'x.coulomb_pos_n': 80.0, 'y.viscous_neg_nspm': 0.0}),
+    'covariance gain from 0 %': ({'adaptation.gain': 'covariance', 'initial_fraction': 0.0}, {}),
+    'covariance gain, short memory (bound), leakage, projection, one set, coulomb':
+        ({'adaptation.gain': 'covariance', 'adaptation.covariance_memory_s': 0.1,
+          'adaptation.leakage_per_s': 0.5, 'adaptation.projection': True,
+          'direction_dependent': False, 'friction_model': 'coulomb'}, {}),
 }
 
 

@@ -12,10 +12,11 @@ from helpers.cli import ROOT, xytable
 
 REF = os.path.join(ROOT, 'bags', 'reference_full_unknown_adaptive_100hz')
 # The loop the reference was recorded with (before docs/adaptation/report.md changed the
-# defaults): the paper's Kalman input and friction switch, T_a = 1 s.
+# defaults): the paper's Kalman input and friction switch, T_a = 1 s, the diagonal gain.
 PAPER_LOOP = ['--set', 'controller.kalman.input=commanded', '--set',
               'controller.friction_switch=estimate', '--set',
-              'controller.adaptation.convergence_time_s=1.0']
+              'controller.adaptation.convergence_time_s=1.0', '--set',
+              'controller.adaptation.gain=diagonal']
 
 
 def test_reference_analysis_is_unchanged(ros_env):

@@ -6,7 +6,7 @@ repeats their per-sample arithmetic operation for operation, in the same order, 
 nopython mode (no fast-math, so no reassociation or fused multiply-adds; the same libm
 ``sin``, ``expm1`` and ``log1p``), and its results are bit-identical to the reference: tested
 in ``tests/test_headless_jit.py`` over modes, friction classes, robustness options, both
-Kalman models, mass mismatch and sample rates. Everything is packed from the reference
+adaptation gains, both Kalman models, mass mismatch and sample rates. Everything is packed from the reference
 objects themselves (gains, Kalman matrices, the ripple draws of the plant's own generator),
 so no value is computed twice in two ways.
 
@@ -19,7 +19,8 @@ Size: this module and :func:`closed_loop` are over the house's 300-line / 50-lin
 limits on purpose. ``closed_loop`` is the whole sample loop of the reference cores, plant and
 controller, written out operation for operation in their order, so that a reader checks it
 against them line by line and numba compiles it as one loop without calls in the per-sample
-path; split, the mirror would be spread over helpers that match no reference function.
+path; split, the mirror would be spread over helpers that match no reference function. The
+one helper, :func:`_covariance_adapt`, matches one: ``adaptation.covariance_step``.
 """
 from __future__ import annotations
 
@@ -124,12 +125,45 @@ def _friction_index(axis, positive):
 
 
 @njit(cache=True)
+def _covariance_adapt(P, p0, y, nz, forget, bound, theta, idx, c):
+    """xytable_control.adaptation.covariance_step and the controller's _adapt_covariance,
+    operation for operation: P (9 x 9, symmetric) in place, theta[idx] += c * (P_new y)."""
+    n = y.shape[0]
+    u = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for j in nz:
+            acc += P[i, j] * y[j]
+        u[i] = acc
+    yu = 0.0
+    for j in nz:
+        yu += y[j] * u[j]
+    den = (1.0 - forget) + forget * yu
+    grow = 1.0 / (1.0 - forget)
+    fd = forget / den
+    for i in range(n):
+        if (P[i, i] - fd * u[i] * u[i]) * grow > bound * p0[i]:
+            grow = 1.0
+            break
+    for i in range(n):
+        ui = fd * u[i]
+        for j in range(i, n):
+            v = (P[i, j] - ui * u[j]) * grow
+            P[i, j] = v
+            P[j, i] = v
+    k = grow * (1.0 - forget) / den
+    for i in range(n):
+        theta[idx[i]] += c * (k * u[i])
+
+
+@njit(cache=True)
 def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on, plant_da,
                 dt, cal, kv, freq, lam, ctl_da, ka, kb, kbu, kmass, kl, kn, kx, pred_mass,
                 adapted_mass, band_lo, band_hi, theta, theta0, gains, lo, hi, adaptive,
                 dead_zone, leakage, projection, direction_dependent, freeze_on_saturation,
                 out_meas, out_true, out_pred, out_theta, out_da, pred0, net_input,
-                switch_reference, half_dt):
+                switch_reference, half_dt, covariance, cov_p, cov_p0, cov_scale, cov_forget,
+                cov_bound, cov_idx, cov_nz):
     """The loop of ``run_headless``: per sample k the controller update on the encoder counts
     at t_k and the reference at t_(k+1), then the plant step with the setpoint applied over
     [t_k, t_(k+1)). Fills the out_* arrays; returns the plant's saturation count."""
@@ -141,6 +175,7 @@ def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on,
     saturations = 0
     counts = np.zeros(2, np.int64)
     yf = np.zeros(4)
+    y9 = np.zeros(9)
     das = np.zeros(2, np.int64)
     for k in range(n):
         for axis in range(2):
@@ -202,23 +237,42 @@ def closed_loop(n, ref_pos, ref_vel, ref_acc, pp, plant_state, draws, ripple_on,
                 for a in range(axis, 2):
                     out_meas[k, a] = math.nan
                 break
-            da = int(math.floor(da_real + 0.5))
-            sat = da < ctl_da[0] or da > ctl_da[1]
-            da = min(max(da, ctl_da[0]), ctl_da[1])
+            # clamped as a float: int() of a value beyond int64 wraps here (Python's does not)
+            da_f = np.floor(da_real + 0.5)       # a float (math.floor gives an int64)
+            sat = da_f < ctl_da[0] or da_f > ctl_da[1]
+            da = int(min(max(da_f, ctl_da[0]), ctl_da[1]))
             if not (sat and freeze_on_saturation) and adaptive and not abs(s) < dead_zone:
-                for j in range(5):
-                    i = axis if j == 0 else i0 + j - 1
-                    y = ddq_r if j == 0 else yf[j - 1]
-                    if gains[i] == 0.0:
-                        continue
-                    theta[i] += dt * (gains[i] * y * s - leakage * (theta[i] - theta0[i]))
-                if projection:
+                if covariance:
+                    plus = positive or not direction_dependent
+                    y9[0] = ddq_r
+                    for j in range(4):
+                        y9[1 + j] = yf[j] if plus else 0.0
+                        y9[5 + j] = 0.0 if plus else yf[j]
+                    _covariance_adapt(cov_p[axis], cov_p0[axis], y9, cov_nz[0 if plus else 1],
+                                      cov_forget, cov_bound, theta, cov_idx[axis],
+                                      dt * cov_scale[axis] * s)
                     for j in range(5):
                         i = axis if j == 0 else i0 + j - 1
-                        theta[i] = min(max(theta[i], lo[i]), hi[i])
+                        if leakage and gains[i] != 0.0:
+                            theta[i] -= dt * leakage * (theta[i] - theta0[i])
+                    if projection:
+                        for j in range(9):
+                            i = cov_idx[axis, j]
+                            theta[i] = min(max(theta[i], lo[i]), hi[i])
+                else:
+                    for j in range(5):
+                        i = axis if j == 0 else i0 + j - 1
+                        y = ddq_r if j == 0 else yf[j - 1]
+                        if gains[i] == 0.0:
+                            continue
+                        theta[i] += dt * (gains[i] * y * s - leakage * (theta[i] - theta0[i]))
+                    if projection:
+                        for j in range(5):
+                            i = axis if j == 0 else i0 + j - 1
+                            theta[i] = min(max(theta[i], lo[i]), hi[i])
                 if not direction_dependent:
                     ip, ineg = _friction_index(axis, True), _friction_index(axis, False)
-                    src, dst = (ip, ineg) if positive else (ineg, ip)
+                    src, dst = (ip, ineg) if positive or covariance else (ineg, ip)
                     for j in range(4):
                         theta[dst + j] = theta[src + j]
             applied[axis] = da / cal[axis, 2]
@@ -317,6 +371,21 @@ def run(ctrl, plant, refs, n: int, pred0) -> dict:
         float(cfg.leakage_per_s), bool(cfg.projection), bool(cfg.direction_dependent),
         bool(cfg.freeze_on_saturation), out['meas'], out['true'], out['pred'], out['theta'],
         out['da'], np.array(pred0, dtype=np.float64), cfg.kalman_input == 'net',
-        cfg.friction_switch == 'reference', 0.5 * cfg.sample_period_s)
+        cfg.friction_switch == 'reference', 0.5 * cfg.sample_period_s, *_covariance_args(ctrl))
     out['saturations'] = int(sat)
     return out
+
+
+def _covariance_args(ctrl) -> tuple:
+    """The covariance gain's state of a controller, as the loop's arguments (zeros when the
+    gain is diagonal)."""
+    from xytable_control.adaptation import axis_indices, COVARIANCE_BOUND, NONZERO
+    idx = np.array([axis_indices(0), axis_indices(1)], np.int64)
+    nz = np.array(NONZERO, np.int64)
+    if not ctrl._covariance:
+        return (False, np.zeros((2, 9, 9)), np.zeros((2, 9)), np.zeros(2), 0.0,
+                COVARIANCE_BOUND, idx, nz)
+    return (True, np.array(ctrl.covariance, dtype=np.float64),
+            np.array(ctrl._cov_p0, dtype=np.float64),
+            np.array(ctrl._cov_scale, dtype=np.float64), float(ctrl._cov_forget),
+            float(COVARIANCE_BOUND), idx, nz)

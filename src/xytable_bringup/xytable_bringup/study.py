@@ -20,6 +20,8 @@ from xytable_bringup.scenarios import scenario_overrides
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 TA_KEY = 'controller.adaptation.convergence_time_s'
+GAIN_KEY = 'controller.adaptation.gain'
+GAINS = ('diagonal', 'covariance')
 DIVERGENCE_MARGIN = 4.0     # the default T_a at least this factor above any T_a that diverged
 FINER = 16                  # "quantization off": a converter / encoder this much finer
 PAPER_LOOP = {'kalman.input': 'commanded', 'friction_switch': 'estimate'}
@@ -121,19 +123,20 @@ def ablation(seeds: list[int], log=lambda *_: None) -> list[dict]:
 
 
 def adaptation_summary(adapt: list[dict], floor: list[dict]) -> dict:
-    """Per sample rate and T_a: cycle-2 ratios to the same seed's floor, divergences,
-    saturation, chatter; the chosen default."""
+    """Per adaptation gain, sample rate and T_a: cycle-2 ratios to the same seed's floor,
+    divergences, saturation, chatter; the chosen default (gain and T_a)."""
     floor_of = {(r['sample_rate_hz'], r['seed']): r['cycle2_y_max_mm'] for r in floor
                 if r['controller.kalman.input'] == 'net'
                 and r['controller.friction_switch'] == 'reference'}
     groups = collections.defaultdict(list)
     for r in adapt:
-        groups[(float(r['sample_rate_hz']), float(r[TA_KEY]))].append(r)
+        groups[(r.get(GAIN_KEY, 'diagonal'), float(r['sample_rate_hz']), float(r[TA_KEY]))].append(r)
     table = []
-    for (rate, ta), rows in sorted(groups.items()):
+    for (gain, rate, ta), rows in sorted(groups.items(), key=lambda kv: (GAINS.index(kv[0][0]),
+                                                                          kv[0][1:])):
         ratios = [r['cycle2_y_max_mm'] / floor_of[(r['sample_rate_hz'], r['seed'])] for r in rows]
         finite = [x for x in ratios if math.isfinite(x)]
-        table.append({'rate': rate, 'ta': ta, 'seeds': len(rows),
+        table.append({'gain': gain, 'rate': rate, 'ta': ta, 'seeds': len(rows),
                       'diverged': int(sum(bool(r['diverged']) for r in rows)),
                       'ratio_mean': float(np.mean(finite)) if finite else math.nan,
                       'ratio_max': float(np.max(finite)) if finite else math.nan,
@@ -145,10 +148,14 @@ def adaptation_summary(adapt: list[dict], floor: list[dict]) -> dict:
     for rate in sorted({k[0] for k in floor_of}):
         v = [x for (r, _), x in floor_of.items() if r == rate]
         floors[float(rate)] = {'mean': float(np.mean(v)), 'max': float(np.max(v)), 'n': len(v)}
-    at200 = [t for t in table if t['rate'] == 200.0]
-    unstable = max((t['ta'] for t in at200 if t['diverged']), default=0.0)
-    ok = [t for t in at200 if not t['diverged'] and t['ta'] >= DIVERGENCE_MARGIN * unstable
-          and t['saturated_max'] < 0.01]
+    unstable, ok = {}, []
+    for gain in sorted({t['gain'] for t in table}, key=GAINS.index):
+        rows = [t for t in table if t['gain'] == gain]
+        unstable[gain] = max((t['ta'] for t in rows if t['rate'] == 200.0 and t['diverged']),
+                             default=0.0)
+        stable_everywhere = {t['ta'] for t in rows} - {t['ta'] for t in rows if t['diverged']}
+        ok += [t for t in rows if t['rate'] == 200.0 and t['ta'] in stable_everywhere
+               and t['ta'] >= DIVERGENCE_MARGIN * unstable[gain] and t['saturated_max'] < 0.01]
     # the smallest worst-seed ratio; among those within 5 % of it the best last-cycle error
     best = min(t['ratio_max'] for t in ok)
     chosen = min((t for t in ok if t['ratio_max'] <= 1.05 * best), key=lambda t: t['last_max_mm'])

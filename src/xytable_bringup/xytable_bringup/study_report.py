@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import os
 
+from xytable_bringup.study import DIVERGENCE_MARGIN
+
 FLOOR_TARGET_MM = 0.35       # issue: the floor itself <= 0.35 mm y max at 200 Hz
 RATIO_TARGET = 1.5           # issue: cycle-2 y max from 0 % <= 1.5 x the floor
 
@@ -13,18 +15,21 @@ def figures(out: str, abl: list[dict], summary: dict) -> list[str]:
     import matplotlib.pyplot as plt
     table = summary['table']
     rates = sorted({t['rate'] for t in table})
+    gains = [g for g in ('diagonal', 'covariance') if any(t['gain'] == g for t in table)]
+    style = {'diagonal': ('s', '--'), 'covariance': ('o', '-')}
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
-    for i, rate in enumerate(rates):
-        rows = [t for t in table if t['rate'] == rate]
-        ta = [t['ta'] for t in rows]
-        ax[0].plot(ta, [t['ratio_max'] for t in rows], 'o-', color=f'C{i}', label=f'{rate:g} Hz, worst seed')
-        ax[0].plot(ta, [t['ratio_mean'] for t in rows], 's--', color=f'C{i}', ms=3, lw=0.8,
-                   label=f'{rate:g} Hz, mean')
-        div = [t for t in rows if t['diverged']]
-        ax[1].plot(ta, [t['diverged'] / t['seeds'] for t in rows], 'o-', color=f'C{i}',
-                   label=f'{rate:g} Hz')
-        for t in div:
-            ax[0].axvline(t['ta'], color=f'C{i}', lw=0.5, ls=':')
+    for gain in gains:
+        marker, line = style[gain]
+        for i, rate in enumerate(rates):
+            rows = [t for t in table if t['rate'] == rate and t['gain'] == gain]
+            ta = [t['ta'] for t in rows]
+            ax[0].plot(ta, [t['ratio_max'] for t in rows], marker + line, color=f'C{i}', ms=4,
+                       label=f'{gain}, {rate:g} Hz')
+            ax[1].plot(ta, [t['diverged'] / t['seeds'] for t in rows], marker + line,
+                       color=f'C{i}', ms=4, label=f'{gain}, {rate:g} Hz')
+            for t in rows:
+                if t['diverged']:
+                    ax[0].axvline(t['ta'], color=f'C{i}', lw=0.5, ls=':')
     ax[0].axhline(RATIO_TARGET, color='k', lw=0.6, ls='--')
     ax[0].axvline(summary['chosen']['ta'], color='C3', lw=1.0, label='chosen default')
     for a in ax:
@@ -32,7 +37,7 @@ def figures(out: str, abl: list[dict], summary: dict) -> list[str]:
         a.set_xlabel('convergence time T_a [s]')
     ax[0].set_yscale('log')
     ax[0].set_ylabel('cycle-2 y max / fixed-nominal floor [-]')
-    ax[0].set_title('convergence from 0 % (dotted: a seed diverged)')
+    ax[0].set_title('convergence from 0 %, worst seed (dotted: a seed diverged)')
     ax[0].legend(fontsize=6)
     ax[1].set_ylabel('fraction of seeds that diverged')
     ax[1].set_title('stability boundary')
@@ -41,6 +46,10 @@ def figures(out: str, abl: list[dict], summary: dict) -> list[str]:
     p1 = os.path.join(out, 'stability_map.png')
     fig.savefig(p1, dpi=110)
     plt.close(fig)
+    return [p1, _ablation_figure(plt, out, abl)]
+
+
+def _ablation_figure(plt, out: str, abl: list[dict]) -> str:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     names = [r['name'] for r in abl]
     y = range(len(abl))
@@ -55,7 +64,7 @@ def figures(out: str, abl: list[dict], summary: dict) -> list[str]:
     p2 = os.path.join(out, 'floor_ablation.png')
     fig.savefig(p2, dpi=110)
     plt.close(fig)
-    return [p1, p2]
+    return p2
 
 
 def _verdict(ok: bool) -> str:
@@ -102,14 +111,19 @@ def _floor_section(abl: list[dict], png: str) -> list[str]:
 def _stability_section(summary: dict, png: str) -> list[str]:
     lines = [
         '## 2. Stability and convergence from 0 %', '',
-        'Scenario `full-unknown-adaptive`, the defaults but for T_a (the convergence-time rule '
-        'in `controller.py`); ratio = cycle-2 y max over the same seed\'s floor at the same rate.',
-        '',
-        '| rate [Hz] | T_a [s] | diverged | ratio mean | ratio worst | cycle 2 worst [mm] | '
+        'Scenario `full-unknown-adaptive`, the defaults but for the adaptation gain and T_a '
+        '(`xytable_control/adaptation.py`): *diagonal* is the convergence-time rule, one gain per '
+        'parameter, gamma_i = K_v / (T_a E[Y_i^2]); *covariance* is the same rule with the '
+        'matrix, Gamma = K_v / T_a R^-1, R the running mean of Y Y^T over the last '
+        '`covariance_memory_s` (one 3.5 s cycle of the task), started at diag(E[Y_i^2]), so that '
+        'correlated regressor entries (the Coulomb entry sign(dq) and the viscous entry dq above '
+        'all) converge with T_a too. Ratio = cycle-2 y max over the same seed\'s floor at the same '
+        'rate.', '',
+        '| gain | rate [Hz] | T_a [s] | diverged | ratio mean | ratio worst | cycle 2 worst [mm] | '
         'last cycle worst [mm] | saturated (worst) | command sign changes/s (worst) |',
-        '|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
+        '|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|']
     for t in summary['table']:
-        lines.append(f'| {t["rate"]:g} | {t["ta"]:g} | {t["diverged"]}/{t["seeds"]} | '
+        lines.append(f'| {t["gain"]} | {t["rate"]:g} | {t["ta"]:g} | {t["diverged"]}/{t["seeds"]} | '
                      f'{t["ratio_mean"]:.2f} | {t["ratio_max"]:.2f} | {t["cycle2_max_mm"]:.3f} | '
                      f'{t["last_max_mm"]:.3f} | {100 * t["saturated_max"]:.1f} % | '
                      f'{t["chatter_max"]:.1f} |')
@@ -120,21 +134,33 @@ def _stability_section(summary: dict, png: str) -> list[str]:
     return lines
 
 
+def _boundary(summary: dict, gain: str) -> str:
+    ta = summary['diverged_at_or_below'][gain]
+    return f'T_a <= {ta:g} s' if ta else 'no T_a of the grid'
+
+
 def _defaults_section(abl: list[dict], summary: dict) -> list[str]:
     paper = abl[0]
     chosen = summary['chosen']
     f200 = summary['floors'][200.0]
     floor_ok = f200['max'] <= FLOOR_TARGET_MM
     ratio_ok = chosen['ratio_max'] <= RATIO_TARGET
+    gains = list(summary['diverged_at_or_below'])
+    bound = summary['diverged_at_or_below'][chosen['gain']]
+    same_ta = {t['gain']: t for t in summary['table'] if t['rate'] == 200.0
+               and t['ta'] == chosen['ta']}
+    compare = ', '.join(f'{g} {same_ta[g]["ratio_max"]:.2f}' for g in gains if g in same_ta)
     return [
         '', '## 3. The defaults chosen from it', '',
-        f'At 200 Hz a seed diverged at T_a <= {summary["diverged_at_or_below"]:g} s. The rule: '
-        f'T_a at least {4:g}x above that, no saturation, the smallest worst-seed ratio, and '
-        'among those within 5 % of it the best last-cycle error: '
-        f'**T_a = {chosen["ta"]:g} s** (`adaptation.convergence_time_s`). There: '
-        f'ratio mean {chosen["ratio_mean"]:.2f}, worst seed {chosen["ratio_max"]:.2f}, '
-        f'{chosen["diverged"]} of {chosen["seeds"]} seeds diverged, last-cycle worst '
-        f'{chosen["last_max_mm"]:.3f} mm.', '',
+        'At 200 Hz a seed diverged at ' + '; '.join(f'{_boundary(summary, g)} ({g} gain)'
+                                                   for g in gains) + '. The rule: per gain, '
+        f'T_a at least {DIVERGENCE_MARGIN:g}x above its boundary, no seed diverged at any rate, '
+        'no saturation; then the smallest worst-seed ratio, and among those within 5 % of it '
+        f'the best last-cycle error: **the {chosen["gain"]} gain with T_a = {chosen["ta"]:g} s** '
+        '(`adaptation.gain`, `adaptation.convergence_time_s`). There: '
+        f'ratio mean {chosen["ratio_mean"]:.2f}, worst seed {chosen["ratio_max"]:.2f} '
+        f'(worst seed at the same T_a: {compare}), {chosen["diverged"]} of {chosen["seeds"]} '
+        f'seeds diverged, last-cycle worst {chosen["last_max_mm"]:.3f} mm.', '',
         '| target (issue) | measured | verdict |', '|---|---|---|',
         f'| floor <= {FLOOR_TARGET_MM} mm y max at 200 Hz | mean {f200["mean"]:.3f}, worst of '
         f'{f200["n"]} seeds {f200["max"]:.3f} mm (paper loop: mean {paper["mean"]:.3f}) | '
@@ -144,12 +170,15 @@ def _defaults_section(abl: list[dict], summary: dict) -> list[str]:
         f'{_verdict(chosen["ratio_mean"] <= RATIO_TARGET)} (mean) |',
         f'| no divergence over {chosen["seeds"]} seeds | {chosen["diverged"]} diverged | '
         f'{_verdict(chosen["diverged"] == 0)} |', '',
-        f'The paper could not adapt faster than about 7 s for stability; here a seed first '
-        f'diverged at T_a = {summary["diverged_at_or_below"]:g} s, '
-        f'{chosen["ta"] / max(summary["diverged_at_or_below"], 1e-9):.0f}x below the chosen '
-        'value. What is left of the 1.5x target is the spread over seeds of the first cycles; '
+        'The paper could not adapt faster than about 7 s for stability; here '
+        + (f'a seed first diverged at T_a = {bound:g} s, {chosen["ta"] / bound:.0f}x below the '
+           'chosen value.' if bound else 'no seed diverged down to the smallest T_a of the grid.')
+        + ' The covariance gain answers what the diagonal rule left: with one gain per '
+        'parameter the spread over seeds of the first cycles stayed (the Coulomb and viscous '
+        'estimates of a direction converge along their difference much slower than T_a); '
         'a first prototype of composite adaptation (the prediction error of the filtered '
-        'equation of motion added to the tracking error) did not lower it and is not part of '
-        'the controller.', '',
+        'equation of motion added to the tracking error) did not lower it either and is not '
+        'part of the controller.', '',
         'The paper\'s loop, for comparison: `--set controller.kalman.input=commanded --set '
-        'controller.friction_switch=estimate`.', '']
+        'controller.friction_switch=estimate`; the diagonal gain: `--set '
+        'controller.adaptation.gain=diagonal`.', '']

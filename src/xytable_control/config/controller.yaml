@@ -28,6 +28,8 @@ xytable_controller:
       design_velocity_rms_mps: 0.5077706251520011   # RMS speed of the design task [m/s]
       design_accel_rms_mps2: 1.8230576496693397     # RMS acceleration of the design task [m/s^2]
       gains: ''                    # 18 comma-separated Gamma^-1 entries ('' = tuning rule)
+      gain: covariance             # covariance: the rule with the running regressor covariance | diagonal: one gain per parameter; chosen by docs/adaptation/report.md (./xytable study)
+      covariance_memory_s: 3.5     # covariance gain: memory of the regressor covariance [s]
       freeze_on_saturation: false  # no adaptation while the DA command saturates (measured: no gain, off)
       projection: false            # keep theta^ within +-projection_factor * |nominal|
       projection_factor: 3.0       # [-]

@@ -70,3 +70,80 @@ def parameter_bounds(cfg: ControllerConfig) -> tuple[list[float], list[float]]:
         for positive in (True, False):
             lo[friction_index(axis, positive)] = 0.0
     return lo, hi
+
+
+# ----------------------------------------------------------------------------------------
+# The covariance gain (adaptation.gain = covariance). The rule above gives every parameter
+# its own time constant T_a by dividing by the mean square E[Y_i^2] of its regressor entry;
+# it ignores the correlations between the entries (the Coulomb entry sign(dq) and the viscous
+# entry dq, above all), so a combination of parameters along a poorly excited direction
+# converges much slower than T_a. The covariance gain is the same rule with the matrix:
+# Gamma = K_v / (T_a detune) R^-1, R a running mean of Y Y^T over the last
+# ``covariance_memory_s`` (exponential forgetting), started at diag(E[Y_i^2]) of the design
+# excitation, so it starts as the rule and all directions converge with T_a. P = R^-1 is
+# kept by the rank-one (Sherman-Morrison) update; where the excitation stops, the forgetting
+# would let P grow without bound (wind-up): no entry of P's diagonal grows past
+# COVARIANCE_BOUND times its start (the forgetting pauses instead).
+COVARIANCE_BOUND = 10.0
+
+
+NONZERO = ((0, 1, 2, 3, 4), (0, 5, 6, 7, 8))    # y's entries for a + and a - sample
+
+
+def axis_indices(axis: int) -> list[int]:
+    """The 9 parameters of an axis: its inertia, then its + and - friction sets."""
+    return [axis] + [friction_index(axis, True) + j for j in range(4)] + \
+        [friction_index(axis, False) + j for j in range(4)]
+
+
+def covariance_start(cfg: ControllerConfig, gains: list[float]) -> tuple[list, list, list]:
+    """Per axis: (the scale K_v / (T_a detune), P at the start (9 x 9, diagonal, from the
+    rule's gains: P_ii = gamma_i / scale, 0 for the parameters not adapted and, with one set
+    for both directions, for the - set), its diagonal)."""
+    scales, starts, diagonals = [], [], []
+    for axis in (0, 1):
+        scale = cfg.kv(axis) / (cfg.convergence_time_s * cfg.detune)
+        diag = [gains[i] / scale for i in axis_indices(axis)]
+        if not cfg.direction_dependent:     # one set: the + slots carry it (the - is a copy)
+            diag[5:] = [0.0] * 4
+        scales.append(scale)
+        starts.append([[d if i == j else 0.0 for j, _ in enumerate(diag)]
+                       for i, d in enumerate(diag)])
+        diagonals.append(diag)
+    return scales, starts, diagonals
+
+
+def covariance_step(P: list, p0: list, y: list, nz: tuple, forget: float) -> list[float]:
+    """One sample of the covariance gain for regressor row ``y`` (9 entries, non-zero only at
+    the indices ``nz``): updates P (symmetric) in place and returns P_new y, the direction
+    (times the scale) theta^ moves along.
+
+    ``forget`` = Ts / covariance_memory_s. The loop order is fixed: the compiled headless
+    loop (headless_jit) repeats it operation for operation.
+    """
+    n = len(y)
+    u = [0.0] * n
+    for i in range(n):
+        row = P[i]
+        acc = 0.0
+        for j in nz:
+            acc += row[j] * y[j]
+        u[i] = acc
+    yu = 0.0
+    for j in nz:
+        yu += y[j] * u[j]
+    den = (1.0 - forget) + forget * yu
+    grow = 1.0 / (1.0 - forget)
+    fd = forget / den
+    for i in range(n):
+        if (P[i][i] - fd * u[i] * u[i]) * grow > COVARIANCE_BOUND * p0[i]:
+            grow = 1.0
+            break
+    for i in range(n):
+        row, ui = P[i], fd * u[i]
+        for j in range(i, n):
+            v = (row[j] - ui * u[j]) * grow
+            row[j] = v
+            P[j][i] = v
+    k = grow * (1.0 - forget) / den
+    return [k * ui for ui in u]

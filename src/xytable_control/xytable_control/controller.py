@@ -29,8 +29,9 @@ from dataclasses import dataclass, field
 import math
 from typing import Sequence
 
-from xytable_control.adaptation import (adaptation_gains, initial_estimate,  # noqa: F401
-                                        parameter_bounds)
+from xytable_control.adaptation import (adaptation_gains, axis_indices,  # noqa: F401
+                                        covariance_start, covariance_step, initial_estimate,
+                                        NONZERO, parameter_bounds)
 from xytable_control.friction_model import class_mask, friction_index, friction_regressor
 from xytable_control.kalman import (constant_acceleration_model, constant_velocity_model,
                                     SteadyStateKalman)
@@ -90,6 +91,11 @@ class XYTableController:
         self._half_dt = 0.5 * cfg.sample_period_s
         self._switch_reference = cfg.friction_switch == 'reference'
         self._initialised = self.initial_position_m is not None
+        self._deferred: list[tuple] = []     # adaptation steps of the last update, not yet run
+        self._covariance = cfg.adaptation_gain == 'covariance'
+        if self._covariance:         # adaptation.py: Gamma = scale * P, P = R^-1 per axis
+            self._cov_scale, self.covariance, self._cov_p0 = covariance_start(cfg, self.gains)
+            self._cov_forget = cfg.sample_period_s / cfg.covariance_memory_s
 
     def counts_to_position(self, axis: int, counts: int) -> float:
         """Encoder counts -> position [m] with the controller's calibration."""
@@ -118,12 +124,22 @@ class XYTableController:
         """The force the prediction takes for [t_k, t_(k+1)) (``kalman_input``)."""
         return self._applied_force[axis] - self._model_friction[axis]
 
+    def adapt_deferred(self) -> None:
+        """Run the adaptation steps an ``update(..., defer_adaptation=True)`` left: the node
+        calls this once the setpoint is out, so the parameter update is not in the sample's
+        latency. Every other method runs them first, so the order of the arithmetic is the
+        same as without deferring (the axes' parameters are disjoint)."""
+        steps, self._deferred = self._deferred, []
+        for args in steps:
+            self._adapt(*args)
+
     def bridge(self, samples: int) -> None:
         """Samples that never arrived: time updates with the force still applied, no measurement.
 
         The amplifier holds the last setpoint until a new one comes, so each missing instant
         advances the prediction with the force already commanded.
         """
+        self.adapt_deferred()
         if not self._initialised:
             return
         for _ in range(samples):
@@ -134,17 +150,28 @@ class XYTableController:
         """A sample that arrived but is not acted on (a newer one of the same burst is): the
         filters take its measurement and predict the next instant with the force still
         applied, as for a sample acted on, and nothing is commanded."""
+        self.adapt_deferred()
         if not self._initialised:
             return
         for axis in (0, 1):
             self._measure(axis, counts[axis])
 
     def update(self, counts: Sequence[int], ref_pos: Sequence[float], ref_vel: Sequence[float],
-               ref_acc: Sequence[float], adapt: bool = True) -> StepOutput:
+               ref_acc: Sequence[float], adapt: bool = True,
+               defer_adaptation: bool = False) -> StepOutput:
         """One sample: encoder counts at t_k, reference at t_(k+1) -> DA setpoint for k+1.
 
-        ``adapt`` False skips the parameter update of this sample (e.g. right after a bridge).
+        ``adapt`` False skips the parameter update of this sample (e.g. right after a bridge);
+        ``defer_adaptation`` leaves it to :meth:`adapt_deferred`.
         """
+        self.adapt_deferred()
+        out = self._step(counts, ref_pos, ref_vel, ref_acc, adapt)
+        if not defer_adaptation:
+            self.adapt_deferred()
+        return out
+
+    def _step(self, counts, ref_pos, ref_vel, ref_acc, adapt: bool) -> StepOutput:
+        """update() but for the adaptation, which it queues."""
         cfg = self.cfg
         lam = self._lambda
         meas, qs, vs, ss, fs, das, sats = [], [], [], [], [], [], []
@@ -171,7 +198,7 @@ class XYTableController:
             sat = da < cfg.da_min or da > cfg.da_max
             da = min(max(da, cfg.da_min), cfg.da_max)
             if adapt and not (sat and cfg.freeze_on_saturation):
-                self._adapt(axis, positive, ddq_r, yf, s)
+                self._deferred.append((axis, positive, ddq_r, yf, s))
             self._applied_force[axis] = da / cfg.calibration[axis].da_gain_counts_per_n
             self._model_friction[axis] = g if self._net_input else 0.0
             meas.append(z)
@@ -196,18 +223,36 @@ class XYTableController:
         sigma = cfg.leakage_per_s
         idx = [axis] + [friction_index(axis, positive) + j for j in range(4)]
         ys = [ddq_r] + list(yf)
-        for i, y in zip(idx, ys):
-            if g[i] == 0.0:
-                continue
-            th[i] += dt * (g[i] * y * s - sigma * (th[i] - self.theta0[i]))
+        if self._covariance:
+            self._adapt_covariance(axis, positive, ys, s)
+            for i in idx:            # leakage on the active set, as in the rule's law
+                if sigma and g[i] != 0.0:
+                    th[i] -= dt * sigma * (th[i] - self.theta0[i])
+            idx = axis_indices(axis)
+        else:
+            for i, y in zip(idx, ys):
+                if g[i] == 0.0:
+                    continue
+                th[i] += dt * (g[i] * y * s - sigma * (th[i] - self.theta0[i]))
         if cfg.projection:
             lo, hi = self.bounds
             for i in idx:
                 th[i] = min(max(th[i], lo[i]), hi[i])
         if not cfg.direction_dependent:   # the + and - sets are one set
             ip, ineg = friction_index(axis, True), friction_index(axis, False)
-            src, dst = (ip, ineg) if positive else (ineg, ip)
+            src, dst = (ip, ineg) if positive or self._covariance else (ineg, ip)
             th[dst:dst + 4] = th[src:src + 4]
+
+    def _adapt_covariance(self, axis: int, positive: bool, ys: list, s: float) -> None:
+        """theta^ += Ts * scale * P y s over the axis' 9 parameters (adaptation.py)."""
+        plus = positive or not self.cfg.direction_dependent    # one set: in the + slots
+        y9 = [ys[0]] + (ys[1:] + [0.0] * 4 if plus else [0.0] * 4 + ys[1:])
+        step = covariance_step(self.covariance[axis], self._cov_p0[axis], y9,
+                               NONZERO[0 if plus else 1], self._cov_forget)
+        c = self.cfg.sample_period_s * self._cov_scale[axis] * s
+        th = self.theta
+        for i, gi in zip(axis_indices(axis), step):
+            th[i] += c * gi
 
     def _safe_output(self, meas: list, axis: int) -> StepOutput:
         """Non-finite result: command zero current and report it."""
@@ -224,6 +269,7 @@ class XYTableController:
         applied meanwhile), so that the estimate stays in step with the table; the returned
         output then carries the measured and predicted positions.
         """
+        self.adapt_deferred()
         out = None
         if counts is not None:
             zs = tuple(self._measure(axis, counts[axis]) for axis in (0, 1))

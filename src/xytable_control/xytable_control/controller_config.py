@@ -26,6 +26,9 @@ FRICTION_SWITCHES = ('estimate', 'reference')
 # band around the nominal mass (an estimate that starts at 0 % must not divide by zero).
 ADAPTED_MASS_BAND = (0.25, 4.0)
 MODE_CODES = {'pd': 0, 'fixed': 1, 'adaptive': 2}
+# The adaptation gain: diagonal (the convergence-time rule, one gain per parameter) or
+# covariance (the same rule with the running regressor covariance: adaptation.py).
+ADAPTATION_GAINS = ('diagonal', 'covariance')
 
 
 @dataclass(frozen=True)
@@ -58,6 +61,8 @@ class ControllerConfig:
     design_velocity_rms_mps: float = 0.2 * 4.0 * math.pi / 3.5 / math.sqrt(2.0)
     design_accel_rms_mps2: float = 0.2 * (4.0 * math.pi / 3.5) ** 2 / math.sqrt(2.0)
     gains: tuple[float, ...] | None = None          # 18 values, overrides the rule
+    adaptation_gain: str = 'diagonal'               # diagonal | covariance (adaptation.py)
+    covariance_memory_s: float = 3.5                # covariance gain: memory of R [s]
     freeze_on_saturation: bool = False
     projection: bool = False
     projection_factor: float = 3.0                  # |theta_i| <= factor * |nominal_i| (+ margin)
@@ -81,7 +86,8 @@ class ControllerConfig:
                 ('kalman.model', self.kalman_model, ('ca', 'cv')),
                 ('kalman.mass_source', self.kalman_mass_source, KALMAN_MASS_SOURCES),
                 ('kalman.input', self.kalman_input, KALMAN_INPUTS),
-                ('friction_switch', self.friction_switch, FRICTION_SWITCHES)):
+                ('friction_switch', self.friction_switch, FRICTION_SWITCHES),
+                ('adaptation.gain', self.adaptation_gain, ADAPTATION_GAINS)):
             if value not in choices:
                 _bad(name, value, ' | '.join(choices))
         for name, v, lo, hi in (('omega_c_rad_s', self.omega_c_rad_s, 0.1, 1000.0),
@@ -92,6 +98,8 @@ class ControllerConfig:
                                 ('projection_factor', self.projection_factor, 1.0, 100.0),
                                 ('dead_zone_mps', self.dead_zone_mps, 0.0, 1.0),
                                 ('leakage_per_s', self.leakage_per_s, 0.0, 100.0),
+                                ('adaptation.covariance_memory_s', self.covariance_memory_s,
+                                 10.0 * self.sample_period_s, 1e4),
                                 ('kalman.process_noise', self.kalman_process_noise, 1e-6, 1e7)):
             if not (lo <= v <= hi and math.isfinite(v)):
                 _bad(name, v, f'[{lo}, {hi}]')
@@ -120,6 +128,9 @@ class ControllerConfig:
                 _bad(name, vec, f'{N_PARAMS} finite values')
         if self.gains is not None and any(g < 0 for g in self.gains):
             _bad('gains', self.gains, 'all >= 0')
+        if self.gains is not None and self.adaptation_gain == 'covariance':
+            _bad('adaptation.gain', self.adaptation_gain,
+                 'diagonal with explicit adaptation.gains (the covariance gain is the rule\'s)')
 
     @property
     def lambda_per_s(self) -> float:

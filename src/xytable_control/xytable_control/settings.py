@@ -15,9 +15,9 @@ from typing import Any, Mapping
 import yaml
 from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
-from xytable_control.controller_config import (AxisCalibration, ControllerConfig,
-                                               FRICTION_SWITCHES, KALMAN_INPUTS,
-                                               KALMAN_MASS_SOURCES, MODES)
+from xytable_control.controller_config import (ADAPTATION_GAINS, AxisCalibration,
+                                               ControllerConfig, FRICTION_SWITCHES,
+                                               KALMAN_INPUTS, KALMAN_MASS_SOURCES, MODES)
 from xytable_control.friction_model import AxisNominal, MODEL_CLASSES, N_PARAMS
 from xytable_control.trajectory import TrajectoryParams
 
@@ -71,6 +71,10 @@ CONTROLLER_SPECS: list[Spec] = [
     Spec('adaptation.design_velocity_rms_mps', 'RMS speed of the design task [m/s]', 1e-4, 10.0),
     Spec('adaptation.design_accel_rms_mps2', 'RMS acceleration of the design task [m/s^2]', 1e-4, 100.0),
     Spec('adaptation.gains', '18 comma-separated Gamma^-1 entries ("" = tuning rule)'),
+    Spec('adaptation.gain', 'diagonal (the rule: one gain per parameter) | covariance (the '
+         'rule with the running regressor covariance)', choices=ADAPTATION_GAINS),
+    Spec('adaptation.covariance_memory_s', 'covariance gain: memory of the regressor '
+         'covariance [s]', 0.01, 1e4),
     Spec('adaptation.freeze_on_saturation', 'no adaptation while the command saturates'),
     Spec('adaptation.projection', 'project estimates into +-projection_factor*|nominal|'),
     Spec('adaptation.projection_factor', 'projection bound factor [-]', 1.0, 100.0),
@@ -241,6 +245,8 @@ def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
         design_velocity_rms_mps=float(p['adaptation.design_velocity_rms_mps']),
         design_accel_rms_mps2=float(p['adaptation.design_accel_rms_mps2']),
         gains=_floats(str(p.get('adaptation.gains', '')), 'adaptation.gains'),
+        adaptation_gain=str(p.get('adaptation.gain', 'diagonal')),
+        covariance_memory_s=float(p.get('adaptation.covariance_memory_s', 3.5)),
         freeze_on_saturation=bool(p['adaptation.freeze_on_saturation']),
         projection=bool(p['adaptation.projection']),
         projection_factor=float(p['adaptation.projection_factor']),
