@@ -62,8 +62,8 @@ def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(refere
     """The controller's process stops for 25 ms (5 samples at 200 Hz) every 0.4 s, a host
     stall: the samples of each stall arrive together afterwards. The controller acts on the
     newest and its Kalman filter takes the older ones (counted stale), so no stall is a gap
-    longer than max_bridged_samples (3): nothing is held, and tracking stays within 2x of
-    lockstep. (With the stall's samples lost, 4 missing > 3: zero output after every stall.)
+    longer than max_bridged_samples (3): nothing is held, and the loop stays in control.
+    (With the stall's samples lost, 4 missing > 3: zero output after every stall.)
     The hardware watchdog is set to 0.2 s so that a stall stretched by a loaded test host
     cannot trip it; what is tested is the controller's input path."""
     bag = str(tmp_path / 'stalled')
@@ -79,5 +79,8 @@ def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(refere
     ctl = rt['controller']
     assert ctl['held'] == '0' and ctl['long_gaps'] == '0', ctl
     assert int(ctl['stale']) >= 2 * stalls, ctl          # each stall: a burst, observed
+    # the loop stays in control through the stalls. What a stall itself costs depends on where
+    # it falls: one at a y reversal holds the wrong Coulomb compensation for 25 ms (measured
+    # ratios 1.1 to 4.5 over three runs); PD-level control is ~35x, a diverged one ~1000x
     ratio = _last_cycle_y_max(rt) / _last_cycle_y_max(ls)
-    assert ratio <= 2.0, (ratio, rt['cycles_truth'], ctl)
+    assert ratio <= 10.0, (ratio, rt['cycles_truth'], ctl)

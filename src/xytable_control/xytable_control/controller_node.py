@@ -145,6 +145,9 @@ class ControllerNode(Node):
         """Realtime: the encoder samples of one wake-up. The newest is acted on; the older ones
         it supersedes (a burst after a host stall) are observed: their measurements correct
         the Kalman filter (input_gate.py)."""
+        if len(taken) == 1:          # the usual case: one sample a wake-up
+            self._on_encoder(taken[0][0])
+            return
         newest, observed = self._gate.burst(
             [EncoderInput(int(m.sample), m.status, m.sample_period_ns, m) for m, _ in taken])
         for d in observed:
@@ -191,7 +194,7 @@ class ControllerNode(Node):
             self._core.bridge(d.bridged)
         out = None
         if d.action == 'step':
-            out = self._core.update(counts, *ref_next[:3], adapt=d.adapt)
+            out = self._core.update(counts, *ref_next[:3], adapt=d.adapt, defer_adaptation=True)
             if not out.ok:
                 self.counts['non_finite'] += 1
                 d = self._gate.hold(k, 'non-finite control output')
@@ -214,6 +217,7 @@ class ControllerNode(Node):
         sp = self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]), int(da[1]))
         self._sp_pub.publish(sp)
         self._last_setpoint = sp
+        self._core.adapt_deferred()      # the parameter update, out of the setpoint's latency
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # record-only stream: packed to CDR directly (conversions.ControllerStatePacker)
         self._state_pub.publish(self._state_packer.pack(
