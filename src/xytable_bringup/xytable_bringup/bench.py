@@ -13,7 +13,8 @@ Measures (and prints as a BENCHMARKS.md-ready table):
   cycle, realtime / lockstep), late and missing setpoints, the latency from the sample instant
   t_k to the arrival of setpoint k+1 (p50/p99), checked against the counters: every instant
   without an on-time setpoint is either a setpoint that arrived after its instant
-  (latency > Ts) or one the controller never sent (a sample it bridged);
+  (latency > Ts) or one the controller never sent (a sample it bridged, or superseded by a
+  newer one in a burst: stale);
   sample-timer jitter, sampling lateness, CPU per node;
 * ``--realtime-study``: the same ratio for several scenarios, seeds and the driver path;
 * bags: recorder messages per second with no loss; ``analyze`` time of the 60 s 1 kHz bag.
@@ -170,6 +171,7 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
             'on_time': int(hw.get('on_time', 0)),
             'latency_over_period': int(hw.get('latency_over_period', 0)),
             'bridged': int(ctl.get('bridged', 0)), 'held': int(ctl.get('held', 0)),
+            'stale': int(ctl.get('stale', 0)),
             'overruns': int(hw.get('overruns', 0)),
             'lateness_p99_us': float(hw.get('lateness_p99_us', 'nan')),
             'lateness_max_us': float(hw.get('lateness_max_us', 'nan')),
@@ -287,8 +289,9 @@ def _realtime(res: dict, key: str, g: dict) -> None:
     # by definition) = setpoints that came after their instant + samples never answered
     not_on_time = g['samples'] - g['on_time']
     res[f'realtime_not_on_time_{key}'] = not_on_time
-    res[f'realtime_unanswered_{key}'] = g['bridged']
-    res[f'realtime_counter_mismatch_{key}'] = not_on_time - g['latency_over_period'] - g['bridged']
+    unanswered = g['bridged'] + g['stale']
+    res[f'realtime_unanswered_{key}'] = unanswered
+    res[f'realtime_counter_mismatch_{key}'] = not_on_time - g['latency_over_period'] - unanswered
     res[f'recorder_messages_per_s_{key}'] = g['messages_per_s']
     res[f'recorder_lost_samples_{key}'] = g['lost_encoder_samples']
     if key == '1khz':

@@ -135,3 +135,31 @@ def test_safe_stop_zeroes_the_current_and_reports():
     emu.safe_stop()
     assert emu.amp.applied == (0, 0) and emu.finished
     assert out[-1][1] == STATUS_FINISHED and diags
+
+
+def test_the_emulators_own_stall_does_not_trip_the_watchdog_but_a_dead_controller_does():
+    """A 100 ms pause of the emulating host at 200 Hz (20 instants, the watchdog 4): the
+    instants caught up after it had their samples out too late to be answered, so their
+    setpoints count as missing but not against the controller; a controller that stays
+    silent afterwards still trips the watchdog."""
+    emu, clock, out, _logs, _ = _emulator(mode='realtime')
+    _started(emu, clock)
+    t0 = clock.t
+    for k in range(1, 4):                              # on time, answered
+        clock.t = t0 + k * TS + 1e-4
+        emu.setpoint(k + 1, 100, 100, clock.t)
+        emu.tick()
+    clock.t = t0 + 23 * TS + 1e-4                     # the host pauses 100 ms
+    emu.setpoint(4 + 1, 100, 100, clock.t - 1e-5)     # the answer to sample 3 (late)
+    emu.tick()
+    assert emu.k == 23 and not emu.amp.fault and emu.clock.overruns == 19
+    assert emu.amp.counters.missing >= 18
+    for k in range(24, 27):                           # answered again: runs on
+        clock.t = t0 + k * TS + 1e-4
+        emu.setpoint(k, 100, 100, clock.t - 2e-4)
+        emu.tick()
+    assert not emu.amp.fault
+    for k in range(27, 40):                           # the controller dies
+        clock.t = t0 + k * TS + 1e-4
+        emu.tick()
+    assert emu.amp.fault and 'no valid setpoint' in emu.amp.fault_reason

@@ -87,13 +87,20 @@ class AmplifierStage:
         self._last_valid_instant = max(self._last_valid_instant, now_instant)
         return 'accepted'
 
-    def latch(self, instant: int, at_s: float = math.inf) -> tuple[int, int]:
+    def latch(self, instant: int, at_s: float = math.inf,
+              answerable: bool = True) -> tuple[int, int]:
         """Latch the setpoint applied from sample instant ``instant`` on; return (x_da, y_da).
 
         ``at_s`` is the wall time of the instant: setpoints that arrived later wait for the
-        next latch (default: every setpoint received so far counts).
+        next latch (default: every setpoint received so far counts). ``answerable`` False:
+        the sample this instant's setpoint answers went out only after the instant (the
+        emulating host stalled and is catching up), so no setpoint could have come in time;
+        the setpoint still counts as missing, but the watchdog does not hold the instant
+        against the controller (it restarts from here).
         """
         self.counters.samples += 1
+        if not answerable:
+            self._last_valid_instant = max(self._last_valid_instant, instant)
         if not self.fault and instant - self._last_valid_instant > self.timeout_samples:
             self.trip(f'no valid setpoint for {instant - self._last_valid_instant} samples '
                       f'(timeout {self.timeout_samples})')

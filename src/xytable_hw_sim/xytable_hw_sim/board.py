@@ -238,7 +238,8 @@ class Board:
                 self.plant.step(*self.amp.applied)
                 self.end_stops()
                 self.k = n
-                self.amp.latch(n, self.clock.time_of(n))
+                t_n = self.clock.time_of(n)     # was sample n-1 sent in time to be answered?
+                self.amp.latch(n, t_n, self.last_sample_tx < t_n)
                 self.after_sample()
                 if self.state == P.STATE_IDLE:      # rebooted by a fault injection
                     break

@@ -148,13 +148,17 @@ class Emulator:
         Integrate [t_(n-1), t_n) with the setpoint latched at t_(n-1), publish sample n, then
         latch the setpoint that applies from t_n: the newest that had arrived by t_n (a later
         one is applied from the next instant and counted late). Instants the host missed are
-        integrated, published and latched the same way, late (overruns).
+        integrated, published and latched the same way, late (overruns); their setpoints are
+        missing, but the watchdog does not count instants whose sample went out too late to
+        be answered (amplifier.latch: the emulator's own stall is not the controller's).
         """
         if self.next_instant() is None:
             return
         now = self._now()
         self.tick_times.append(now)
         for n in self.clock.due(now):
+            answered_by = self.clock.time_of(n)     # sample n-1 went out before t_n?
+            answerable = self._last_send < answered_by
             self.last_step = self.plant.step(*self.amp.applied)
             self._end_stops()
             self.k = n
@@ -162,7 +166,7 @@ class Emulator:
                 self.finish(self.gate.end_reason())
                 return
             self._emit()
-            self.amp.latch(n, self.clock.time_of(n))
+            self.amp.latch(n, answered_by, answerable)
 
     # ------------------------------------------------------------------------ inputs
     def setpoint(self, sample: int, x_da: int, y_da: int, arrival: float) -> str | None:
