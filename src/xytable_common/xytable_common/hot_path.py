@@ -45,7 +45,7 @@ class HotPath:
     """
 
     def __init__(self, node: Node, housekeeping_s: float = 0.01, margin_s: float = 0.0004,
-                 max_callbacks: int = 16, spin_s: float = 0.0) -> None:
+                 max_callbacks: int = 16) -> None:
         self._node = node
         self._context = node.context
         self._group = _Unserved()
@@ -56,9 +56,6 @@ class HotPath:
         self._margin_s = margin_s
         self._max_callbacks = max_callbacks
         self._next_housekeeping = 0.0
-        # wake this long before a deadline and spin to it: the OS's wake-up from a timed wait
-        # is late by tens to hundreds of microseconds on a VM, a spin by about one
-        self._spin_s = spin_s
 
     def subscribe(self, msg_type, topic: str, handler: Callable[..., None], qos,
                   raw: bool = False, batch: bool = False):
@@ -124,17 +121,6 @@ class HotPath:
         if taken_all:
             handler(taken_all)
 
-    def _wait_and_take(self, ws, timeout_s: float) -> None:
-        ws.clear_entities()
-        for entry in self._entries:
-            ws.add_subscription(entry[1])
-        ws.wait(max(0, int(timeout_s * 1e9)))
-        ready = ws.get_ready_entities('subscription')
-        if ready:
-            for _node, handle, msg_type, raw, handler, batch in self._entries:
-                if handle.pointer in ready:
-                    self._take(handle, msg_type, raw, handler, batch)
-
     def spin_once(self, executor, timeout_s: float = 0.1) -> None:
         """Serve what is due: housekeeping, arrived messages, passed deadlines."""
         now = time.monotonic()
@@ -146,7 +132,7 @@ class HotPath:
             deadline, margin = self._next_deadline()
         wake = min(now + timeout_s, self._next_housekeeping)
         if deadline is not None:
-            wake = min(wake, deadline - self._spin_s)
+            wake = min(wake, deadline)
         if not self._entries:                 # e.g. the nodes with subscriptions are done
             time.sleep(max(0.0, wake - now))
             return
@@ -154,14 +140,15 @@ class HotPath:
         if ws is None:
             ws = self._wait_set = _rclpy.WaitSet(len(self._entries), 0, 0, 0, 0, 0,
                                                  self._context.handle)
-        self._wait_and_take(ws, wake - now)
-        if self._spin_s and deadline is not None:
-            deadline, _ = self._next_deadline()
-            now = time.monotonic()
-            if deadline is not None and now < deadline <= now + 2.0 * self._spin_s:
-                while time.monotonic() < deadline:
-                    pass
-                self._wait_and_take(ws, 0.0)     # what arrived during the spin comes first
+        ws.clear_entities()
+        for entry in self._entries:
+            ws.add_subscription(entry[1])
+        ws.wait(max(0, int((wake - now) * 1e9)))
+        ready = ws.get_ready_entities('subscription')
+        if ready:
+            for _node, handle, msg_type, raw, handler, batch in self._entries:
+                if handle.pointer in ready:
+                    self._take(handle, msg_type, raw, handler, batch)
         if self._deadlines:
             now = time.monotonic()
             for _node, deadline_fn, on_deadline, _m in self._deadlines:

@@ -52,7 +52,6 @@ from xytable_hw_sim.sample_clock import warm_up
 # over 5000 samples, 0.15 ms over 1000, and run between two samples. The final report at the
 # end of the run covers all of them.
 STATS_WINDOW = 1000
-SPIN_S = 150e-6
 
 
 class XYTableSimNode(Node):
@@ -123,11 +122,9 @@ class XYTableSimNode(Node):
         # The sample path (setpoints, the recorder's lockstep flow control, the real-time
         # sample instants) is served by a HotPath; the executor does the rest between samples.
         # Housekeeping (diagnostics, services) only right after an instant, with more than
-        # 60 % of the period left before the next one. In realtime it wakes SPIN_S before
-        # each instant and spins to it (a timed wait wakes late by up to hundreds of us here).
+        # 60 % of the period left before the next one.
         core = self.core
-        self.hot_path = HotPath(self, margin_s=0.6 * self._dt,
-                                spin_s=SPIN_S if self._mode == 'realtime' else 0.0)
+        self.hot_path = HotPath(self, margin_s=0.6 * self._dt)
         self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
                                 setpoint_qos)
         self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
