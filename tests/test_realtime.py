@@ -37,15 +37,20 @@ def test_headline_in_realtime_tracks_like_lockstep(reference_runs, ros_env, tmp_
     assert rt['controller']['held'] == '0', rt['controller']
 
 
-def _stall_while_running(run, exe: bytes, bag: str, stall_s: float, every_s: float) -> int:
-    """SIGSTOP the run's node process ``exe`` for stall_s every every_s once sampling runs
-    (the bag has grown); the number of stalls."""
+def _stall_while_running(run, exe: bytes, bag: str, stall_s: float, every_s: float,
+                         window_s: float) -> int:
+    """SIGSTOP the run's node process ``exe`` for stall_s every every_s during window_s from
+    the start of sampling (the bag has grown), then let the run end; the number of stalls.
+    The window ends before the run does: a node stopped during its shutdown once left the
+    run waiting for over a minute after it had finished (seen once in 25 runs)."""
     mcap = os.path.join(bag, os.path.basename(bag) + '.mcap')
-    pid, stalls = None, 0
+    pid, stalls, started = None, 0, None
     while run.poll() is None:
         if pid is None:
             pid = next((p for p, cmd in children(run).items() if exe in cmd), None)
-        if pid is not None and os.path.exists(mcap) and os.path.getsize(mcap) > 100_000:
+        if started is None and os.path.exists(mcap) and os.path.getsize(mcap) > 100_000:
+            started = time.monotonic()
+        if pid is not None and started is not None and time.monotonic() - started < window_s:
             try:
                 os.kill(pid, signal.SIGSTOP)
                 time.sleep(stall_s)
@@ -71,7 +76,7 @@ def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(refere
         [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--mode', 'realtime', '--cycles', '2',
          '--seed', '5', '--bag', bag, '--set', 'hw_sim.setpoint_timeout_s=0.2'],
         cwd=ROOT, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    stalls = _stall_while_running(run, b'controller_node', bag, 0.025, 0.4)
+    stalls = _stall_while_running(run, b'controller_node', bag, 0.025, 0.4, window_s=6.0)
     out, _ = run.communicate(timeout=60)
     assert run.returncode == 0, out
     assert stalls >= 10, stalls
