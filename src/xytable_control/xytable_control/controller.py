@@ -96,6 +96,7 @@ class XYTableController:
         if self._covariance:         # adaptation.py: Gamma = scale * P, P = R^-1 per axis
             self._cov_scale, self.covariance, self._cov_p0 = covariance_start(cfg, self.gains)
             self._cov_forget = cfg.sample_period_s / cfg.covariance_memory_s
+            self._cov_idx = (axis_indices(0), axis_indices(1))    # built once, not per sample
 
     def counts_to_position(self, axis: int, counts: int) -> float:
         """Encoder counts -> position [m] with the controller's calibration."""
@@ -228,7 +229,7 @@ class XYTableController:
             for i in idx:            # leakage on the active set, as in the rule's law
                 if sigma and g[i] != 0.0:
                     th[i] -= dt * sigma * (th[i] - self.theta0[i])
-            idx = axis_indices(axis)
+            idx = self._cov_idx[axis]
         else:
             for i, y in zip(idx, ys):
                 if g[i] == 0.0:
@@ -251,7 +252,7 @@ class XYTableController:
                                NONZERO[0 if plus else 1], self._cov_forget)
         c = self.cfg.sample_period_s * self._cov_scale[axis] * s
         th = self.theta
-        for i, gi in zip(axis_indices(axis), step):
+        for i, gi in zip(self._cov_idx[axis], step):
             th[i] += c * gi
 
     def _safe_output(self, meas: list, axis: int) -> StepOutput:
