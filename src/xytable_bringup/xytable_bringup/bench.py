@@ -230,6 +230,18 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
             'date': time.strftime('%Y-%m-%d'), 'cycles': 4, 'rows': rows}
 
 
+def wakeup_latency(env: dict, n: int) -> dict:
+    """A SCHED_FIFO thread sleeping to 1 kHz instants: how late it runs, without and with
+    the CPU wake-up latency request the realtime runs hold (--cpu-latency-us 0)."""
+    out = {}
+    for key, latency in (('default', -1), ('latency0', 0)):
+        run = subprocess.run([sys.executable, '-m', 'xytable_bringup.wakeup', str(n), '1000',
+                              str(latency), '50'], env=env, capture_output=True, text=True,
+                             timeout=120, check=True)
+        out[key] = json.loads(run.stdout.strip().splitlines()[-1])
+    return out
+
+
 def bench(quick: bool = False, log=print) -> dict:
     """Run every measurement; return the result object."""
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('XYTABLE_BENCH_DOMAIN', '88'),
@@ -245,6 +257,13 @@ def bench(quick: bool = False, log=print) -> dict:
     res['pingpong_steps_per_s'] = pp['steps_per_s']
     res['pingpong_rtt_p50_us'] = pp['rtt_p50_us']
     res['pingpong_rtt_p99_us'] = pp['rtt_p99_us']
+    log('[xytable] bench: wake-up latency ...')
+    wake = wakeup_latency(env, 2000 if quick else 10000)
+    for key, w in wake.items():
+        for q in ('p50_us', 'p99_us', 'p999_us', 'max_us'):
+            res[f'wakeup_{q}_{key}'] = w[q]
+    res['wakeup_fifo'] = wake['default']['fifo']
+    res['wakeup_latency_request_held'] = wake['latency0']['latency_request']
     _lockstep(res, env, out_dir, pp, quick, log)
     for rate, key in ((200.0, '200hz'), (1000.0, '1khz')):
         log(f'[xytable] bench: realtime {key} against lockstep ...')

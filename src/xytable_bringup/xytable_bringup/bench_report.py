@@ -79,7 +79,16 @@ def _speed_rows(f) -> list[tuple[str, str, str]]:
 
 def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
     """Late/missing, latency against the counters, lateness, steal, CPU: per rate."""
-    rows = []
+    rows = [
+        (f'wake-up of a SCHED_FIFO thread at 1 kHz {label}, p50 / p99 / p99.9 / max',
+         ' / '.join(f(f'wakeup_{q}_{key}', '{:.0f}') for q in ('p50_us', 'p99_us', 'p999_us',
+                                                               'max_us')) + ' µs late', note)
+        for key, label, note in (
+            ('default', 'as the OS idles the CPUs', 'the floor under every wake-up of the loop'
+             + ('' if res.get('wakeup_fifo', True) else ' (SCHED_FIFO refused: normal)')),
+            ('latency0', 'with --cpu-latency-us 0', 'what the realtime runs hold'
+             + ('' if res.get('wakeup_latency_request_held', True) else
+                ' (REFUSED here: the default idling)')))]
     for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz')):
         rows += [
             (f'realtime {label}: late / missing setpoints',

@@ -38,7 +38,7 @@ def cmd_run(args) -> int:
                    inject=inject, hardware=args.hardware, port=args.port,
                    board_args=(args.board_args or '').split(),
                    stall_timeout_s=args.stall_timeout, rt_priority=args.rt_priority,
-                   compose=args.compose, nominal=args.nominal)
+                   cpu_latency_us=args.cpu_latency_us, compose=args.compose, nominal=args.nominal)
     try:
         prep = prepare(spec)
     except RunError as exc:
@@ -70,7 +70,8 @@ def cmd_identify(args) -> int:
     spec = RunSpec(scenario='identify', clock_mode=args.mode, sample_rate_hz=args.sample_rate,
                    seed=args.seed, bag=args.bag, sets=args.set or [], domain_id=args.domain_id,
                    ripple=not args.no_ripple, hardware=args.hardware, port=args.port,
-                   rt_priority=args.rt_priority, experiment='identify')
+                   rt_priority=args.rt_priority, cpu_latency_us=args.cpu_latency_us,
+                   experiment='identify')
     try:
         return identify(spec, args.axis, args.out)
     except RunError as exc:

@@ -9,6 +9,9 @@ from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, S
 RATE_HELP = f'sample rate [Hz], {SAMPLE_RATE_MIN_HZ:g}..{SAMPLE_RATE_MAX_HZ:g}'
 
 
+CPU_LATENCY_HELP = ('realtime: while the run lasts, keep the CPUs out of idle states slower '
+                    'than US microseconds to leave (/dev/cpu_dma_latency, as cyclictest '
+                    'does): wake-ups on time; -1 = leave idling to the OS (default %(default)s)')
 def add_run(sub, cmd: dict) -> None:
     """./xytable run: one experiment through the node graph."""
     from xytable_bringup.scenarios import default_scenario
@@ -35,6 +38,7 @@ def add_run(sub, cmd: dict) -> None:
     r.add_argument('--rt-priority', type=int, default=50, metavar='N',
                    help='realtime: SCHED_FIFO priority (1..99) of the hardware and controller '
                         'processes; 0 = normal scheduling (default %(default)s)')
+    r.add_argument('--cpu-latency-us', type=int, default=0, metavar='US', help=CPU_LATENCY_HELP)
     r.add_argument('--compose', action='store_true',
                    help='all nodes in one process on one executor (rig_container); the same '
                         'topics and bags, faster')
@@ -68,6 +72,7 @@ def add_identify(sub, cmd: dict) -> None:
     i.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: env or 0)')
     i.add_argument('--rt-priority', type=int, default=50, metavar='N',
                    help='realtime: SCHED_FIFO priority of the sample loop (0 = off)')
+    i.add_argument('--cpu-latency-us', type=int, default=0, metavar='US', help=CPU_LATENCY_HELP)
     i.set_defaults(func=cmd['identify'])
 
 

@@ -47,13 +47,18 @@ class Launch:
                                           self.node_env(label)))
 
     def node_env(self, label: str) -> dict:
-        """Realtime: the sample loop's processes get SCHED_FIFO."""
+        """Realtime: the sample loop's processes get SCHED_FIFO, and hold the CPUs' wake-up
+        latency bound while they run."""
         out = dict(self.env)
-        if self.spec.clock_mode == 'realtime' and label in RT_PROCESSES and self.spec.rt_priority:
+        if self.spec.clock_mode != 'realtime' or label not in RT_PROCESSES:
+            return out
+        if self.spec.rt_priority:
             # SingleThreadedExecutor unless XYTABLE_EXECUTOR=events: the EventsExecutor halves
             # the per-message cost, but with it the emulator once went 55 ms without taking a
             # setpoint at 200 Hz and the watchdog tripped (1 run in 5; see BENCHMARKS.md).
             out['XYTABLE_RT_PRIORITY'] = str(self.spec.rt_priority)
+        if self.spec.cpu_latency_us >= 0:
+            out['XYTABLE_CPU_LATENCY_US'] = str(self.spec.cpu_latency_us)
         return out
 
     def start(self) -> None:

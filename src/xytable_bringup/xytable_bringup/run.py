@@ -65,6 +65,8 @@ class RunSpec:
     stall_timeout_s: float = 10.0                # no hardware progress this long -> stop the run
     rt_priority: int = 50                        # realtime: SCHED_FIFO priority of hardware and
     #                                              controller (0: normal scheduling)
+    cpu_latency_us: int = 0                      # realtime: PM QoS wake-up latency bound of the
+    #                                              CPUs while the sample loop runs (-1: none)
     compose: bool = False                        # all nodes in one process (rig_container)
     supervised: bool = True                      # ./xytable run's monitor subscribes to
     #                                              /diagnostics (False: a launch file)
@@ -181,6 +183,9 @@ def check_spec(spec: RunSpec) -> None:
                        f'{SAMPLE_RATE_MAX_HZ:g} Hz', EXIT_CONFIG)
     if not 0 <= spec.rt_priority <= 99:
         raise RunError(f'--rt-priority {spec.rt_priority}: allowed 0 (off) .. 99', EXIT_CONFIG)
+    if not -1 <= spec.cpu_latency_us <= 1_000_000:
+        raise RunError(f'--cpu-latency-us {spec.cpu_latency_us}: allowed -1 (off) .. 1000000',
+                       EXIT_CONFIG)
 
 
 def hardware_params(spec: RunSpec, ready: dict[str, int]) -> dict:
