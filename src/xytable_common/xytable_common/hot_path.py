@@ -44,6 +44,8 @@ class HotPath:
     which then serves all of them in one thread.
     """
 
+    STARVATION = 10      # housekeeping periods a deadline may keep the housekeeping away
+
     def __init__(self, node: Node, housekeeping_s: float = 0.01, margin_s: float = 0.0004,
                  max_callbacks: int = 16) -> None:
         self._node = node
@@ -69,9 +71,11 @@ class HotPath:
         return sub
 
     def set_deadline(self, deadline: Callable[[], float | None],
-                     on_deadline: Callable[[], None]) -> None:
+                     on_deadline: Callable[[], None] | None) -> None:
         """``deadline()``: the next time.monotonic() instant to act at (None: none);
-        ``on_deadline()`` is called once it has passed."""
+        ``on_deadline()`` is called once it has passed. With ``on_deadline`` None the
+        deadline only keeps the housekeeping away from it (a node that reacts to a stream:
+        when its next message is due) and never wakes the loop."""
         self._deadlines = [d for d in self._deadlines if d[0] is not self._node]
         self._deadlines.append((self._node, deadline, on_deadline, self._margin_s))
 
@@ -87,9 +91,12 @@ class HotPath:
         self._deadlines = [d for d in self._deadlines if d[0] is not node]
         self._wait_set = None
 
-    def _next_deadline(self) -> tuple[float | None, float]:
+    def _next_deadline(self, waking: bool = False) -> tuple[float | None, float]:
+        """The nearest deadline and its margin (``waking``: only those that wake the loop)."""
         best, margin = None, 0.0
-        for _node, deadline, _cb, m in self._deadlines:
+        for _node, deadline, cb, m in self._deadlines:
+            if waking and cb is None:
+                continue
             t = deadline()
             if t is not None and (best is None or t < best):
                 best, margin = t, m
@@ -125,12 +132,20 @@ class HotPath:
         """Serve what is due: housekeeping, arrived messages, passed deadlines."""
         now = time.monotonic()
         deadline, margin = self._next_deadline()
-        if now >= self._next_housekeeping and (deadline is None or deadline - now > margin):
-            self._next_housekeeping = now + self._housekeeping_s
-            self._housekeeping(executor)
-            now = time.monotonic()
-            deadline, margin = self._next_deadline()
-        wake = min(now + timeout_s, self._next_housekeeping)
+        # housekeeping when due and clear of the next deadline, or when a deadline has kept
+        # it away for STARVATION housekeeping periods (the timers and services must run)
+        housekeeping_at = self._next_housekeeping
+        if now >= housekeeping_at:
+            starved = housekeeping_at + self.STARVATION * self._housekeeping_s
+            if deadline is None or deadline - now > margin or now >= starved:
+                self._next_housekeeping = now + self._housekeeping_s
+                self._housekeeping(executor)
+                now = time.monotonic()
+                housekeeping_at = self._next_housekeeping
+            else:                 # held off: a message or a deadline opens the window
+                housekeeping_at = starved
+        deadline, _margin = self._next_deadline(waking=True)
+        wake = min(now + timeout_s, housekeeping_at)
         if deadline is not None:
             wake = min(wake, deadline)
         if not self._entries:                 # e.g. the nodes with subscriptions are done
@@ -152,6 +167,8 @@ class HotPath:
         if self._deadlines:
             now = time.monotonic()
             for _node, deadline_fn, on_deadline, _m in self._deadlines:
+                if on_deadline is None:
+                    continue
                 t = deadline_fn()
                 if t is not None and now >= t:
                     on_deadline()

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
-from xytable_msgs.msg import AmplifierSetpoint, ControllerState, ReferenceChunk
+from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
 
 from xytable_control import conversions
 from xytable_control.trajectory import ReferencePoint
@@ -87,3 +87,27 @@ def test_packed_setpoint_is_what_rclpy_serialises(frame_id):
         packed = packer.pack(sec, nsec, k, x, y)
         assert len(packed) == len(serialize_message(msg))
         assert deserialize_message(packed, AmplifierSetpoint) == msg
+
+
+@pytest.mark.parametrize('frame_id', ['', 'x', 'xy', 'xyt', 'xytable', 'xytable_frame', 'abcdefg'])
+def test_encoder_decode_matches_rclpy(frame_id):
+    for sec, nsec, k, period, x, y, status in (
+            (0, 0, 0, 1_000_000, 0, 0, 0), (12, 999_999_999, 2**35, 5_000_000, -2**31, 2**31 - 1, 2),
+            (2**31 - 1, 5, 2**64 - 1, 2**32 - 1, -7, 123_456, 1)):
+        msg = EncoderSample(sample=k, sample_period_ns=period, x_counts=x, y_counts=y,
+                            status=status)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        msg.header.frame_id = frame_id
+        view = conversions.encoder_from_cdr(serialize_message(msg))
+        assert (view.sample, view.sample_period_ns, view.x_counts, view.y_counts,
+                view.status) == (k, period, x, y, status)
+        assert (view.header.stamp.sec, view.header.stamp.nanosec) == (sec, nsec)
+
+
+def test_encoder_decode_falls_back_and_refuses_garbage():
+    msg = EncoderSample(sample=9, sample_period_ns=1000, x_counts=-3, y_counts=4, status=0)
+    raw = serialize_message(msg)
+    with pytest.raises(ValueError, match='not an EncoderSample'):
+        conversions.encoder_from_cdr(raw[:10])
+    with pytest.raises(ValueError, match='not an EncoderSample'):
+        conversions.encoder_from_cdr(b'\x00\x00' + raw[2:6])   # big-endian, truncated

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_msgs.msg import UInt64
@@ -91,16 +92,39 @@ class ControllerNode(Node):
         self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC, qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                                contract.DIAGNOSTICS_QOS)
-        self.hot_path = HotPath(self)
+        dt = self._cfg.sample_period_s
+        self.hot_path = HotPath(self, margin_s=0.5 * dt)
+        if clock_mode == 'realtime':
+            # the executor's housekeeping (timers, parameters: ~0.4 ms at 1 kHz here) right
+            # after a sample is answered, never across the next sample's arrival
+            self.hot_path.set_deadline(
+                lambda: None if self._last_rx is None else self._last_rx + dt, None)
         self.hot_path.subscribe(ReferenceChunk, contract.REFERENCE_TOPIC,
                                 lambda raw, _info: self._on_reference(raw),
                                 contract.REFERENCE_QOS, raw=True)
+        # taken as CDR and decoded with struct (conversions.encoder_from_cdr): the rosidl
+        # message's Python setters cost more than the rest of taking a sample
         if clock_mode == 'realtime':     # a burst after a host stall is handed over whole
-            self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC, self._on_burst,
-                                    encoder_qos, batch=True)
+            self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
+                                    lambda taken: self._on_burst(self._decoded(taken)),
+                                    encoder_qos, raw=True, batch=True)
         else:
             self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
-                                    lambda msg, _info: self._on_encoder(msg), encoder_qos)
+                                    lambda raw, info: self._on_burst(self._decoded([(raw, info)])),
+                                    encoder_qos, raw=True)
+
+    def _decoded(self, taken: list) -> list:
+        """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged
+        and dropped (it never reaches the loop)."""
+        out = []
+        for raw, info in taken:
+            try:
+                out.append((conversions.encoder_from_cdr(raw), info))
+            except ValueError as exc:
+                self._gate.counts['malformed'] += 1
+                self.get_logger().error(f'{contract.ENCODER_TOPIC}: {exc}; dropped',
+                                        throttle_duration_sec=5.0)
+        return out
 
     # ------------------------------------------------------------------------ callbacks
     def _on_reference(self, raw: bytes) -> None:
@@ -145,8 +169,9 @@ class ControllerNode(Node):
         """Realtime: the encoder samples of one wake-up. The newest is acted on; the older ones
         it supersedes (a burst after a host stall) are observed: their measurements correct
         the Kalman filter (input_gate.py)."""
-        if len(taken) == 1:          # the usual case: one sample a wake-up
-            self._on_encoder(taken[0][0])
+        if len(taken) <= 1:          # the usual case: one sample a wake-up
+            if taken:
+                self._on_encoder(taken[0][0])
             return
         newest, observed = self._gate.burst(
             [EncoderInput(int(m.sample), m.status, m.sample_period_ns, m) for m, _ in taken])
@@ -238,7 +263,7 @@ class ControllerNode(Node):
         self.get_logger().error(f'SAFETY TRIP, {self._safety.trip}: zero current, not '
                                 'commanding any more (restart the controller to clear it)')
         sp = AmplifierSetpoint(sample=k + 1, x_da=0, y_da=0)
-        sp.header.stamp = msg.header.stamp
+        sp.header.stamp = Time(sec=msg.header.stamp.sec, nanosec=msg.header.stamp.nanosec)
         sp.header.frame_id = self._frame
         self._sp_pub.publish(sp)
         self._last_setpoint = sp
@@ -272,7 +297,8 @@ class ControllerNode(Node):
         values.update(cpu_s=f'{time.process_time():.3f}', mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model, buffered_reference=len(self._refs))
         arr = DiagnosticArray()
-        arr.header.stamp = self._last_stamp      # the sample clock
+        arr.header.stamp = Time(sec=self._last_stamp.sec,     # the sample clock
+                                nanosec=self._last_stamp.nanosec)
         arr.status = [diagnostic_status('xytable_controller', self._frame, level, message, values)]
         self._diag_pub.publish(arr)
 

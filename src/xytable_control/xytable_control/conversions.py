@@ -1,6 +1,8 @@
 """Conversions between the controller/trajectory cores and xytable_msgs (the only such module)."""
 from __future__ import annotations
 
+import struct
+from typing import NamedTuple
 
 import numpy as np
 
@@ -89,6 +91,52 @@ def reference_from_cdr(raw: bytes):
         chunk = deserialize_message(raw, ReferenceChunk)
         decoded = (int(chunk.sample_period_ns), int(chunk.total_samples), samples_array(chunk))
     return decoded
+
+
+class Stamp(NamedTuple):
+    """A header stamp (builtin_interfaces/Time's fields)."""
+    sec: int
+    nanosec: int
+
+
+class StampedHeader(NamedTuple):
+    """The part of std_msgs/Header the sample path reads."""
+    stamp: Stamp
+
+
+class EncoderView(NamedTuple):
+    """An EncoderSample's fields, decoded from its CDR without building the rosidl message
+    (whose Python setters cost more than the rest of taking a sample); the same attribute
+    names, so the controller reads either."""
+    header: StampedHeader
+    sample: int
+    sample_period_ns: int
+    x_counts: int
+    y_counts: int
+    status: int
+
+
+_ENCODER_STAMP = struct.Struct('<iII')          # stamp sec, nanosec, frame_id length
+_ENCODER_BODY = struct.Struct('<QIiiB')         # sample, period, x, y, status (8-aligned)
+
+
+def encoder_from_cdr(raw: bytes) -> EncoderView:
+    """A serialised EncoderSample -> EncoderView: a struct decode of little-endian CDR
+    (checked against rclpy's serialisation in the tests), rclpy's deserialisation for what
+    it does not take. Raises ValueError for bytes that are not an EncoderSample."""
+    try:
+        if raw[:2] == _CDR_LE:
+            sec, nanosec, name_len = _ENCODER_STAMP.unpack_from(raw, 4)
+            off = _align(12 + name_len, 8)   # CDR alignment counts from after the header
+            sample, period, x, y, status = _ENCODER_BODY.unpack_from(raw, 4 + off)
+            return EncoderView(StampedHeader(Stamp(sec, nanosec)), sample, period, x, y, status)
+        from rclpy.serialization import deserialize_message
+        from xytable_msgs.msg import EncoderSample
+        m = deserialize_message(raw, EncoderSample)
+    except (struct.error, TypeError, RuntimeError) as exc:
+        raise ValueError(f'not an EncoderSample ({len(raw)} bytes): {exc}') from None
+    return EncoderView(StampedHeader(Stamp(m.header.stamp.sec, m.header.stamp.nanosec)),
+                       m.sample, m.sample_period_ns, m.x_counts, m.y_counts, m.status)
 
 
 def unpack_samples(samples) -> list[tuple[int, BufferedRef | None]]:

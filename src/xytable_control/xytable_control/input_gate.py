@@ -34,7 +34,7 @@ STATUS_FAULT = 1
 STATUS_FINISHED = 2
 
 COUNTER_NAMES = ('samples', 'resends', 'backwards', 'stale', 'gaps', 'bridged', 'long_gaps',
-                 'hardware_fault', 'period_mismatch', 'missing_reference', 'held')
+                 'hardware_fault', 'period_mismatch', 'missing_reference', 'held', 'malformed')
 
 
 @dataclass(frozen=True)

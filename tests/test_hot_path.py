@@ -1,0 +1,80 @@
+"""The sample path's housekeeping schedule (xytable_common.hot_path.HotPath): the executor
+runs between samples, clear of the next deadline, and is never starved by one."""
+from __future__ import annotations
+
+import time
+
+import pytest
+import rclpy
+from rclpy.executors import TimeoutException
+from std_msgs.msg import UInt64
+
+from xytable_common.hot_path import HotPath
+
+
+class _CountingExecutor:
+    """Stands in for the SingleThreadedExecutor: records when housekeeping asked it."""
+
+    def __init__(self) -> None:
+        self.calls: list[float] = []
+
+    def wait_for_ready_callbacks(self, timeout_sec=None):
+        self.calls.append(time.monotonic())
+        raise TimeoutException()
+
+
+@pytest.fixture
+def node():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=97)
+    n = rclpy.create_node('hot_path_test', context=ctx)
+    yield n
+    n.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+def _spin(path: HotPath, ex, seconds: float) -> int:
+    end, spins = time.monotonic() + seconds, 0
+    while time.monotonic() < end:
+        path.spin_once(ex, timeout_s=0.005)
+        spins += 1
+    return spins
+
+
+def test_housekeeping_runs_at_its_period_without_a_deadline(node):
+    path, ex = HotPath(node, housekeeping_s=0.01), _CountingExecutor()
+    _spin(path, ex, 0.2)
+    assert 12 <= len(ex.calls) <= 22
+
+
+def test_a_guard_deadline_keeps_it_clear_but_never_starves_it(node):
+    """A deadline always closer than the margin (a stream whose next message is always
+    due): housekeeping waits, then runs every STARVATION periods; the guard never wakes
+    the loop (no busy spin)."""
+    path, ex = HotPath(node, housekeeping_s=0.01, margin_s=0.002), _CountingExecutor()
+    path.subscribe(UInt64, 'hot_path_test/none', lambda *_: None, 10)
+    path.set_deadline(lambda: time.monotonic() + 0.001, None)
+    spins = _spin(path, ex, 0.45)
+    gaps = [b - a for a, b in zip(ex.calls, ex.calls[1:])]
+    assert 2 <= len(ex.calls) <= 5
+    assert all(g >= HotPath.STARVATION * 0.01 * 0.95 for g in gaps)
+    assert spins < 200                      # woken by its timeout, not by the passed guard
+
+
+def test_housekeeping_waits_for_the_window_after_a_deadline(node):
+    """A real-time deadline every 10 ms with a 6 ms margin: housekeeping only in the 4 ms
+    right after each instant, and the instants' callbacks all run."""
+    period, start = 0.01, time.monotonic()
+    instants = []
+    state = {'next': start + period}
+
+    def on_deadline():
+        instants.append(time.monotonic())
+        state['next'] += period
+    path, ex = HotPath(node, housekeeping_s=0.005, margin_s=0.006), _CountingExecutor()
+    path.subscribe(UInt64, 'hot_path_test/none', lambda *_: None, 10)
+    path.set_deadline(lambda: state['next'], on_deadline)
+    _spin(path, ex, 0.3)
+    assert len(instants) >= 25
+    phases = [((t - start) % period) for t in ex.calls]
+    assert ex.calls and all(p < period - 0.006 + 0.001 for p in phases), phases
