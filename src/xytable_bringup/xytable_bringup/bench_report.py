@@ -159,7 +159,18 @@ def realtime_prose(res: dict, study: dict | None = None) -> str:
         f'{res["realtime_cpu_percent_1khz"].get("controller", 0):.0f} % and '
         f'{res["realtime_cpu_percent_1khz"].get("emulator", 0):.0f} % of a core), so the tail '
         f'of the distribution crosses the 1 ms period; a late setpoint is applied one sample '
-        f'later, which the tracking ratio shows the loop tolerates.',
+        f'later, which the tracking ratio shows the loop tolerates. Each sample takes several '
+        f'thread wake-ups (the emulator\'s instant, the DDS reception threads and the nodes\' '
+        f'threads, both ways): a SCHED_FIFO thread sleeping to 1 kHz instants ran p50 '
+        f'{res.get("wakeup_p50_us_default", float("nan")):.0f} / p99 '
+        f'{res.get("wakeup_p99_us_default", float("nan")):.0f} µs late as the OS idles the CPUs '
+        f'(on a VM an idle vCPU halts and the hypervisor wakes it), p50 '
+        f'{res.get("wakeup_p50_us_latency0", float("nan")):.0f} / p99 '
+        f'{res.get("wakeup_p99_us_latency0", float("nan")):.0f} µs with the wake-up latency '
+        f'request the realtime runs hold (`--cpu-latency-us 0`, /dev/cpu_dma_latency). The '
+        f'executor\'s housekeeping (timers, parameter services: several hundred µs a call in '
+        f'Python) runs right after a sample is answered, never across the next instant or the '
+        f'next sample\'s arrival (HotPath guard deadlines).',
     ]
     if study:
         worst = {}
