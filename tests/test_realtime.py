@@ -77,7 +77,14 @@ def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(refere
          '--seed', '5', '--bag', bag, '--set', 'hw_sim.setpoint_timeout_s=0.2'],
         cwd=ROOT, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     stalls = _stall_while_running(run, b'controller_node', bag, 0.025, 0.4, window_s=6.0)
-    out, _ = run.communicate(timeout=60)
+    try:
+        out, _ = run.communicate(timeout=60)
+    except subprocess.TimeoutExpired:          # where it waits: every thread's stack
+        run.send_signal(signal.SIGUSR1)
+        time.sleep(2.0)
+        run.kill()
+        out, _ = run.communicate(timeout=30)
+        raise AssertionError(f'the run did not end within 60 s of its last stall:\n{out}')
     assert run.returncode == 0, out
     assert stalls >= 10, stalls
     rt, ls = _summary(bag, ros_env), _summary(reference_runs['adaptive'], ros_env)

@@ -228,7 +228,11 @@ def _bounds(res: dict) -> list[str]:
         'for the sample path: its timer handling has open upstream bugs of the same kind as the '
         'stall and the lost timer seen here (rclcpp#2803, a timer missed and never run again; '
         'rclcpp#2771, bursts after an overrun; rclpy\'s EventsExecutor is a port of that design, '
-        'rclpy#1391).', '',
+        'rclpy#1391). The sample path\'s messages skip the rosidl Python messages, whose '
+        'setters cost more than the rest of handling a sample: encoder samples (controller) and '
+        'setpoints (emulator) are taken as CDR and decoded with `struct`, setpoints and the '
+        'record-only streams are packed the same way (each layout tested against rclpy\'s '
+        'serialisation).', '',
         f'**Lockstep.** The four-process graph runs {g("lockstep_samples_per_s_200hz")} samples/s at '
         f'200 Hz (RTF {g("lockstep_rtf_200hz", "{:.1f}")}); composed in one process '
         f'(`--compose`, `rig_container`) {g("lockstep_samples_per_s_200hz_composed")} samples/s '

@@ -274,6 +274,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Entry point of ./xytable."""
+    import faulthandler
+    import signal
+    # `kill -USR1 <pid>` prints every thread's stack to stderr: where a command that does
+    # not end is waiting
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra:

@@ -38,3 +38,22 @@ def test_packed_encoder_sample_is_what_rclpy_serialises(frame_id):
         _same(packer.pack(plant, k, t_ns, 5_000_000, status),
               conversions.encoder_msg(plant, k, t_ns, 5_000_000, status, frame_id))
     assert isinstance(conversions.encoder_msg(plant, 0, 0, 1, 0, ''), EncoderSample)
+
+
+@pytest.mark.parametrize('frame_id', ['', 'x', 'xy', 'xyt', 'xytable', 'rig_2_frame', 'abcdefg'])
+def test_setpoint_decode_matches_rclpy(frame_id):
+    from xytable_msgs.msg import AmplifierSetpoint
+    for sec, nsec, k, x, y in ((0, 0, 1, 0, 0), (12, 999_999_999, 2**35, -2048, 2047),
+                               (2**31 - 1, 5, 2**64 - 1, -2**31, 2**31 - 1)):
+        msg = AmplifierSetpoint(sample=k, x_da=x, y_da=y)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
+        msg.header.frame_id = frame_id
+        assert conversions.setpoint_from_cdr(serialize_message(msg)) == (k, x, y)
+
+
+def test_setpoint_decode_refuses_garbage():
+    from xytable_msgs.msg import AmplifierSetpoint
+    raw = serialize_message(AmplifierSetpoint(sample=3, x_da=1, y_da=-1))
+    for bad in (raw[:9], b'\x00\x00' + raw[2:7], b''):
+        with pytest.raises(ValueError, match='not an AmplifierSetpoint'):
+            conversions.setpoint_from_cdr(bad)

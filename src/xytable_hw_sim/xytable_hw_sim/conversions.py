@@ -1,6 +1,8 @@
 """Conversions between the emulator core and xytable_msgs (the only core<->message module)."""
 from __future__ import annotations
 
+import struct
+
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
 from xytable_msgs.msg import EncoderSample, PlantTruth
@@ -11,6 +13,28 @@ from xytable_hw_sim.plant import SampleRecord, XYTablePlant
 def stamp(t_ns: int) -> Time:
     """Integer nanoseconds -> builtin_interfaces/Time."""
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+_SETPOINT_HEAD = struct.Struct('<8xI')      # (stamp sec, nanosec,) frame_id length
+_SETPOINT_BODY = struct.Struct('<Qii')      # sample, x_da, y_da (8-aligned)
+
+
+def setpoint_from_cdr(raw: bytes) -> tuple[int, int, int]:
+    """A serialised AmplifierSetpoint -> (sample, x_da, y_da): a struct decode of
+    little-endian CDR (the rosidl message's Python setters cost more than the rest of taking
+    a setpoint; checked against rclpy's serialisation in the tests), rclpy's deserialisation
+    for what it does not take. Raises ValueError for bytes that are not one."""
+    try:
+        if raw[:2] == b'\x00\x01':
+            (name_len,) = _SETPOINT_HEAD.unpack_from(raw, 4)
+            off = 12 + name_len             # CDR alignment counts from after the header
+            return _SETPOINT_BODY.unpack_from(raw, 4 + off + (-off) % 8)
+        from rclpy.serialization import deserialize_message
+        from xytable_msgs.msg import AmplifierSetpoint
+        m = deserialize_message(raw, AmplifierSetpoint)
+    except (struct.error, TypeError, RuntimeError) as exc:
+        raise ValueError(f'not an AmplifierSetpoint ({len(raw)} bytes): {exc}') from None
+    return int(m.sample), int(m.x_da), int(m.y_da)
 
 
 def clock_msg(t_ns: int) -> Clock:

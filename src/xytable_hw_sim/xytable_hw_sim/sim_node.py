@@ -126,7 +126,7 @@ class XYTableSimNode(Node):
         core = self.core
         self.hot_path = HotPath(self, margin_s=0.6 * self._dt)
         self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
-                                setpoint_qos)
+                                setpoint_qos, raw=True)
         self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
                                 lambda msg, _info: core.progress(int(msg.data)), qos)
         self.hot_path.subscribe(UInt64, contract.RUN_END_TOPIC,
@@ -198,9 +198,14 @@ class XYTableSimNode(Node):
             + ('' if self.core.gate.recorder_ready else ', recorder not ready'),
             throttle_duration_sec=0.5)
 
-    def _on_setpoint(self, msg: AmplifierSetpoint, info=None) -> None:
-        sample = int(msg.sample)
-        rejected = self.core.setpoint(sample, int(msg.x_da), int(msg.y_da), self._arrival_s(info))
+    def _on_setpoint(self, raw: bytes, info=None) -> None:
+        try:
+            sample, x_da, y_da = conversions.setpoint_from_cdr(raw)
+        except ValueError as exc:            # never applied: the instant is missing
+            self.get_logger().error(f'{contract.SETPOINT_TOPIC}: {exc}; dropped',
+                                    throttle_duration_sec=5.0)
+            return
+        rejected = self.core.setpoint(sample, x_da, y_da, self._arrival_s(info))
         if rejected and self._warn_rejected():
             self.get_logger().warn(f'setpoint for sample {sample} rejected ({rejected}) '
                                    f'at sample {self.core.k}')
