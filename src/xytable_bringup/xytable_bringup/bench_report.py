@@ -88,7 +88,9 @@ def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
              + ('' if res.get('wakeup_fifo', True) else ' (SCHED_FIFO refused: normal)')),
             ('latency0', 'with --cpu-latency-us 0', 'what the realtime runs hold'
              + ('' if res.get('wakeup_latency_request_held', True) else
-                ' (REFUSED here: the default idling)')))]
+                ' (REFUSED here: the default idling)')
+             + '; p99.9 and max take in the VM\'s own stalls of every process (tens of ms), '
+               'which no priority or idle state avoids'))]
     for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz')):
         rows += [
             (f'realtime {label}: late / missing setpoints',
