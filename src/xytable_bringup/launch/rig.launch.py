@@ -8,6 +8,7 @@ the run's length on ``table/run_end``. Arguments::
     scenario:=full-unknown-adaptive  cycles:=4  mode:=lockstep|realtime  sample_rate_hz:=200  seed:=1
     bag:=runs/<name>  hardware:=emulator|driver  port:=/dev/ttyUSB0 (driver)
     compose:=false|true     (true: every node in one process, rig_container)
+    rt_priority:=50  cpu_latency_us:=0   (realtime: the sample loop's scheduling, as ./xytable run)
     set:="controller.mode=pd;hw_sim.ripple_enabled=false"
 
 Every node exits by itself at the end of the run (the recorder last, once it closed the bag),
@@ -33,13 +34,16 @@ ARGS = {
     'hardware': ('emulator', 'emulator | driver'),
     'port': ('', 'driver: the board port (required with hardware:=driver)'),
     'compose': ('false', 'true: all nodes in one process (rig_container)'),
+    'rt_priority': ('50', 'realtime: SCHED_FIFO priority of hardware and controller (0: off)'),
+    'cpu_latency_us': ('0', 'realtime: CPU wake-up latency bound held while they run [us] '
+                       '(-1: leave idling to the OS)'),
     'set': ('', 'NODE.PARAM=VALUE overrides, separated by ";"'),
 }
 
 
 def _nodes(context):
-    from xytable_bringup.run import (CONTROLLER_NODE, prepare, RECORDER_NODE, RunSpec,
-                                     SIM_NODE, TRAJECTORY_NODE)
+    from xytable_bringup.run import (CONTROLLER_NODE, prepare, realtime_env, RECORDER_NODE,
+                                     RunSpec, SIM_NODE, TRAJECTORY_NODE)
     from xytable_bringup.run_params import write_param_files
     arg = context.launch_configurations
     hardware = arg['hardware']
@@ -50,7 +54,8 @@ def _nodes(context):
                    sample_rate_hz=float(arg['sample_rate_hz']), seed=int(arg['seed']),
                    bag=arg['bag'] or None, sets=[s for s in arg['set'].split(';') if s.strip()],
                    hardware=hardware, port=arg['port'] or None,
-                   compose=arg['compose'].lower() in ('true', '1', 'yes'), supervised=False)
+                   compose=arg['compose'].lower() in ('true', '1', 'yes'), supervised=False,
+                   rt_priority=int(arg['rt_priority']), cpu_latency_us=int(arg['cpu_latency_us']))
     prep = prepare(spec)
     work = tempfile.mkdtemp(prefix='xytable-launch-')
     files = write_param_files(prep, work)
@@ -59,6 +64,7 @@ def _nodes(context):
     port = [{'port': arg['port']}] if hardware == 'driver' else []
     if spec.compose:
         return [Node(package='xytable_bringup', executable='rig_container', output='screen',
+                     additional_env=realtime_env(spec, 'rig'),
                      arguments=['--nodes', f'recorder,trajectory,controller,{hardware}'],
                      parameters=[files[RECORDER_NODE], files[TRAJECTORY_NODE],
                                  files[CONTROLLER_NODE], files[SIM_NODE], *port])]
@@ -68,9 +74,9 @@ def _nodes(context):
         Node(package='xytable_control', executable='trajectory_node', output='screen',
              parameters=[files[TRAJECTORY_NODE]]),
         Node(package='xytable_control', executable='controller_node', output='screen',
-             parameters=[files[CONTROLLER_NODE]]),
+             additional_env=realtime_env(spec, 'controller'), parameters=[files[CONTROLLER_NODE]]),
         Node(package=hw_pkg, executable=hw_exe, output='screen',
-             parameters=[files[SIM_NODE], *port]),
+             additional_env=realtime_env(spec, 'emulator'), parameters=[files[SIM_NODE], *port]),
     ]
 
 

@@ -12,7 +12,7 @@ import time
 import yaml
 
 from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
-from xytable_bringup.run import (CONTROLLER_NODE, PreparedRun, RECORDER_NODE, RT_PROCESSES,
+from xytable_bringup.run import (CONTROLLER_NODE, PreparedRun, realtime_env, RECORDER_NODE,
                                  RunError, RunSpec, SIM_NODE, TRAJECTORY_NODE)
 from xytable_bringup.run_params import write_param_files
 
@@ -49,17 +49,7 @@ class Launch:
     def node_env(self, label: str) -> dict:
         """Realtime: the sample loop's processes get SCHED_FIFO, and hold the CPUs' wake-up
         latency bound while they run."""
-        out = dict(self.env)
-        if self.spec.clock_mode != 'realtime' or label not in RT_PROCESSES:
-            return out
-        if self.spec.rt_priority:
-            # SingleThreadedExecutor unless XYTABLE_EXECUTOR=events: the EventsExecutor halves
-            # the per-message cost, but with it the emulator once went 55 ms without taking a
-            # setpoint at 200 Hz and the watchdog tripped (1 run in 5; see BENCHMARKS.md).
-            out['XYTABLE_RT_PRIORITY'] = str(self.spec.rt_priority)
-        if self.spec.cpu_latency_us >= 0:
-            out['XYTABLE_CPU_LATENCY_US'] = str(self.spec.cpu_latency_us)
-        return out
+        return dict(self.env, **realtime_env(self.spec, label))
 
     def start(self) -> None:
         if self.spec.compose:

@@ -188,6 +188,23 @@ def check_spec(spec: RunSpec) -> None:
                        EXIT_CONFIG)
 
 
+def realtime_env(spec: RunSpec, label: str) -> dict[str, str]:
+    """The scheduling a process of the run asks for (xytable_common.scheduling): in realtime
+    the sample loop's processes (RT_PROCESSES) get SCHED_FIFO and hold the CPUs' wake-up
+    latency bound; nothing else, and nothing in lockstep."""
+    out: dict[str, str] = {}
+    if spec.clock_mode != 'realtime' or label not in RT_PROCESSES:
+        return out
+    if spec.rt_priority:
+        # SingleThreadedExecutor unless XYTABLE_EXECUTOR=events: the EventsExecutor halves
+        # the per-message cost, but with it the emulator once went 55 ms without taking a
+        # setpoint at 200 Hz and the watchdog tripped (1 run in 5; see BENCHMARKS.md).
+        out['XYTABLE_RT_PRIORITY'] = str(spec.rt_priority)
+    if spec.cpu_latency_us >= 0:
+        out['XYTABLE_CPU_LATENCY_US'] = str(spec.cpu_latency_us)
+    return out
+
+
 def hardware_params(spec: RunSpec, ready: dict[str, int]) -> dict:
     """The emulator's (or driver's) parameters for a run; it starts sampling once the
     subscriptions in ``ready`` (topic -> count) are matched."""
