@@ -182,3 +182,29 @@ def test_supervisor_lets_a_starting_recorder_open_its_bag_before_stopping_it(tmp
     finally:
         if child.poll() is None:
             child.kill()
+
+
+def test_a_node_that_hangs_after_a_complete_run_is_killed_and_named(ros_env, tmp_path):
+    """The trajectory stops responding once the run is under way (SIGSTOP: it then ignores
+    SIGINT and SIGTERM, as a process blocked in a call that never returns does; seen twice in
+    fresh-clone suites at the end of a run). Its reference is all published ahead
+    (lookahead_s covers the run), so the run completes. The supervisor kills it in the final
+    stop and says so; the bag is closed and complete, and the exit code is 0."""
+    bag = str(tmp_path / 'hung')
+    run = _start_run(['--scenario', 'pd', '--cycles', '1', '--seed', '2', '--bag', bag,
+                      '--set', 'trajectory.lookahead_s=30'], ros_env)
+    stopped = None
+    deadline = time.monotonic() + 60
+    while run.poll() is None and stopped is None and time.monotonic() < deadline:
+        if _mcap_over(bag, 100_000)():
+            stopped = next((p for p, c in _children(run).items() if b'trajectory_node' in c), None)
+            if stopped is not None:
+                os.kill(stopped, signal.SIGSTOP)
+        time.sleep(0.02)
+    assert stopped is not None
+    out, _ = run.communicate(timeout=120)
+    assert run.returncode == 0, out
+    assert 'trajectory did not exit' in out and 'was killed' in out, out
+    assert os.path.join(bag, 'xytable', 'trajectory.log') in out, out
+    summary = json.loads(xytable(['analyze', bag, '--json'], ros_env, check=True).stdout)
+    assert summary['encoder_gaps'] == 0 and len(summary['cycles_truth']) == 1, summary

@@ -41,6 +41,7 @@ class NodeProcess:
     plain: bool = False         # not a ROS node: no --ros-args
     proc: subprocess.Popen | None = None
     cpu_s: float = 0.0          # user + system CPU time, last sampled while it ran [s]
+    killed: bool = False        # it ignored SIGINT and SIGTERM and was killed by stop()
     _log: object = None
 
     def sample_cpu(self) -> None:
@@ -143,6 +144,10 @@ class Graph:
             if not node.wait(grace_s):
                 node.signal(signal.SIGTERM)
                 if not node.wait(1.0):
+                    # where it hangs, into its log (xytable_common.runner: faulthandler)
+                    node.signal(signal.SIGUSR1)
+                    node.wait(1.0)
+                    node.killed = node.returncode is None
                     node.signal(signal.SIGKILL)
                     node.wait(2.0)
         if not kill_rest:

@@ -6,6 +6,7 @@ dies, keeps the run's files beside the bag, and gives the exit code: 0, 2 (confi
 (a fault during the run, named)."""
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -211,9 +212,28 @@ def _hardware_ended(graph: Graph, monitor: _Monitor, prep: PreparedRun, emu) -> 
     graph.wait_all(['recorder'], timeout_s=60.0)    # it ends once its backlog is written
     graph.stop(order=['board', 'controller', 'injector', 'trajectory', 'recorder'], grace_s=15.0)
     bad = [n for n in graph.nodes if n.returncode not in (0, None)]
-    if bad:
+    hung = _hung_at_exit(graph, bad)
+    logs = ', '.join(os.path.join(prep.bag, 'xytable', f'{n.label}.log') for n in hung)
+    if [n for n in bad if n not in hung]:
         return EXIT_FAULT, '; '.join(f'{n.label}: {n.describe_exit()}' for n in bad)
+    if hung:
+        return 0, ('WARNING: the run is complete (the hardware finished, the recorder closed '
+                   'the bag), but ' + ', '.join(n.label for n in hung) + ' did not exit after '
+                   'it (SIGINT and SIGTERM had no effect) and was killed. Where it hung: every '
+                   'thread\'s stack at the end of ' + logs)
     return 0, ''
+
+
+def _hung_at_exit(graph: Graph, bad: list) -> list:
+    """The nodes that did their part of a completed run and then hung on the way out:
+    killed by the final stop (they ignored SIGINT and SIGTERM), neither the hardware nor the
+    recorder, with the recorder itself ended cleanly (the bag is closed). Seen twice in
+    fresh-clone suites: the trajectory, blocked in a call that never returned to Python
+    (its CPU time did not grow); its stack (SIGUSR1, faulthandler) goes to its log."""
+    rec = graph.get('recorder')
+    if rec is None or rec.returncode != 0:
+        return []
+    return [n for n in bad if n.killed and n.label in ('controller', 'trajectory', 'injector')]
 
 
 def _node_died(graph: Graph, monitor: _Monitor, prep: PreparedRun, label: str,

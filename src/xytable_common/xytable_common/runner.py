@@ -3,6 +3,7 @@ signals, garbage collection out of the sample loop, a profiler on request, and t
 of every node on every way out."""
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -53,6 +54,9 @@ def run_nodes(makers: Sequence[Callable[[], Node]], args: Sequence[str] | None =
     # Our own SIGINT/SIGTERM handling: the loop below ends at the next spin timeout (0.1 s)
     # whatever the executor does with signals, and safe_stop() runs with the context alive.
     from rclpy.signals import SignalHandlerOptions
+    # `kill -USR1` prints every thread's stack to stderr (the node's log under ./xytable run):
+    # the supervisor sends it to a node that ignored SIGINT and SIGTERM, before SIGKILL
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     scheduling = apply_realtime_scheduling()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     proc = _Process()
