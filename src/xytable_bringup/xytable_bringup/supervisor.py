@@ -6,6 +6,7 @@ dies, keeps the run's files beside the bag, and gives the exit code: 0, 2 (confi
 (a fault during the run, named)."""
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -17,6 +18,9 @@ from xytable_bringup.graph import Graph, NodeProcess
 from xytable_bringup.processes import Launch
 from xytable_bringup.run import (CONTROLLER_NODE, EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S,
                                  PreparedRun, RunError, SIM_NODE)
+
+
+MONITOR_CLOSE_S = 20.0     # the supervisor's own rclpy teardown, at most [s]
 
 
 class _Monitor:
@@ -90,7 +94,11 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     finally:
         run.stop()
         if monitor is not None:
+            # a `./xytable run` once did not exit after its run had ended, where it waited is
+            # not known; if it is this teardown, it ends bounded, with every thread's stack
+            faulthandler.dump_traceback_later(MONITOR_CLOSE_S, exit=True)
             monitor.close()
+            faulthandler.cancel_dump_traceback_later()
         for s, h in old.items():
             signal.signal(s, h)
         run.keep_files()
