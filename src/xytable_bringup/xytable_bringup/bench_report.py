@@ -129,6 +129,13 @@ def _bag_rows(res: dict, f) -> list[tuple[str, str, str]]:
     ]
 
 
+def _error_line(error: str) -> str:
+    """The line of a failed run's output that says why (the last '[xytable]' line)."""
+    lines = [ln.strip() for ln in error.splitlines() if ln.strip()]
+    said = [ln for ln in lines if ln.startswith('[xytable]')]
+    return (said or lines or ['?'])[-1][:200]
+
+
 def realtime_prose(res: dict, study: dict | None = None) -> str:
     """BENCHMARKS.md's realtime paragraph, its numbers taken from the results it describes."""
     def pct(key):
@@ -183,7 +190,8 @@ def realtime_prose(res: dict, study: dict | None = None) -> str:
         lines += ['', '**Over seeds** (`--realtime-study`, table above): worst ratio ' + '; '.join(
             f'{s} {rate:g} Hz {hw} {w:.2f}' for (s, rate, hw), w in worst.items()) + '.'
             + (f' {len(failed)} run(s) failed: ' + '; '.join(
-                f'{r["scenario"]} seed {r["seed"]}: {r["error"][-160:]}' for r in failed)
+                f'{r["scenario"]} {r["rate_hz"]:g} Hz {r["hardware"]} seed {r["seed"]}: '
+                f'{_error_line(r["error"])}' for r in failed)
                if failed else ' No run failed or faulted.')]
     return '\n'.join(lines)
 
