@@ -1,4 +1,5 @@
-"""Serialising fixed-layout messages to CDR with ``struct`` (pure: no rclpy).
+"""Serialising fixed-layout messages to CDR with ``struct``, and reading the sample path's
+stamped ones back (pure: no rclpy).
 
 The per-sample record streams (the emulator's ``table/truth``, the controller's
 ``controller/state``) have a layout that is fixed once the node's strings (frame_id, friction
@@ -71,3 +72,20 @@ class CdrLayout:
         if i != len(values):
             raise ValueError(f'CdrLayout.pack: {len(values)} values for a layout of {i}')
         return b''.join(out)
+
+
+_STAMP_AND_NAME = struct.Struct('<iII')    # header.stamp sec, nanosec, frame_id length
+
+
+def unpack_stamped(raw: bytes, body: struct.Struct, align: int = 8) -> tuple | None:
+    """A message that is a std_msgs/Header followed by fixed-size fields (``body``, its first
+    field aligned to ``align``), from little-endian CDR: (stamp sec, nanosec, *body values).
+    None when ``raw`` is not little-endian CDR (the caller falls back to rclpy);
+    struct.error when it is too short. The sample path's decoders use it instead of building
+    the rosidl message, whose Python setters cost more than the rest of taking a sample."""
+    if raw[:2] != ENCAPSULATION_LE[:2]:
+        return None
+    sec, nanosec, name_len = _STAMP_AND_NAME.unpack_from(raw, 4)
+    off = 12 + name_len                   # CDR alignment counts from after the header
+    off += (-off) % align
+    return (sec, nanosec, *body.unpack_from(raw, 4 + off))

@@ -91,16 +91,19 @@ class HotPath:
         self._deadlines = [d for d in self._deadlines if d[0] is not node]
         self._wait_set = None
 
-    def _next_deadline(self, waking: bool = False) -> tuple[float | None, float]:
-        """The nearest deadline and its margin (``waking``: only those that wake the loop)."""
-        best, margin = None, 0.0
+    def _next_deadlines(self) -> tuple[float | None, float, float | None]:
+        """The nearest deadline with its margin, and the nearest that wakes the loop (one
+        with a callback), in one pass."""
+        best, margin, waking = None, 0.0, None
         for _node, deadline, cb, m in self._deadlines:
-            if waking and cb is None:
-                continue
             t = deadline()
-            if t is not None and (best is None or t < best):
+            if t is None:
+                continue
+            if best is None or t < best:
                 best, margin = t, m
-        return best, margin
+            if cb is not None and (waking is None or t < waking):
+                waking = t
+        return best, margin, waking
 
     def _housekeeping(self, executor) -> None:
         for _ in range(self._max_callbacks):
@@ -131,7 +134,7 @@ class HotPath:
     def spin_once(self, executor, timeout_s: float = 0.1) -> None:
         """Serve what is due: housekeeping, arrived messages, passed deadlines."""
         now = time.monotonic()
-        deadline, margin = self._next_deadline()
+        deadline, margin, waking = self._next_deadlines()
         # housekeeping when due and clear of the next deadline, or when a deadline has kept
         # it away for STARVATION housekeeping periods (the timers and services must run)
         housekeeping_at = self._next_housekeeping
@@ -142,12 +145,12 @@ class HotPath:
                 self._housekeeping(executor)
                 now = time.monotonic()
                 housekeeping_at = self._next_housekeeping
+                _deadline, _margin, waking = self._next_deadlines()   # callbacks ran
             else:                 # held off: a message or a deadline opens the window
                 housekeeping_at = starved
-        deadline, _margin = self._next_deadline(waking=True)
         wake = min(now + timeout_s, housekeeping_at)
-        if deadline is not None:
-            wake = min(wake, deadline)
+        if waking is not None:
+            wake = min(wake, waking)
         if not self._entries:                 # e.g. the nodes with subscriptions are done
             time.sleep(max(0.0, wake - now))
             return

@@ -7,6 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from builtin_interfaces.msg import Time
+from xytable_common.cdr import unpack_stamped
 from xytable_msgs.msg import ControllerState, ReferenceChunk, ReferenceSample
 
 from xytable_control.controller import StepOutput
@@ -116,7 +117,6 @@ class EncoderView(NamedTuple):
     status: int
 
 
-_ENCODER_STAMP = struct.Struct('<iII')          # stamp sec, nanosec, frame_id length
 _ENCODER_BODY = struct.Struct('<QIiiB')         # sample, period, x, y, status (8-aligned)
 
 
@@ -125,10 +125,9 @@ def encoder_from_cdr(raw: bytes) -> EncoderView:
     (checked against rclpy's serialisation in the tests), rclpy's deserialisation for what
     it does not take. Raises ValueError for bytes that are not an EncoderSample."""
     try:
-        if raw[:2] == _CDR_LE:
-            sec, nanosec, name_len = _ENCODER_STAMP.unpack_from(raw, 4)
-            off = _align(12 + name_len, 8)   # CDR alignment counts from after the header
-            sample, period, x, y, status = _ENCODER_BODY.unpack_from(raw, 4 + off)
+        got = unpack_stamped(raw, _ENCODER_BODY)
+        if got is not None:
+            sec, nanosec, sample, period, x, y, status = got
             return EncoderView(StampedHeader(Stamp(sec, nanosec)), sample, period, x, y, status)
         from rclpy.serialization import deserialize_message
         from xytable_msgs.msg import EncoderSample

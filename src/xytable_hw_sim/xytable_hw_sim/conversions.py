@@ -5,6 +5,7 @@ import struct
 
 from builtin_interfaces.msg import Time
 from rosgraph_msgs.msg import Clock
+from xytable_common.cdr import unpack_stamped
 from xytable_msgs.msg import EncoderSample, PlantTruth
 
 from xytable_hw_sim.plant import SampleRecord, XYTablePlant
@@ -15,7 +16,6 @@ def stamp(t_ns: int) -> Time:
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
-_SETPOINT_HEAD = struct.Struct('<8xI')      # (stamp sec, nanosec,) frame_id length
 _SETPOINT_BODY = struct.Struct('<Qii')      # sample, x_da, y_da (8-aligned)
 
 
@@ -25,10 +25,9 @@ def setpoint_from_cdr(raw: bytes) -> tuple[int, int, int]:
     a setpoint; checked against rclpy's serialisation in the tests), rclpy's deserialisation
     for what it does not take. Raises ValueError for bytes that are not one."""
     try:
-        if raw[:2] == b'\x00\x01':
-            (name_len,) = _SETPOINT_HEAD.unpack_from(raw, 4)
-            off = 12 + name_len             # CDR alignment counts from after the header
-            return _SETPOINT_BODY.unpack_from(raw, 4 + off + (-off) % 8)
+        got = unpack_stamped(raw, _SETPOINT_BODY)
+        if got is not None:
+            return got[2:]
         from rclpy.serialization import deserialize_message
         from xytable_msgs.msg import AmplifierSetpoint
         m = deserialize_message(raw, AmplifierSetpoint)
