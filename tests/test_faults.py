@@ -190,8 +190,7 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
         node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
             {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), contract.DIAGNOSTICS_QOS)
         end = time.monotonic() + 20
-        while (enc_pub.get_subscription_count() == 0 or ref_pub.get_subscription_count() == 0) \
-                and time.monotonic() < end:
+        while ref_pub.get_subscription_count() == 0 and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
         p = TrajectoryParams()
         pts = [reference_at(p, k * 0.005) for k in range(60)]
@@ -199,6 +198,9 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
         chunk.samples = [s for s in chunk.samples if s.sample != 31]       # a missing sample
         chunk.samples[40].position[0] = math.nan                           # sample 41: NaN
         ref_pub.publish(chunk)
+        end = time.monotonic() + 20          # the controller joins once the reference is in
+        while enc_pub.get_subscription_count() == 0 and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
         time.sleep(0.5)
         x0, y0 = pts[0].position
         cx = round((x0 - 0.28) / 3.5316e-06)
@@ -251,8 +253,10 @@ def test_realtime_with_injected_latency_jitter_and_drops_is_counted(ros_env, tmp
 
 
 def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env):
-    """Sample 0 arrives (and is repeated, as the emulator's handshake does) before any reference:
-    the controller waits for the reference instead of holding, so lockstep stays deterministic."""
+    """The controller joins the sample loop (subscribes to the encoder) only once the first
+    reference chunk is in; a sample whose next reference is late (the second chunk) and its
+    repeats, as the emulator's handshake sends them, wait for it instead of holding, so
+    lockstep stays deterministic."""
     import rclpy
     from xytable_common import contract
     from xytable_control.trajectory import reference_at, TrajectoryParams
@@ -274,33 +278,43 @@ def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env)
         node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
             {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), contract.DIAGNOSTICS_QOS)
 
-        def spin(seconds):
+        def spin(seconds, until=lambda: False):
             end = time.monotonic() + seconds
-            while time.monotonic() < end:
+            while time.monotonic() < end and not until():
                 rclpy.spin_once(node, timeout_sec=0.02)
-        end = time.monotonic() + 20
-        while (enc_pub.get_subscription_count() == 0 or ref_pub.get_subscription_count() == 0) \
-                and time.monotonic() < end:
-            spin(0.05)
-        spin(0.5)
+        spin(20, lambda: ref_pub.get_subscription_count() > 0)
+        spin(1.0)
+        assert enc_pub.get_subscription_count() == 0, 'subscribed to the encoder without a reference'
         p = TrajectoryParams()
-        x0, y0 = reference_at(p, 0.0).position
-        msg = EncoderSample(sample=0, sample_period_ns=5_000_000,
-                            x_counts=round((x0 - 0.28) / 3.5316e-06) + 300,   # off the reference
-                            y_counts=round((y0 - 1.17) / 1.62999e-05) - 100)
-        for _ in range(3):                     # sample 0 and two handshake repeats
-            enc_pub.publish(msg)
-            spin(0.2)
-        assert setpoints == [], 'no answer may be given before the reference is there'
         pts = [reference_at(p, k * 0.005) for k in range(200)]
-        ref_pub.publish(conversions.reference_chunk(0, pts, 5_000_000, 10_000, 0))
+        ref_pub.publish(conversions.reference_chunk(0, pts[:10], 5_000_000, 10_000, 0))
+        spin(20, lambda: enc_pub.get_subscription_count() > 0)
+        spin(0.5)
+        x0, y0 = pts[0].position
+
+        def sample(k):
+            msg = EncoderSample(sample=k, sample_period_ns=5_000_000,
+                                x_counts=round((x0 - 0.28) / 3.5316e-06) + 300,   # off the reference
+                                y_counts=round((y0 - 1.17) / 1.62999e-05) - 100)
+            msg.header.stamp.nanosec = k * 5_000_000
+            enc_pub.publish(msg)
+        for k in range(9):                     # samples 0..8: the first chunk covers k + 1
+            sample(k)
+            spin(5, lambda: len(setpoints) > k)
+        assert [s[0] for s in setpoints] == list(range(1, 10))
+        for _ in range(3):                     # sample 9 and two handshake repeats
+            sample(9)
+            spin(0.2)
+        assert len(setpoints) == 9, 'no answer may be given before the reference is there'
+        ref_pub.publish(conversions.reference_chunk(10, pts[10:], 5_000_000, 10_000,
+                                                    10 * 5_000_000))
         spin(1.5)
         node.destroy_node()
     finally:
         rclpy.shutdown()
         ctl.send_signal(signal.SIGINT)
         ctl.communicate(timeout=20)
-    assert len(setpoints) == 1 and setpoints[0][0] == 1
-    assert setpoints[0][1:] != (0, 0)          # computed, not the held safe output
+    assert len(setpoints) == 10 and setpoints[9][0] == 10
+    assert setpoints[9][1:] != (0, 0)          # computed, not the held safe output
     c = diag['xytable_controller']
     assert c['held'] == '0' and int(c['resends']) >= 1

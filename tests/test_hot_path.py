@@ -78,3 +78,35 @@ def test_housekeeping_waits_for_the_window_after_a_deadline(node):
     assert len(instants) >= 25
     phases = [((t - start) % period) for t in ex.calls]
     assert ex.calls and all(p < period - 0.006 + 0.001 for p in phases), phases
+
+
+def test_a_subscription_made_after_absorb_is_served_by_the_absorber(node):
+    """Composed nodes share one HotPath (absorb); a node that subscribes later (the
+    controller joins the encoder stream once its reference is in, from a handler) is served
+    by the absorbing HotPath, not by its own that nobody spins."""
+    other = rclpy.create_node('hot_path_other', context=node.context)
+    try:
+        serving, late = HotPath(node), HotPath(other)
+        serving.absorb(late)
+        got: list[tuple[str, int]] = []
+
+        def on_first(msg, _info):
+            got.append(('first', msg.data))
+            if len(got) == 1:
+                late.subscribe(UInt64, 'hot_path_test/second',
+                               lambda m, _i: got.append(('second', m.data)), 10)
+        late.subscribe(UInt64, 'hot_path_test/first', on_first, 10)
+        pub1 = node.create_publisher(UInt64, 'hot_path_test/first', 10)
+        pub2 = node.create_publisher(UInt64, 'hot_path_test/second', 10)
+        ex = _CountingExecutor()
+        end = time.monotonic() + 5
+        while not got and time.monotonic() < end:
+            pub1.publish(UInt64(data=1))
+            _spin(serving, ex, 0.05)
+        end = time.monotonic() + 5
+        while ('second', 2) not in got and time.monotonic() < end:
+            pub2.publish(UInt64(data=2))
+            _spin(serving, ex, 0.05)
+        assert ('second', 2) in got, got
+    finally:
+        other.destroy_node()

@@ -34,7 +34,13 @@ def test_headline_in_realtime_tracks_like_lockstep(reference_runs, ros_env, tmp_
     # every instant was sampled and published: no index gap in the bag, and the controller
     # never had to hold zero output
     assert rt['encoder_gaps'] == 0, rt['hardware']
-    assert rt['controller']['held'] == '0', rt['controller']
+    assert rt['controller']['held'] == '0', (rt['controller'], _held_lines(bag))
+
+
+def _held_lines(bag: str) -> list[str]:
+    """The controller log's lines on held samples (which sample, why), for a failure's message."""
+    with open(os.path.join(bag, 'xytable', 'controller.log'), encoding='utf-8') as f:
+        return [line.strip() for line in f if 'holding zero' in line or 'reference' in line]
 
 
 def _stall_while_running(run, exe: bytes, bag: str, stall_s: float, every_s: float,

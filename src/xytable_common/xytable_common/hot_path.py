@@ -58,6 +58,14 @@ class HotPath:
         self._margin_s = margin_s
         self._max_callbacks = max_callbacks
         self._next_housekeeping = 0.0
+        self._owner: HotPath | None = None     # the HotPath that absorbed this one
+
+    def _serving(self) -> 'HotPath':
+        """The HotPath that serves this one's subscriptions (itself, or its absorber)."""
+        path = self
+        while path._owner is not None:
+            path = path._owner
+        return path
 
     def subscribe(self, msg_type, topic: str, handler: Callable[..., None], qos,
                   raw: bool = False, batch: bool = False):
@@ -66,8 +74,9 @@ class HotPath:
         message taken in it, oldest first (a burst after a host stall is seen whole)."""
         sub = self._node.create_subscription(msg_type, topic, _never_called, qos,
                                              callback_group=self._group, raw=raw)
-        self._entries.append((self._node, sub.handle, sub.msg_type, raw, handler, batch))
-        self._wait_set = None
+        serving = self._serving()     # also after absorb(): a node may subscribe later
+        serving._entries.append((self._node, sub.handle, sub.msg_type, raw, handler, batch))
+        serving._wait_set = None
         return sub
 
     def set_deadline(self, deadline: Callable[[], float | None],
@@ -76,13 +85,15 @@ class HotPath:
         ``on_deadline()`` is called once it has passed. With ``on_deadline`` None the
         deadline only keeps the housekeeping away from it (a node that reacts to a stream:
         when its next message is due) and never wakes the loop."""
-        self._deadlines = [d for d in self._deadlines if d[0] is not self._node]
-        self._deadlines.append((self._node, deadline, on_deadline, self._margin_s))
+        serving = self._serving()
+        serving._deadlines = [d for d in serving._deadlines if d[0] is not self._node]
+        serving._deadlines.append((self._node, deadline, on_deadline, self._margin_s))
 
     def absorb(self, other: 'HotPath') -> None:
         """Serve ``other``'s subscriptions and deadline too (nodes of one process)."""
         self._entries += other._entries
         self._deadlines += other._deadlines
+        other._owner = self
         self._wait_set = None
 
     def drop(self, node: Node) -> None:

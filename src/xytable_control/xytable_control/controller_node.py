@@ -13,6 +13,10 @@ or non-finite reference, a sample period that differs from the configured one, o
 non-finite result make the controller hold the safe output (0 DA counts) for that sample. In
 realtime a burst (after a host stall) is acted on at its newest sample, its older samples
 observed by the Kalman filter. All is on /diagnostics.
+
+The node subscribes to ``table/encoder`` only once the first reference chunk is in: the
+hardware starts sampling when that subscription is matched, so a run never starts with
+samples held for want of a reference.
 """
 from __future__ import annotations
 
@@ -36,6 +40,9 @@ from xytable_control.reference_buffer import ReferenceBuffer
 from xytable_control.schemas import controller_schema
 from xytable_control.settings import (controller_config_from_params, describe_controller,
                                       safety_from_params, save_parameter_vector)
+
+
+JOIN_WARN_S = 5.0        # without a reference: how often to say why it is not sampling [s]
 
 
 class ControllerNode(Node):
@@ -71,6 +78,7 @@ class ControllerNode(Node):
         self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
         self.counts = {k: 0 for k in ('non_finite', 'saturated')}
+        self._join_warn_at = time.monotonic() + JOIN_WARN_S
         self._connect(params['clock_mode'])
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -102,16 +110,30 @@ class ControllerNode(Node):
         self.hot_path.subscribe(ReferenceChunk, contract.REFERENCE_TOPIC,
                                 lambda raw, _info: self._on_reference(raw),
                                 contract.REFERENCE_QOS, raw=True)
+        self._encoder_qos, self._realtime = encoder_qos, clock_mode == 'realtime'
+        self._encoder_sub = None       # _join(): once the first reference chunk is in
+
+    def _join(self) -> None:
+        """Subscribe to the encoder: the controller joins the sample loop only once it holds
+        the reference's first chunk. The hardware starts sampling when the controller's
+        encoder subscription is matched, so no run starts with samples the controller must
+        hold for want of a reference (a realtime run in CI held its first 21 when the
+        trajectory's chunks reached the controller after the emulator had started)."""
         # taken as CDR and decoded with struct (conversions.encoder_from_cdr): the rosidl
         # message's Python setters cost more than the rest of taking a sample
-        if clock_mode == 'realtime':     # a burst after a host stall is handed over whole
-            self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
-                                    lambda taken: self._on_burst(self._decoded(taken)),
-                                    encoder_qos, raw=True, batch=True)
+        if self._realtime:               # a burst after a host stall is handed over whole
+            self._encoder_sub = self.hot_path.subscribe(
+                EncoderSample, contract.ENCODER_TOPIC,
+                lambda taken: self._on_burst(self._decoded(taken)),
+                self._encoder_qos, raw=True, batch=True)
         else:
-            self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
-                                    lambda raw, info: self._on_burst(self._decoded([(raw, info)])),
-                                    encoder_qos, raw=True)
+            self._encoder_sub = self.hot_path.subscribe(
+                EncoderSample, contract.ENCODER_TOPIC,
+                lambda raw, info: self._on_burst(self._decoded([(raw, info)])),
+                self._encoder_qos, raw=True)
+        self.get_logger().info(f'reference in (the first {len(self._refs)} of '
+                               f'{self._refs.total} samples): subscribed to '
+                               f'{contract.ENCODER_TOPIC}')
 
     def _decoded(self, taken: list) -> list:
         """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged
@@ -138,6 +160,8 @@ class ControllerNode(Node):
             return
         if self._refs.add(total, conversions.unpack_samples(samples), self._gate.last):
             self._end_pub.publish(UInt64(data=int(total)))
+        if self._encoder_sub is None:
+            self._join()
         if self._pending is not None and self._refs.ready(int(self._pending[0].sample)):
             msg, self._pending = self._pending[0], None
             self._act(msg)
@@ -273,6 +297,14 @@ class ControllerNode(Node):
 
     def _on_watch(self) -> None:
         now = time.monotonic()
+        if self._encoder_sub is None:
+            if now > self._join_warn_at:
+                self._join_warn_at = now + JOIN_WARN_S
+                self.get_logger().warning(
+                    f'no reference on {contract.REFERENCE_TOPIC} yet: not subscribed to '
+                    f'{contract.ENCODER_TOPIC} (the hardware waits) until one arrives. Is the '
+                    'trajectory node running, at the same sample_rate_hz?')
+            return
         if self._done_at is not None:
             if now >= self._done_at:
                 self.done = True
