@@ -13,6 +13,12 @@ PARAMETER_NAMES = ['theta_1_x_kg', 'theta_2_y_kg'] + [
     for term in ('a_c', 'a_v', 'a_p1', 'a_p2')]
 
 
+# Where a run's time went near a watchdog trip: the longest count of the emulator's watchdog
+# (setpoint_silence_max: 1 when every setpoint is on time; a driver does not report it) and the
+# controller's longest gap between encoder samples and longest wait of one in its process.
+TIMING_KEYS = {'hardware': ('setpoint_silence_max', 'setpoint_silence_max_at'),
+               'controller': ('sample_gap_max_us', 'sample_gap_max_at', 'take_delay_max_us',
+                              'take_delay_max_at')}
 ENCODER_STATUS_FAULT = 1       # xytable_msgs/EncoderSample.STATUS_FAULT
 STATE_STATUS_OK = 0            # xytable_msgs/ControllerState.STATUS_OK
 
@@ -103,9 +109,11 @@ def summary(run: RunData) -> dict:
         'force_rms_n': [float(v) for v in force_rms],
         'saturated_samples': [int(v) for v in sat],
         'final_parameters': dict(zip(PARAMETER_NAMES, final)),
-        'hardware': {k: hw.get(k) for k in (*HARDWARE_COUNTERS, 'fault_reason') if k in hw},
+        'hardware': {k: hw.get(k) for k in (*HARDWARE_COUNTERS, 'fault_reason',
+                                            *TIMING_KEYS['hardware']) if k in hw},
         'controller': {k: ctl.get(k) for k in ('held', 'missing_reference', 'gaps', 'bridged',
-                                               'long_gaps', 'stale', 'backwards', 'resends')
+                                               'long_gaps', 'stale', 'backwards', 'resends',
+                                               *TIMING_KEYS['controller'])
                        if k in ctl},
         'topics': run.topics,
     }

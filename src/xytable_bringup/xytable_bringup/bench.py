@@ -27,6 +27,7 @@ import json
 import os
 import platform
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -148,7 +149,7 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     command_s = time.perf_counter() - t0
     stolen = steal_s() - steal0
     if proc.returncode != 0:
-        raise RuntimeError(f'bench run {name} failed:\n{proc.stderr[-2000:]}')
+        raise RunFailed(name, proc.stderr, *_keep_failed(bag))
     window = _sampling_window(bag)
     run = load_run(bag)
     hw = run.diagnostics.get(HARDWARE_STATUS, {})
@@ -180,7 +181,56 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
             'jitter_max_us': float(hw.get('period_jitter_max_us', 'nan')),
             'latency_p50_us': float(hw.get('latency_p50_us', 'nan')),
             'latency_p99_us': float(hw.get('latency_p99_us', 'nan')),
+            'timing': run_timing(hw, ctl),
             'cpu_s': cpu, 'cpu_percent': {k: 100.0 * v / window for k, v in cpu.items()}}
+
+
+class RunFailed(RuntimeError):
+    """A bench run that exited non-zero: its output's tail, where its bag was kept, and the
+    timing its diagnostics had recorded (run_timing)."""
+
+    def __init__(self, name: str, stderr: str, kept: str | None, timing: dict) -> None:
+        super().__init__(f'bench run {name} failed (bag kept: {kept or "none"}):\n'
+                         f'{stderr[-2000:]}')
+        self.kept, self.timing = kept, timing
+
+
+def run_timing(hw: dict, ctl: dict) -> dict:
+    """Where a run's time went (xytable_analysis.metrics.TIMING_KEYS): the longest count of
+    the hardware's watchdog [samples] and its instant, the controller's longest gap between
+    encoder samples and longest wait of one in its process [ms] with their samples."""
+    def num(d, key, scale=1.0):
+        try:
+            return float(d[key]) * scale
+        except (KeyError, TypeError, ValueError):
+            return None
+    return {'silence_max': num(hw, 'setpoint_silence_max'),
+            'silence_max_at': num(hw, 'setpoint_silence_max_at'),
+            'sample_gap_max_ms': num(ctl, 'sample_gap_max_us', 1e-3),
+            'sample_gap_max_at': num(ctl, 'sample_gap_max_at'),
+            'take_delay_max_ms': num(ctl, 'take_delay_max_us', 1e-3),
+            'take_delay_max_at': num(ctl, 'take_delay_max_at')}
+
+
+def _keep_failed(bag: str) -> tuple[str | None, dict]:
+    """A failed run's bag moved out of the bench's temporary directory to
+    runs/bench-failed/ (kept for a look: where did the time go), with its run_timing."""
+    from xytable_analysis.bag_io import load_run
+    from xytable_bringup.run import repo_root
+    if not os.path.isdir(bag):
+        return None, {}
+    timing: dict = {}
+    try:
+        run = load_run(bag)
+        timing = run_timing(run.diagnostics.get(HARDWARE_STATUS, {}),
+                            run.diagnostics.get('xytable_controller', {}))
+    except Exception:  # noqa: BLE001 - a bag a crash left unreadable is kept all the same
+        pass
+    kept = os.path.join(repo_root(), 'runs', 'bench-failed',
+                        f'{time.strftime("%Y%m%d-%H%M%S")}_{os.path.basename(bag)}')
+    os.makedirs(os.path.dirname(kept), exist_ok=True)
+    shutil.move(bag, kept)
+    return kept, timing
 
 
 def tracking_pair(env: dict, out_dir: str, rate: float, cycles: int, scenario: str, seed: int,
@@ -211,6 +261,8 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
             except RuntimeError as exc:          # a run that failed (e.g. a watchdog trip)
                 rows.append({'scenario': scenario, 'rate_hz': rate, 'hardware': hardware,
                              'seed': seed, 'ratio': float('inf'), 'error': str(exc)[-300:],
+                             'kept_bag': getattr(exc, 'kept', None),
+                             'timing': getattr(exc, 'timing', {}),
                              'late_fraction': 0.0, 'missing_fraction': 0.0,
                              'latency_p99_ms': float('nan')})
                 continue
@@ -223,8 +275,8 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
                          'missing_fraction': rt['missing'] / max(rt['samples'], 1),
                          'overruns': rt['overruns'], 'bridged': rt['bridged'],
                          'held': rt['held'], 'latency_p99_ms': rt['latency_p99_us'] / 1e3,
+                         'timing': rt['timing'],
                          'steal_fraction': rt['steal_fraction']})
-    import shutil
     shutil.rmtree(out_dir, ignore_errors=True)
     return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores',
             'date': time.strftime('%Y-%m-%d'), 'cycles': 4, 'rows': rows}
@@ -270,7 +322,6 @@ def bench(quick: bool = False, log=print) -> dict:
         pair = tracking_pair(env, out_dir, rate, 2 if quick else 4, 'full-adaptive', 1)
         res[f'realtime_tracking_ratio_{key}'] = pair['ratio']
         _realtime(res, key, pair['realtime'])
-    import shutil
     shutil.rmtree(out_dir, ignore_errors=True)
     return res
 

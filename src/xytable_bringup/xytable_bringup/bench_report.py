@@ -8,8 +8,9 @@ def study_markdown(study: dict) -> str:
              '`./xytable bench --realtime-study` (4 cycles, seeds '
              f'{sorted({r["seed"] for r in study["rows"]})})', '',
              '| case | ratio per seed (realtime / lockstep, y max of the last cycle) | worst | '
-             'late / missing (worst seed) | latency p99 (worst) | CPU stolen by the host '
-             '(realtime runs, per seed) |', '|---|---|---|---|---|---|']
+             'late / missing (worst seed) | latency p99 (worst) | watchdog peak / longest '
+             'sample gap at the controller (worst seed) | CPU stolen by the host '
+             '(realtime runs, per seed) |', '|---|---|---|---|---|---|---|']
     keys = []
     for r in study['rows']:
         k = (r['scenario'], r['rate_hz'], r['hardware'])
@@ -24,8 +25,40 @@ def study_markdown(study: dict) -> str:
         steal = ', '.join(f'{100 * r["steal_fraction"]:.1f} %' if 'steal_fraction' in r
                           else 'not measured' for r in rs)
         lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | {max(r["ratio"] for r in rs):.2f} | '
-                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | {steal} |')
+                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | '
+                     f'{_peaks(rs, k[1])} | {steal} |')
     return '\n'.join(lines)
+
+
+def _peaks(rows: list[dict], rate_hz: float) -> str:
+    """The worst watchdog count [samples, ms] and the worst gap between two encoder samples at
+    the controller [ms] over the seeds (bench.run_timing), or 'not measured'."""
+    def worst(key):
+        vals = [r.get('timing', {}).get(key) for r in rows]
+        vals = [v for v in vals if v is not None]
+        return max(vals) if vals else None
+    silence, gap = worst('silence_max'), worst('sample_gap_max_ms')
+    if silence is None and gap is None:
+        return 'not measured'
+    a = 'n/a' if silence is None else f'{silence:.0f} ({1e3 * silence / rate_hz:.0f} ms)'
+    return f'{a} / {"n/a" if gap is None else f"{gap:.1f} ms"}'
+
+
+def _failed_line(r: dict) -> str:
+    """A failed study run: why, where its time went, and where its bag was kept."""
+    t = r.get('timing') or {}
+    parts = [_error_line(r['error'])]
+    if t.get('silence_max') is not None:
+        parts.append(f'watchdog peak {t["silence_max"]:.0f} samples at instant '
+                     f'{t["silence_max_at"]:.0f}')
+    if t.get('sample_gap_max_ms') is not None:
+        parts.append(f'controller: longest gap between encoder samples '
+                     f'{t["sample_gap_max_ms"]:.1f} ms (at sample {t["sample_gap_max_at"]:.0f}), '
+                     f'longest wait of one in its process {t["take_delay_max_ms"]:.1f} ms '
+                     f'(at sample {t["take_delay_max_at"]:.0f})')
+    if r.get('kept_bag'):
+        parts.append(f'bag kept in runs/bench-failed/ ({r["kept_bag"].rsplit("/", 1)[-1]})')
+    return '; '.join(parts)
 
 
 def _formatter(res: dict):
@@ -191,7 +224,7 @@ def realtime_prose(res: dict, study: dict | None = None) -> str:
             f'{s} {rate:g} Hz {hw} {w:.2f}' for (s, rate, hw), w in worst.items()) + '.'
             + (f' {len(failed)} run(s) failed: ' + '; '.join(
                 f'{r["scenario"]} {r["rate_hz"]:g} Hz {r["hardware"]} seed {r["seed"]}: '
-                f'{_error_line(r["error"])}' for r in failed)
+                f'{_failed_line(r)}' for r in failed)
                if failed else ' No run failed or faulted.')]
     return '\n'.join(lines)
 

@@ -157,3 +157,14 @@ def test_burst_gives_the_newest_and_the_observations_with_their_messages():
     assert newest.sample == 5 and newest.payload == 'm5'
     assert [(d.sample, d.bridged, d.payload) for d in observed] == [(2, 0, 'm2'), (4, 1, 'm4')]
     assert gate.decide(newest, True).bridged == 0 and gate.counts['stale'] == 2
+
+
+def test_arrival_timing_keeps_the_longest_gap_and_the_longest_wait_with_their_samples():
+    from xytable_control.input_gate import ArrivalTiming
+    t = ArrivalTiming()
+    for k, (taken, delay) in enumerate([(0.000, 1e-4), (0.005, 2e-4), (0.010, None),
+                                        (0.062, 1e-4), (0.063, 3e-3), (0.067, 2e-4)]):
+        t.note(k, taken, delay)
+    v = t.values()
+    assert (v['sample_gap_max_us'], v['sample_gap_max_at']) == ('52000', 3)
+    assert (v['take_delay_max_us'], v['take_delay_max_at']) == ('3000', 4)

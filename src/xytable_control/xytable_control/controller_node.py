@@ -35,7 +35,8 @@ from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
 from xytable_control import conversions
 from xytable_control.controller import XYTableController
 from xytable_control.friction_model import parameter_names
-from xytable_control.input_gate import controller_status, EncoderInput, InputGate
+from xytable_control.input_gate import (ArrivalTiming, controller_status, EncoderInput,
+                                        InputGate)
 from xytable_control.reference_buffer import ReferenceBuffer
 from xytable_control.schemas import controller_schema
 from xytable_control.settings import (controller_config_from_params, describe_controller,
@@ -68,6 +69,7 @@ class ControllerNode(Node):
                                                                self._cfg.friction_model)
         self._setpoint_packer = conversions.SetpointPacker(self._frame)
         self._gate = InputGate(self._period_ns, int(params['max_bridged_samples']))
+        self._arrivals = ArrivalTiming()
         self._refs = ReferenceBuffer(
             int(round(params['reference_horizon_s'] / self._cfg.sample_period_s)))
         self._last_setpoint: AmplifierSetpoint | bytes | None = None   # for resends
@@ -193,6 +195,11 @@ class ControllerNode(Node):
         """Realtime: the encoder samples of one wake-up. The newest is acted on; the older ones
         it supersedes (a burst after a host stall) are observed: their measurements correct
         the Kalman filter (input_gate.py)."""
+        now, wall_ns = time.monotonic(), time.time_ns()
+        for m, info in taken:
+            received = info.get('received_timestamp') if info else None
+            self._arrivals.note(int(m.sample), now,
+                                (wall_ns - received) * 1e-9 if received else None)
         if len(taken) <= 1:          # the usual case: one sample a wake-up
             if taken:
                 self._on_encoder(taken[0][0])
@@ -326,6 +333,7 @@ class ControllerNode(Node):
             dict(self._gate.counts, **self.counts, bad_reference=self._refs.bad),
             self._safety.trip, self._hw_lost,
             self._gate.last)
+        values.update(self._arrivals.values())
         values.update(cpu_s=f'{time.process_time():.3f}', mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model, buffered_reference=len(self._refs))
         arr = DiagnosticArray()

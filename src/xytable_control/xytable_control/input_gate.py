@@ -160,6 +160,38 @@ class InputGate:
         return Decision('hold', k, bridged=bridged, adapt=False, reason=reason)
 
 
+@dataclass
+class ArrivalTiming:
+    """When the encoder samples reached the controller (pure: times are passed in) [s]:
+    the longest gap between two samples taken, and the longest delay from a sample's DDS
+    reception to its being taken, each with the sample it ended at. In a run whose hardware
+    went without setpoints they say where the time went: samples that came late or not at all
+    (a long gap, a short delay: the hardware or the way to the controller), or samples that
+    waited in this process (a long delay: its thread did not run)."""
+
+    gap_max_s: float = 0.0
+    gap_max_at: int = -1
+    delay_max_s: float = 0.0
+    delay_max_at: int = -1
+    _last_s: float | None = None
+
+    def note(self, k: int, taken_s: float, delay_s: float | None) -> None:
+        """Sample k taken at ``taken_s`` (a monotonic clock), ``delay_s`` after DDS received
+        it (None: not known)."""
+        if self._last_s is not None and taken_s - self._last_s > self.gap_max_s:
+            self.gap_max_s, self.gap_max_at = taken_s - self._last_s, k
+        self._last_s = taken_s
+        if delay_s is not None and delay_s > self.delay_max_s:
+            self.delay_max_s, self.delay_max_at = delay_s, k
+
+    def values(self) -> dict:
+        """The /diagnostics values [us]."""
+        return {'sample_gap_max_us': f'{self.gap_max_s * 1e6:.0f}',
+                'sample_gap_max_at': self.gap_max_at,
+                'take_delay_max_us': f'{self.delay_max_s * 1e6:.0f}',
+                'take_delay_max_at': self.delay_max_at}
+
+
 def controller_status(counts: dict, safety_trip: str, hardware_lost: bool,
                       last_sample: int) -> tuple[int, str, dict]:
     """(level, message, values) of the controller's /diagnostics status: the gate's and the

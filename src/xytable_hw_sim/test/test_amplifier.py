@@ -49,3 +49,24 @@ def test_watchdog_trips_to_zero_and_latches_until_rearmed():
     a.rearm(6)
     assert a.offer(7, 50, 50, 6) == 'accepted' and a.latch(7) == (50, 50)
     assert a.counters.faults == 1
+
+
+def test_the_longest_silence_the_watchdog_counted_is_kept_with_its_instant():
+    """On time every period is a silence of 1; a 3-period gap below the timeout is kept with
+    the instant it ended at, and the trip's own count too."""
+    a = AmplifierStage(timeout_samples=4)
+    a.latch(0)
+    for k in range(1, 5):
+        a.offer(k, 10, 10, k - 1)
+        a.latch(k)
+    assert (a.silence_max, a.silence_max_at) == (1, 1)
+    for k in range(5, 8):               # setpoints for 5..7 never come; 8 comes during [t_7, t_8)
+        a.latch(k)
+    a.offer(8, 10, 10, 7)
+    a.latch(8)
+    assert (a.silence_max, a.silence_max_at) == (4, 7) and not a.fault
+    for k in range(9, 14):
+        a.latch(k)
+    assert a.fault and (a.silence_max, a.silence_max_at) == (5, 12)
+    a.latch(14)                         # faulted: no longer counted
+    assert a.silence_max == 5

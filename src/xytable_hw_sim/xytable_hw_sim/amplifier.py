@@ -16,7 +16,9 @@ Pure logic, no ROS. The hardware contract it implements (see README, "Hardware c
   arrived by that time, as the hardware register would have: a host that processes an instant
   late does not turn a late setpoint into an on-time one.
 * Watchdog: when no valid setpoint has been accepted for ``timeout_samples`` sample periods, the
-  stage latches a fault and outputs zero current until :meth:`rearm` is called.
+  stage latches a fault and outputs zero current until :meth:`rearm` is called. The longest
+  count it reached (``silence_max``, 1 when every setpoint comes on time) and the instant are
+  kept: how close a run came to a trip, and where to look in its bag.
 """
 from __future__ import annotations
 
@@ -59,6 +61,8 @@ class AmplifierStage:
     _pending: dict[int, tuple[int, int, float]] = field(default_factory=dict)
     _applied_sample: int = -1         # `sample` of the setpoint being applied
     _last_valid_instant: int = 0      # instant at (or before) which the last valid setpoint came
+    silence_max: int = 0              # the longest the watchdog counted [samples]; 1 is on time
+    silence_max_at: int = -1          # the instant it was counted at
 
     def __post_init__(self) -> None:
         if self.timeout_samples < 1:
@@ -101,8 +105,11 @@ class AmplifierStage:
         self.counters.samples += 1
         if not answerable:
             self._last_valid_instant = max(self._last_valid_instant, instant)
-        if not self.fault and instant - self._last_valid_instant > self.timeout_samples:
-            self.trip(f'no valid setpoint for {instant - self._last_valid_instant} samples '
+        silence = instant - self._last_valid_instant
+        if not self.fault and silence > self.silence_max:
+            self.silence_max, self.silence_max_at = silence, instant
+        if not self.fault and silence > self.timeout_samples:
+            self.trip(f'no valid setpoint for {silence} samples '
                       f'(timeout {self.timeout_samples})')
         if self.fault:
             self._pending.clear()

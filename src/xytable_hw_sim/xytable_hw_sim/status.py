@@ -33,6 +33,7 @@ def hardware_status(amp, clock, plant, *, sample: int, max_samples: int, mode: s
         'overruns': clock.overruns, 'faults': c.faults, 'fault': amp.fault,
         'fault_reason': amp.fault_reason,
         'applied_x_da': amp.applied[0], 'applied_y_da': amp.applied[1],
+        'setpoint_silence_max': amp.silence_max, 'setpoint_silence_max_at': amp.silence_max_at,
     }
     return level, message, values
 

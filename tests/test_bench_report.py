@@ -1,0 +1,32 @@
+"""BENCHMARKS.md's realtime study table and its failed-run lines (pure formatting of the
+study's results: xytable_bringup.bench_report)."""
+from xytable_bringup.bench_report import _failed_line, study_markdown
+
+
+def _row(seed, ratio, timing, **extra):
+    return dict(scenario='full-adaptive', rate_hz=200.0, hardware='emulator', seed=seed,
+                ratio=ratio, late_fraction=0.001, missing_fraction=0.002, latency_p99_ms=0.5,
+                timing=timing, **extra)
+
+
+def test_the_study_table_shows_the_worst_watchdog_peak_and_sample_gap_over_seeds():
+    rows = [_row(1, 1.0, {'silence_max': 1.0, 'sample_gap_max_ms': 6.2}),
+            _row(2, 1.02, {'silence_max': 4.0, 'sample_gap_max_ms': 21.5}),
+            _row(3, 0.99, {})]
+    table = study_markdown({'machine': 'm', 'date': 'd', 'rows': rows}).splitlines()
+    header, rule, line = table[2], table[3], table[4]
+    assert header.count('|') == rule.count('|') == line.count('|')
+    assert '| 4 (20 ms) / 21.5 ms |' in line
+
+
+def test_a_failed_run_says_why_where_its_time_went_and_where_its_bag_is():
+    r = _row(2, float('inf'), {'silence_max': 11.0, 'silence_max_at': 812.0,
+                               'sample_gap_max_ms': 3.1, 'sample_gap_max_at': 800.0,
+                               'take_delay_max_ms': 58.0, 'take_delay_max_at': 801.0},
+             error='bench run x failed\n[xytable] the hardware tripped during the run',
+             kept_bag='/r/runs/bench-failed/20261217-220000_rt_x')
+    line = _failed_line(r)
+    assert line.startswith('[xytable] the hardware tripped during the run')
+    assert 'watchdog peak 11 samples at instant 812' in line
+    assert 'longest wait of one in its process 58.0 ms (at sample 801)' in line
+    assert line.endswith('(20261217-220000_rt_x)')
