@@ -30,3 +30,11 @@ def test_a_failed_run_says_why_where_its_time_went_and_where_its_bag_is():
     assert 'watchdog peak 11 samples at instant 812' in line
     assert 'longest wait of one in its process 58.0 ms (at sample 801)' in line
     assert line.endswith('(20261217-220000_rt_x)')
+
+
+def test_the_study_says_the_hosts_wake_up_floor_at_its_start_and_end():
+    floor = [{'p50_us': 21.0, 'p99_us': 64.4, 'max_us': 900.0},
+             {'p50_us': 35.0, 'p99_us': 910.5, 'max_us': 3283.6}]
+    text = study_markdown({'machine': 'm', 'date': 'd', 'rows': [_row(1, 1.0, {})],
+                           'wakeup_floor': floor})
+    assert 'p50 21 / p99 64 / max 900 µs; p50 35 / p99 910 / max 3284 µs.' in text

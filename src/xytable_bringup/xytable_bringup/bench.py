@@ -249,6 +249,9 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('XYTABLE_BENCH_DOMAIN', '88'),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     out_dir = tempfile.mkdtemp(prefix='xytable-rtstudy-')
+    # the host's own floor at the study's start and end: a sleeping SCHED_FIFO thread's
+    # lateness at 1 kHz with the wake-up latency request the runs hold (nothing else running)
+    floor = [wakeup_latency(env, 5000, both=False)['latency0']]
     cases = [('full-adaptive', 200.0, 'emulator'), ('full-unknown-adaptive', 200.0, 'emulator'),
              ('pd', 200.0, 'emulator'), ('full-adaptive', 1000.0, 'emulator'),
              ('full-adaptive', 200.0, 'driver')]
@@ -278,15 +281,18 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
                          'timing': rt['timing'],
                          'steal_fraction': rt['steal_fraction']})
     shutil.rmtree(out_dir, ignore_errors=True)
+    floor.append(wakeup_latency(env, 5000, both=False)['latency0'])
     return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores',
-            'date': time.strftime('%Y-%m-%d'), 'cycles': 4, 'rows': rows}
+            'date': time.strftime('%Y-%m-%d'), 'cycles': 4, 'rows': rows,
+            'wakeup_floor': floor}
 
 
-def wakeup_latency(env: dict, n: int) -> dict:
-    """A SCHED_FIFO thread sleeping to 1 kHz instants: how late it runs, without and with
-    the CPU wake-up latency request the realtime runs hold (--cpu-latency-us 0)."""
+def wakeup_latency(env: dict, n: int, both: bool = True) -> dict:
+    """A SCHED_FIFO thread sleeping to 1 kHz instants: how late it runs, without (unless not
+    ``both``) and with the CPU wake-up latency request the realtime runs hold
+    (--cpu-latency-us 0)."""
     out = {}
-    for key, latency in (('default', -1), ('latency0', 0)):
+    for key, latency in (('default', -1), ('latency0', 0))[0 if both else 1:]:
         run = subprocess.run([sys.executable, '-m', 'xytable_bringup.wakeup', str(n), '1000',
                               str(latency), '50'], env=env, capture_output=True, text=True,
                              timeout=120, check=True)

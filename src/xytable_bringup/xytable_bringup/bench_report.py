@@ -27,6 +27,15 @@ def study_markdown(study: dict) -> str:
         lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | {max(r["ratio"] for r in rs):.2f} | '
                      f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | '
                      f'{_peaks(rs, k[1])} | {steal} |')
+    floor = study.get('wakeup_floor')
+    if floor:
+        lines += ['', 'The host\'s own floor, at the study\'s start and end (a SCHED_FIFO thread '
+                  'sleeping to 1 kHz instants, with the wake-up latency request the runs hold, '
+                  'nothing else running): ' + '; '.join(
+                      f'p50 {w["p50_us"]:.0f} / p99 {w["p99_us"]:.0f} / max {w["max_us"]:.0f} µs'
+                      for w in floor) + '. Each 1 kHz sample takes several such wake-ups in a '
+                  '1 ms period: with a p99 near a period, no loop of this design meets the '
+                  '< 0.1 % late target.']
     return '\n'.join(lines)
 
 
