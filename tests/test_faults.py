@@ -318,3 +318,37 @@ def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env)
     assert setpoints[9][1:] != (0, 0)          # computed, not the held safe output
     c = diag['xytable_controller']
     assert c['held'] == '0' and int(c['resends']) >= 1
+
+
+def test_controller_does_not_join_the_loop_on_a_reference_for_another_period(ros_env):
+    """A reference generated for 1 kHz reaches a 200 Hz controller: it never subscribes to
+    the encoder (so the hardware does not start on it) and says why, naming the parameter."""
+    import rclpy
+    from xytable_common import contract
+    from xytable_control.trajectory import reference_at, TrajectoryParams
+    from xytable_control import conversions
+    from xytable_msgs.msg import EncoderSample, ReferenceChunk
+    from xytable_bringup.graph import executable
+    ctl = subprocess.Popen([executable('xytable_control', 'controller_node')], env=ros_env,
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    try:
+        node = rclpy.create_node('wrong_period_reference')
+        enc_pub = node.create_publisher(EncoderSample, contract.ENCODER_TOPIC, contract.STREAM_QOS)
+        ref_pub = node.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC, contract.REFERENCE_QOS)
+        end = time.monotonic() + 20
+        while ref_pub.get_subscription_count() == 0 and time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        pts = [reference_at(TrajectoryParams(), k * 0.001) for k in range(100)]
+        ref_pub.publish(conversions.reference_chunk(0, pts, 1_000_000, 10_000, 0))
+        end = time.monotonic() + 6.5            # past the controller's first warning (5 s)
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            assert enc_pub.get_subscription_count() == 0
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+        ctl.send_signal(signal.SIGINT)
+        out = ctl.communicate(timeout=20)[0]
+    assert 'reference generated for 1000000 ns, controller runs at 5000000 ns' in out, out
+    assert 'only chunks for another sample period came (set the same sample_rate_hz' in out, out

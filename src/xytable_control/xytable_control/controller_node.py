@@ -307,10 +307,12 @@ class ControllerNode(Node):
         if self._encoder_sub is None:
             if now > self._join_warn_at:
                 self._join_warn_at = now + JOIN_WARN_S
+                why = ('only chunks for another sample period came (set the same '
+                       'sample_rate_hz on both nodes)' if self._gate.counts['period_mismatch']
+                       else 'is the trajectory node running?')
                 self.get_logger().warning(
-                    f'no reference on {contract.REFERENCE_TOPIC} yet: not subscribed to '
-                    f'{contract.ENCODER_TOPIC} (the hardware waits) until one arrives. Is the '
-                    'trajectory node running, at the same sample_rate_hz?')
+                    f'no usable reference on {contract.REFERENCE_TOPIC} yet: not subscribed '
+                    f'to {contract.ENCODER_TOPIC} (the hardware waits) until one arrives; {why}')
             return
         if self._done_at is not None:
             if now >= self._done_at:
