@@ -10,8 +10,8 @@ def _row(seed, ratio, timing, **extra):
 
 
 def test_the_study_table_shows_the_worst_watchdog_peak_and_sample_gap_over_seeds():
-    rows = [_row(1, 1.0, {'silence_max': 1.0, 'sample_gap_max_ms': 6.2}),
-            _row(2, 1.02, {'silence_max': 4.0, 'sample_gap_max_ms': 21.5}),
+    rows = [_row(1, 1.0, {'setpoint_silence_max': 1.0, 'sample_gap_max_us': 6200.0}),
+            _row(2, 1.02, {'setpoint_silence_max': 4.0, 'sample_gap_max_us': 21500.0}),
             _row(3, 0.99, {})]
     table = study_markdown({'machine': 'm', 'date': 'd', 'rows': rows}).splitlines()
     header, rule, line = table[2], table[3], table[4]
@@ -20,11 +20,11 @@ def test_the_study_table_shows_the_worst_watchdog_peak_and_sample_gap_over_seeds
 
 
 def test_a_failed_run_says_why_where_its_time_went_and_where_its_bag_is():
-    r = _row(2, float('inf'), {'silence_max': 11.0, 'silence_max_at': 812.0,
-                               'sample_gap_max_ms': 3.1, 'sample_gap_max_at': 800.0,
-                               'take_delay_max_ms': 58.0, 'take_delay_max_at': 801.0},
+    r = _row(2, float('inf'), {'setpoint_silence_max': 11.0, 'setpoint_silence_max_at': 812.0,
+                               'sample_gap_max_us': 3100.0, 'sample_gap_max_at': 800.0,
+                               'take_delay_max_us': 58000.0, 'take_delay_max_at': 801.0},
              error='bench run x failed\n[xytable] the hardware tripped during the run',
-             kept_bag='/r/runs/bench-failed/20261217-220000_rt_x')
+             kept_bag='runs/bench-failed/20261217-220000_rt_x')
     line = _failed_line(r)
     assert line.startswith('[xytable] the hardware tripped during the run')
     assert 'watchdog peak 11 samples at instant 812' in line

@@ -196,20 +196,17 @@ class RunFailed(RuntimeError):
 
 
 def run_timing(hw: dict, ctl: dict) -> dict:
-    """Where a run's time went (xytable_analysis.metrics.TIMING_KEYS): the longest count of
-    the hardware's watchdog [samples] and its instant, the controller's longest gap between
-    encoder samples and longest wait of one in its process [ms] with their samples."""
-    def num(d, key, scale=1.0):
-        try:
-            return float(d[key]) * scale
-        except (KeyError, TypeError, ValueError):
-            return None
-    return {'silence_max': num(hw, 'setpoint_silence_max'),
-            'silence_max_at': num(hw, 'setpoint_silence_max_at'),
-            'sample_gap_max_ms': num(ctl, 'sample_gap_max_us', 1e-3),
-            'sample_gap_max_at': num(ctl, 'sample_gap_max_at'),
-            'take_delay_max_ms': num(ctl, 'take_delay_max_us', 1e-3),
-            'take_delay_max_at': num(ctl, 'take_delay_max_at')}
+    """Where a run's time went: the hardware's and the controller's diagnostics named in
+    xytable_analysis.metrics.TIMING_KEYS, as numbers (None where not reported)."""
+    from xytable_analysis.metrics import TIMING_KEYS
+    out = {}
+    for values, keys in ((hw, TIMING_KEYS['hardware']), (ctl, TIMING_KEYS['controller'])):
+        for key in keys:
+            try:
+                out[key] = float(values[key])
+            except (KeyError, TypeError, ValueError):
+                out[key] = None
+    return out
 
 
 def _keep_failed(bag: str) -> tuple[str | None, dict]:
@@ -251,7 +248,7 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
     out_dir = tempfile.mkdtemp(prefix='xytable-rtstudy-')
     # the host's own floor at the study's start and end: a sleeping SCHED_FIFO thread's
     # lateness at 1 kHz with the wake-up latency request the runs hold (nothing else running)
-    floor = [wakeup_latency(env, 5000, both=False)['latency0']]
+    floor = [wakeup_latency(env, 5000, ('latency0',))['latency0']]
     cases = [('full-adaptive', 200.0, 'emulator'), ('full-unknown-adaptive', 200.0, 'emulator'),
              ('pd', 200.0, 'emulator'), ('full-adaptive', 1000.0, 'emulator'),
              ('full-adaptive', 200.0, 'driver')]
@@ -281,18 +278,22 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
                          'timing': rt['timing'],
                          'steal_fraction': rt['steal_fraction']})
     shutil.rmtree(out_dir, ignore_errors=True)
-    floor.append(wakeup_latency(env, 5000, both=False)['latency0'])
+    floor.append(wakeup_latency(env, 5000, ('latency0',))['latency0'])
     return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores',
             'date': time.strftime('%Y-%m-%d'), 'cycles': 4, 'rows': rows,
             'wakeup_floor': floor}
 
 
-def wakeup_latency(env: dict, n: int, both: bool = True) -> dict:
-    """A SCHED_FIFO thread sleeping to 1 kHz instants: how late it runs, without (unless not
-    ``both``) and with the CPU wake-up latency request the realtime runs hold
-    (--cpu-latency-us 0)."""
+# the wake-up measurements: the OS's idling (-1) and the request the realtime runs hold (0)
+WAKEUP_SETTINGS = {'default': -1, 'latency0': 0}
+
+
+def wakeup_latency(env: dict, n: int, keys=tuple(WAKEUP_SETTINGS)) -> dict:
+    """A SCHED_FIFO thread sleeping to 1 kHz instants: how late it runs, for each of ``keys``
+    (WAKEUP_SETTINGS: without and with the CPU wake-up latency request, --cpu-latency-us)."""
     out = {}
-    for key, latency in (('default', -1), ('latency0', 0))[0 if both else 1:]:
+    for key in keys:
+        latency = WAKEUP_SETTINGS[key]
         run = subprocess.run([sys.executable, '-m', 'xytable_bringup.wakeup', str(n), '1000',
                               str(latency), '50'], env=env, capture_output=True, text=True,
                              timeout=120, check=True)

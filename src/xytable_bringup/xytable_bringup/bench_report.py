@@ -46,25 +46,26 @@ def _peaks(rows: list[dict], rate_hz: float) -> str:
         vals = [r.get('timing', {}).get(key) for r in rows]
         vals = [v for v in vals if v is not None]
         return max(vals) if vals else None
-    silence, gap = worst('silence_max'), worst('sample_gap_max_ms')
+    silence, gap = worst('setpoint_silence_max'), worst('sample_gap_max_us')
     if silence is None and gap is None:
         return 'not measured'
     a = 'n/a' if silence is None else f'{silence:.0f} ({1e3 * silence / rate_hz:.0f} ms)'
-    return f'{a} / {"n/a" if gap is None else f"{gap:.1f} ms"}'
+    return f'{a} / {"n/a" if gap is None else f"{gap / 1e3:.1f} ms"}'
 
 
 def _failed_line(r: dict) -> str:
     """A failed study run: why, where its time went, and where its bag was kept."""
     t = r.get('timing') or {}
     parts = [_error_line(r['error'])]
-    if t.get('silence_max') is not None:
-        parts.append(f'watchdog peak {t["silence_max"]:.0f} samples at instant '
-                     f'{t["silence_max_at"]:.0f}')
-    if t.get('sample_gap_max_ms') is not None:
+    if t.get('setpoint_silence_max') is not None:
+        parts.append(f'watchdog peak {t["setpoint_silence_max"]:.0f} samples at instant '
+                     f'{t["setpoint_silence_max_at"]:.0f}')
+    if t.get('sample_gap_max_us') is not None:
         parts.append(f'controller: longest gap between encoder samples '
-                     f'{t["sample_gap_max_ms"]:.1f} ms (at sample {t["sample_gap_max_at"]:.0f}), '
-                     f'longest wait of one in its process {t["take_delay_max_ms"]:.1f} ms '
-                     f'(at sample {t["take_delay_max_at"]:.0f})')
+                     f'{t["sample_gap_max_us"] / 1e3:.1f} ms (at sample '
+                     f'{t["sample_gap_max_at"]:.0f}), longest wait of one in its process '
+                     f'{t["take_delay_max_us"] / 1e3:.1f} ms (at sample '
+                     f'{t["take_delay_max_at"]:.0f})')
     if r.get('kept_bag'):
         parts.append(f'bag kept in runs/bench-failed/ ({r["kept_bag"].rsplit("/", 1)[-1]})')
     return '; '.join(parts)

@@ -123,16 +123,12 @@ class ControllerNode(Node):
         trajectory's chunks reached the controller after the emulator had started)."""
         # taken as CDR and decoded with struct (conversions.encoder_from_cdr): the rosidl
         # message's Python setters cost more than the rest of taking a sample
-        if self._realtime:               # a burst after a host stall is handed over whole
-            self._encoder_sub = self.hot_path.subscribe(
-                EncoderSample, contract.ENCODER_TOPIC,
-                lambda taken: self._on_burst(self._decoded(taken)),
-                self._encoder_qos, raw=True, batch=True)
-        else:
-            self._encoder_sub = self.hot_path.subscribe(
-                EncoderSample, contract.ENCODER_TOPIC,
-                lambda raw, info: self._on_burst(self._decoded([(raw, info)])),
-                self._encoder_qos, raw=True)
+        # realtime: a burst after a host stall is handed over whole (batch)
+        handler = ((lambda taken: self._on_burst(self._decoded(taken))) if self._realtime
+                   else (lambda raw, info: self._on_burst(self._decoded([(raw, info)]))))
+        self._encoder_sub = self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
+                                                    handler, self._encoder_qos, raw=True,
+                                                    batch=self._realtime)
         self.get_logger().info(f'reference in (the first {len(self._refs)} of '
                                f'{self._refs.total} samples): subscribed to '
                                f'{contract.ENCODER_TOPIC}')
@@ -169,7 +165,6 @@ class ControllerNode(Node):
             self._act(msg)
 
     def _on_encoder(self, msg: EncoderSample) -> None:
-        self._last_rx = time.monotonic()
         if self._hw_lost:
             self._hw_lost = False
             self.get_logger().info('encoder samples are arriving again')
@@ -196,6 +191,7 @@ class ControllerNode(Node):
         it supersedes (a burst after a host stall) are observed: their measurements correct
         the Kalman filter (input_gate.py)."""
         now, wall_ns = time.monotonic(), time.time_ns()
+        self._last_rx = now
         for m, info in taken:
             received = info.get('received_timestamp') if info else None
             self._arrivals.note(int(m.sample), now,

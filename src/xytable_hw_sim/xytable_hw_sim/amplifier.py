@@ -105,12 +105,13 @@ class AmplifierStage:
         self.counters.samples += 1
         if not answerable:
             self._last_valid_instant = max(self._last_valid_instant, instant)
-        silence = instant - self._last_valid_instant
-        if not self.fault and silence > self.silence_max:
-            self.silence_max, self.silence_max_at = silence, instant
-        if not self.fault and silence > self.timeout_samples:
-            self.trip(f'no valid setpoint for {silence} samples '
-                      f'(timeout {self.timeout_samples})')
+        if not self.fault:
+            silence = instant - self._last_valid_instant
+            if silence > self.silence_max:
+                self.silence_max, self.silence_max_at = silence, instant
+            if silence > self.timeout_samples:
+                self.trip(f'no valid setpoint for {silence} samples '
+                          f'(timeout {self.timeout_samples})')
         if self.fault:
             self._pending.clear()
             self.applied = (0, 0)
