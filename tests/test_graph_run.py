@@ -155,7 +155,9 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
     with pytest.raises(BagError, match=r'no metadata.yaml.*the recorder was killed.*repair'):
         load_run(bag)
     rep = xytable(['repair', bag], ros_env, check=True).stdout
-    assert 'recovered' in rep and 'at most one flush_period_s' in rep
+    # measured against what the recorder said it had on disk at its last flush
+    assert 'written according to recorder_progress.yaml' in rep, rep
+    assert 'loss: none of what recorder_progress.yaml counts' in rep, rep
     from xytable_analysis.bag_io import load_run
     run = load_run(bag)
     n = len(run.encoder_sample)

@@ -1,6 +1,7 @@
 """The committed reference run (bags/) as a regression fixture."""
 import json
 import os
+import shlex
 import subprocess
 import sys
 import time
@@ -11,12 +12,15 @@ import yaml
 from helpers.cli import ROOT, xytable
 
 REF = os.path.join(ROOT, 'bags', 'reference_full_unknown_adaptive_100hz')
-# The loop the reference was recorded with (before docs/adaptation/report.md changed the
-# defaults): the paper's Kalman input and friction switch, T_a = 1 s, the diagonal gain.
-PAPER_LOOP = ['--set', 'controller.kalman.input=commanded', '--set',
-              'controller.friction_switch=estimate', '--set',
-              'controller.adaptation.convergence_time_s=1.0', '--set',
-              'controller.adaptation.gain=diagonal']
+
+
+def readme_command() -> list[str]:
+    """The arguments of the ./xytable command that bags/README.md gives for the reference."""
+    text = open(os.path.join(ROOT, 'bags', 'README.md'), encoding='utf-8').read()
+    block = text[text.index('```') + 3:text.index('```', text.index('```') + 3)]
+    words = shlex.split(block.replace('\\\n', ' '))
+    assert words[0] == './xytable', words
+    return words[1:]
 
 
 def test_reference_analysis_is_unchanged(ros_env):
@@ -34,8 +38,9 @@ def test_rerun_reproduces_the_reference_encoder_stream(ros_env, tmp_path):
     """Lockstep is deterministic: the same command gives the committed encoder stream."""
     from xytable_analysis.bag_io import load_run
     bag = str(tmp_path / 'again')
-    xytable(['run', '--cycles', '2', '--sample-rate', '100', '--seed', '7', '--bag', bag,
-             *PAPER_LOOP], ros_env, check=True)
+    args = readme_command()
+    args[args.index('--bag') + 1] = bag            # the command as bags/README.md gives it
+    xytable(args, ros_env, check=True)
     ref, new = load_run(REF), load_run(bag)
     # Every sample of the committed bag is in the rerun's (the hardware now ends a run only
     # once the recorder has written its last sample), and the streams are identical.
@@ -68,8 +73,14 @@ def test_replay_publishes_the_bag_with_clock(ros_env):
         end = time.monotonic() + 60
         while proc.poll() is None and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
-        for _ in range(20):
+        # The replay exits once every message is acknowledged, i.e. in this process's DDS
+        # queues; a slow probe takes them later (spin_once serves one message a call).
+        quiet_since = time.monotonic()
+        seen = -1
+        while time.monotonic() - quiet_since < 1.0 and time.monotonic() < end + 30:
             rclpy.spin_once(node, timeout_sec=0.05)
+            if len(got) + len(clocks) != seen:
+                seen, quiet_since = len(got) + len(clocks), time.monotonic()
         node.destroy_node()
     finally:
         rclpy.shutdown()
@@ -77,7 +88,8 @@ def test_replay_publishes_the_bag_with_clock(ros_env):
     assert proc.returncode == 0, out
     with open(os.path.join(REF, 'metadata.yaml')) as fh:
         meta = yaml.safe_load(fh)['rosbag2_bagfile_information']
-    n_enc = {t['topic_metadata']['name']: t['message_count']
-             for t in meta['topics_with_message_count']}['/table/encoder']
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in meta['topics_with_message_count']}
+    n_enc, n_clock = counts['/table/encoder'], counts['/clock']
     assert len(got) == n_enc and got == sorted(got), (len(got), n_enc)   # every message
-    assert len(clocks) > 900 and np.all(np.diff(clocks) >= 0)
+    assert len(clocks) == n_clock and np.all(np.diff(clocks) >= 0), (len(clocks), n_clock)

@@ -24,23 +24,22 @@ STATE_STATUS_OK = 0            # xytable_msgs/ControllerState.STATUS_OK
 
 
 def _cycle_rows(cycle: np.ndarray, phase: np.ndarray, err_m: np.ndarray,
-                sample: np.ndarray | None = None, faulted: np.ndarray | None = None,
-                held: np.ndarray | None = None) -> list[dict]:
+                faulted: dict[int, int], held: np.ndarray | None = None) -> list[dict]:
     """Per path cycle: max/RMS per axis [mm] of the samples that were controlled.
 
-    A cycle during which the hardware had a fault latched (``faulted``) gets no numbers: the
-    table ran at zero current, and a small error there would read as good tracking. Samples
-    the controller held at zero output (``held``) are left out and counted.
+    A cycle in ``faulted`` ({cycle: first uncontrolled sample}, :func:`faulted_cycles`) gets
+    no numbers: the table ran at zero current, and a small error there would read as good
+    tracking. Samples the controller held at zero output (``held``) are left out and counted.
     """
     rows = []
     on_path = phase == PHASE_PATH
-    for c in sorted(set(int(v) for v in cycle[on_path])):
-        sel = on_path & (cycle == c)
-        if faulted is not None and np.any(faulted[sel]):
-            first = int(sample[sel][np.argmax(faulted[sel])]) if sample is not None else None
+    for c in sorted(set(int(v) for v in cycle[on_path]) | set(faulted)):
+        if c in faulted:
             rows.append({'cycle': c, 'faulted': True,
-                         'note': f'hardware fault latched from sample {first} on: not evaluated'})
+                         'note': f'not under control from sample {faulted[c]} on '
+                                 '(hardware fault, or the controller stopped): not evaluated'})
             continue
+        sel = on_path & (cycle == c)
         n_held = int(np.count_nonzero(held[sel])) if held is not None else 0
         if n_held:
             sel = sel & ~held
@@ -57,19 +56,40 @@ def _cycle_rows(cycle: np.ndarray, phase: np.ndarray, err_m: np.ndarray,
 
 
 def fault_mask(run: RunData, samples: np.ndarray) -> np.ndarray:
-    """True where the hardware reported a latched fault (encoder status FAULT) at a sample."""
+    """True where the table was not under control at a sample: the hardware reported a
+    latched fault (encoder status FAULT), or the span before it in which the controller had
+    stopped commanding (a safety trip, a dead controller: its last state came before the
+    hardware's watchdog latched)."""
     if len(run.encoder_sample) == 0 or len(samples) == 0:
         return np.zeros(len(samples), dtype=bool)
     idx = np.clip(np.searchsorted(run.encoder_sample, samples), 0, len(run.encoder_sample) - 1)
     known = run.encoder_sample[idx] == samples
-    return known & (run.encoder_status[idx] == ENCODER_STATUS_FAULT)
+    mask = known & (run.encoder_status[idx] == ENCODER_STATUS_FAULT)
+    faults = run.encoder_sample[run.encoder_status == ENCODER_STATUS_FAULT]
+    if len(faults) and len(run.state_sample):
+        first = int(faults.min())
+        before = run.state_sample[run.state_sample < first]
+        if len(before) and int(before.max()) + 1 < first:
+            mask |= (samples > int(before.max())) & (samples < first)
+    return mask
+
+
+def faulted_cycles(run: RunData) -> dict[int, int]:
+    """{path cycle: its first sample not under control (:func:`fault_mask`)}, over every
+    sample of the reference: the encoder and the truth tables leave out the same cycles."""
+    if len(run.ref_sample) == 0:
+        return {}
+    mask = fault_mask(run, run.ref_sample) & (run.ref_phase == PHASE_PATH)
+    out: dict[int, int] = {}
+    for c, k in zip(run.ref_cycle[mask], run.ref_sample[mask]):
+        out.setdefault(int(c), int(k))
+    return out
 
 
 def cycles_from_encoder(run: RunData) -> list[dict]:
     """Per-cycle max/RMS of q_d(t_k) - encoder position (what a real rig measures) [mm]."""
     held = run.status != STATE_STATUS_OK if len(run.status) else None
-    return _cycle_rows(run.cycle, run.phase, run.tracking_error, run.state_sample,
-                       fault_mask(run, run.state_sample), held)
+    return _cycle_rows(run.cycle, run.phase, run.tracking_error, faulted_cycles(run), held)
 
 
 def truth_error(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -84,7 +104,9 @@ def truth_error(run: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
 def cycles_from_truth(run: RunData) -> list[dict]:
     """Per-cycle max/RMS of q_d - true position (emulator runs only) [mm]."""
     sample, phase, cycle, err = truth_error(run)
-    return _cycle_rows(cycle, phase, err, sample, fault_mask(run, sample))
+    if len(sample) == 0:
+        return []
+    return _cycle_rows(cycle, phase, err, faulted_cycles(run))
 
 
 def summary(run: RunData) -> dict:

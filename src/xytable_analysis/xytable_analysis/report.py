@@ -4,9 +4,19 @@ from __future__ import annotations
 import json
 import os
 
-from xytable_analysis.bag_io import load_run
+from xytable_analysis.bag_io import BagError, ENCODER, load_run
 from xytable_analysis.metrics import summary
 from xytable_analysis import plots
+
+
+def require_samples(run):
+    """The run, if its bag holds encoder samples; else BagError saying what it holds."""
+    if len(run.encoder_sample):
+        return run
+    held = ', '.join(f'{t} {n}' for t, n in sorted(run.topics.items()) if n) or 'no messages'
+    raise BagError(f'{run.path}: no encoder samples ({ENCODER}) to analyse; the bag holds '
+                   f'{held}. A run that never started sampling, or a bag cut off before its '
+                   'first samples were written (./xytable repair reports what it recovered)')
 
 
 def cycle_table(rows: list[dict], title: str = '') -> str:
@@ -44,7 +54,7 @@ def comparison_table(summaries: list[dict], cycle: int = 2) -> str:
 def analyze(paths: list[str], as_json: bool = False, plot_dir: str | None = None,
             cycle: int = 2) -> str:
     """Analyse bags; return the text (or JSON) to print. Raises BagError for a bad bag."""
-    runs = [load_run(p) for p in paths]
+    runs = [require_samples(load_run(p)) for p in paths]
     sums = [summary(r) for r in runs]
     if plot_dir:
         os.makedirs(plot_dir, exist_ok=True)

@@ -42,7 +42,7 @@ from xytable_msgs.msg import EncoderSample
 from xytable_bag.cdr_peek import encoder_sample, stamp_ns
 from xytable_bag.rig_io import parse_expect, rosbags_qos, MSG_CLASSES, topic_qos
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
-from xytable_contract.codes import HARDWARE_STATUS, RUN_INFO_FILE
+from xytable_contract.codes import HARDWARE_STATUS, RECORDER_PROGRESS_FILE, RUN_INFO_FILE
 from xytable_contract.topics import absolute
 
 
@@ -77,6 +77,7 @@ class RecorderNode(Node):
         self._progress_pub = self.create_publisher(UInt64, contract.RECORDER_PROGRESS_TOPIC,
                                                    contract.STREAM_QOS)
         self._subscribe(topics)
+        self._span_ns = [None, None]       # first and last log time written [ns]
         self._last_flush = time.monotonic()
         self._subs_encoder = self._subs.get(absolute(contract.ENCODER_TOPIC))
         self._hw_seen, self._hw_gone_at = False, None
@@ -158,7 +159,10 @@ class RecorderNode(Node):
                     # may not reach a recorder that matched its /diagnostics late)
                     self._finished_at = time.monotonic()
                     self._final_sample = sample
-            write(conns[topic], self._clock_ns if self._sim_time else received_ns, data)
+            log_ns = self._clock_ns if self._sim_time else received_ns
+            if self._span_ns[0] is None:
+                self._span_ns[0] = log_ns
+            write(conns[topic], log_ns, data)
             counts[topic] += 1
             if topic == contract.DIAGNOSTICS_TOPIC and self._finished_at is None:
                 for st in deserialize_message(data, DiagnosticArray).status:
@@ -166,6 +170,7 @@ class RecorderNode(Node):
                         self._finished_at = time.monotonic()
                         last = next((kv.value for kv in st.values if kv.key == 'sample'), '')
                         self._final_sample = int(last) if last.isdigit() else None
+        self._span_ns[1] = log_ns
         # Progress for the hardware's flow control and its end of run: the newest encoder
         # sample written (everything that arrived before it is written too).
         if newest > self._last_progress:
@@ -228,6 +233,16 @@ class RecorderNode(Node):
         if storage is not None and storage.chunk.bio.tell():
             storage.close_chunk()
             storage.bio.flush()
+            self._write_progress(closed=False)
+
+    def _write_progress(self, closed: bool) -> None:
+        """RECORDER_PROGRESS_FILE: what is on disk now (replaced atomically)."""
+        path = os.path.join(self._path, RECORDER_PROGRESS_FILE)
+        doc = {'closed': closed, 'written_at_unix_s': round(time.time(), 3),
+               'log_time_ns': list(self._span_ns), 'messages': dict(self.counts)}
+        with open(path + '.tmp', 'w', encoding='utf-8') as fh:
+            yaml.safe_dump(doc, fh, sort_keys=False)
+        os.replace(path + '.tmp', path)
 
     def safe_stop(self) -> None:
         """Close the bag: write the summary, metadata.yaml and the run's custom data."""
@@ -239,6 +254,7 @@ class RecorderNode(Node):
             self._writer.set_custom_data(str(key), value if isinstance(value, str)
                                          else json.dumps(value))
         self._writer.close()
+        self._write_progress(closed=True)
         self._tap.destroy_node()
         total = sum(self.counts.values())
         log_info(self, f'bag {self._path} closed: {total} messages')

@@ -10,7 +10,6 @@ damaged original is kept beside it as ``<name>.mcap.damaged``.
 """
 from __future__ import annotations
 
-from collections import Counter
 import json
 import os
 from pathlib import Path
@@ -22,8 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import get_types_from_msg, get_typestore, Stores
 import yaml
-from xytable_contract.codes import RUN_INFO_FILE
-
+from xytable_contract.codes import RECORDER_PROGRESS_FILE, RUN_INFO_FILE
 
 
 class RepairError(Exception):
@@ -79,9 +77,9 @@ def scan(mcap_path: Path) -> tuple[dict, dict, list, str]:
     return schemas, channels, messages, end
 
 
-def _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path) -> tuple[Counter, int]:
+def _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path) -> dict:
     """A new bag in ``tmp`` with every channel and message that survived, the run's
-    description from its xytable_run.yaml; (messages per topic, last log time [ns])."""
+    description from its xytable_run.yaml; {topic: [messages, first, last log time [ns]]}."""
     writer = Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP)
     info = {}
     info_path = folder / RUN_INFO_FILE
@@ -105,17 +103,58 @@ def _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path) -> tupl
         conns[cid] = writer.add_connection(ch.topic, sch.name, msgdef=sch.data.decode('utf-8'),
                                            rihs01=store.hash_rihs01(sch.name),
                                            offered_qos_profiles=qos)
-    per_topic: Counter = Counter()
-    last_t = 0
+    per_topic: dict = {conn.topic: [0, None, None] for conn in conns.values()}
     for cid, t, data in messages:
         conn = conns.get(cid)
         if conn is None:
             continue
         writer.write(conn, t, data)
-        per_topic[conn.topic] += 1
-        last_t = max(last_t, t)
+        row = per_topic[conn.topic]
+        row[0] += 1
+        row[1] = t if row[1] is None else min(row[1], t)
+        row[2] = t if row[2] is None else max(row[2], t)
     writer.close()
-    return per_topic, last_t
+    return per_topic
+
+
+def written(folder: Path) -> tuple[dict, str]:
+    """What the recorder wrote, by its own account: ({topic: messages}, where from). From the
+    bag's metadata.yaml when the recorder closed it (exact), else from its progress file (what
+    was on disk at its last flush: a lower bound); ({}, why not) when neither is there."""
+    meta = folder / 'metadata.yaml'
+    if meta.exists():
+        try:
+            info = yaml.safe_load(meta.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+            return ({t['topic_metadata']['name']: int(t['message_count'])
+                     for t in info['topics_with_message_count']}, 'metadata.yaml (exact)')
+        except (KeyError, TypeError, ValueError, yaml.YAMLError):
+            pass
+    progress = folder / RECORDER_PROGRESS_FILE
+    if progress.exists():
+        try:
+            doc = yaml.safe_load(progress.read_text(encoding='utf-8')) or {}
+            return ({str(k): int(v) for k, v in (doc.get('messages') or {}).items()},
+                    f'{RECORDER_PROGRESS_FILE} (on disk at the recorder\'s last flush, '
+                    f'{"at its close" if doc.get("closed") else "before it stopped"}: at least)')
+        except (TypeError, ValueError, yaml.YAMLError):
+            pass
+    return {}, 'neither metadata.yaml nor the recorder\'s progress file: unknown'
+
+
+def recovery_report(per_topic: dict, expected: dict, source: str) -> tuple[list[str], int]:
+    """The per-topic lines (recovered, time span, written, lost) and the messages lost."""
+    lines = [f'  {"topic":<24} {"recovered":>9} {"written":>8} {"lost":>6}  log time span [s]']
+    lost_total = 0
+    for topic in sorted(set(per_topic) | set(expected)):
+        n, t0, t1 = per_topic.get(topic, [0, None, None])
+        want = expected.get(topic)
+        lost = max(0, want - n) if want is not None else None
+        lost_total += lost or 0
+        span = f'{t0 * 1e-9:.3f} .. {t1 * 1e-9:.3f}' if n else '-'
+        lines.append(f'  {topic:<24} {n:>9} {"?" if want is None else want:>8} '
+                     f'{"?" if lost is None else lost:>6}  {span}')
+    lines.append(f'written according to {source}')
+    return lines, lost_total
 
 
 def repair(path: str) -> str:
@@ -124,16 +163,21 @@ def repair(path: str) -> str:
     if _is_intact(folder):
         return f'{folder}: bag is intact (metadata.yaml present, every message readable); nothing to do'
     schemas, channels, messages, end = scan(mcap_path)
-    if not channels:
-        raise RepairError(f'{mcap_path}: no channel survived (the recorder was killed before its '
-                          'first chunk was written); nothing can be recovered')
+    if not channels or not messages:
+        expected, source = written(folder)
+        what = 'no channel' if not channels else 'no message'
+        raise RepairError(f'{mcap_path}: {what} survived ({end}): the file ends before the '
+                          f'recorder\'s first complete chunk; '
+                          f'{sum(expected.values()) if expected else "an unknown number of"} '
+                          f'messages were written according to {source}. Nothing was changed')
     store = get_typestore(Stores.ROS2_JAZZY)
     for sch in schemas.values():
         store.register(get_types_from_msg(sch.data.decode('utf-8'), sch.name))
+    expected, source = written(folder)
     tmp = folder.parent / (folder.name + '.repairing')
     if tmp.exists():
         shutil.rmtree(tmp)
-    per_topic, last_t = _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path)
+    per_topic = _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path)
     damaged = folder / (mcap_path.name + '.damaged')
     os.replace(mcap_path, damaged)
     new_mcap = next(tmp.glob('*.mcap'))
@@ -142,12 +186,15 @@ def repair(path: str) -> str:
     (folder / 'metadata.yaml').write_text(
         meta_text.replace(new_mcap.name, mcap_path.name), encoding='utf-8')
     shutil.rmtree(tmp, ignore_errors=True)
-    lines = [f'{folder}: repaired; {end}',
-             f'recovered {sum(per_topic.values())} messages up to t = {last_t * 1e-9:.3f} s '
-             f'(sample clock):']
-    lines += [f'  {topic:<24} {n}' for topic, n in sorted(per_topic.items())]
-    lines.append('loss: only what the recorder held in its open chunk, at most one '
-                 'flush_period_s (default 0.25 s) of messages before it was killed')
+    table, lost = recovery_report(per_topic, expected, source)
+    total = sum(row[0] for row in per_topic.values())
+    lines = [f'{folder}: repaired; {end}', f'recovered {total} messages:', *table]
+    if not expected:
+        lines.append('loss: unknown (nothing says what was written)')
+    elif lost:
+        lines.append(f'loss: {lost} messages{" at least" if "least" in source else ""} '
+                     '(the tail after the last readable record)')
+    else:
+        lines.append('loss: none of what ' + source.split(' (')[0] + ' counts')
     lines.append(f'original kept as {damaged}')
     return '\n'.join(lines)
-

@@ -165,7 +165,12 @@ class _Process:
         return self.codes.get('config', 0)
 
 
+# A node's last messages are delivered before it is destroyed, for at most this long [s].
+DELIVERY_WAIT_S = 2.0
+
+
 def _stop_node(node: Node) -> None:
+    """safe_stop(), then the node's publishers delivered (bounded), then destroyed."""
     stop = getattr(node, 'safe_stop', None)
     if stop is not None:
         try:
@@ -173,4 +178,31 @@ def _stop_node(node: Node) -> None:
         except Exception as exc:  # noqa: BLE001 - report, keep shutting down
             print(f'[ERROR] {node.get_name()}: safe_stop failed: {exc}', file=sys.stderr,
                   flush=True)
+    undelivered = deliver(node, DELIVERY_WAIT_S)
+    if undelivered:
+        print(f'[WARN] {node.get_name()}: {", ".join(undelivered)} not acknowledged by every '
+              f'reliable subscriber within {DELIVERY_WAIT_S:g} s; destroyed anyway',
+              file=sys.stderr, flush=True)
     node.destroy_node()
+
+
+def deliver(node: Node, timeout_s: float) -> list[str]:
+    """Wait until every reliable subscriber has acknowledged what the node's publishers sent
+    (at most ``timeout_s`` in all); the topics that were not, if any.
+
+    Fast DDS publishes asynchronously: a DataWriter destroyed right after its last write drops
+    what its readers have not acknowledged yet. A composed rig destroys a node that is done
+    while the others (the recorder) go on in the same process, and the hardware's last
+    FINISHED sample went with it.
+    """
+    from rclpy.duration import Duration
+    deadline = time.monotonic() + timeout_s
+    late = []
+    for pub in list(node.publishers):
+        left = max(0.0, deadline - time.monotonic())
+        try:
+            if not pub.wait_for_all_acked(Duration(seconds=left)):
+                late.append(pub.topic_name)
+        except Exception:  # noqa: BLE001 - a context already shut down: nothing to deliver
+            return late
+    return late

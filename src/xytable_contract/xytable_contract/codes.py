@@ -35,6 +35,9 @@ HARDWARE_KEYS = ('sample', 'max_samples', 'clock_mode', 'samples', *HARDWARE_COU
 
 # The run's description in a bag directory (written at the start, kept through a crash).
 RUN_INFO_FILE = 'xytable_run.yaml'
+# What the recorder had on disk at its last flush (messages per topic, log-time span), updated
+# every flush_period_s and at the close: what ./xytable repair measures its recovery against.
+RECORDER_PROGRESS_FILE = 'recorder_progress.yaml'
 
 # The sample rates the rig supports [Hz], and the default (the paper's Ts = 5 ms).
 SAMPLE_RATE_MIN_HZ = 100.0
