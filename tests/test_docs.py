@@ -58,3 +58,23 @@ def test_the_contract_lists_the_hardware_status_keys():
     para = text[text.index('- /diagnostics keys of both'):]
     para = para[para.index('):') + 2:para.index('; the emulator adds')]
     assert re.findall(r'`([a-z_]+)`', para) == list(HARDWARE_KEYS)
+
+
+def test_the_sros2_policy_lets_only_the_controller_publish_setpoints():
+    """docs/security/xytable_policy.xml (not loadable here: no DDS Security in the wheels):
+    every topic it names is one of the rig's, and table/setpoint is published by the
+    controller's enclave alone."""
+    import xml.etree.ElementTree as ET
+    from xytable_contract import topics
+    known = {t.lstrip('/') for t in topics.RIG_TOPIC_TYPES} | {
+        topics.RECORDER_PROGRESS_TOPIC, topics.REFERENCE_REQUEST_TOPIC}
+    root = ET.parse(os.path.join(ROOT, 'docs', 'security', 'xytable_policy.xml')).getroot()
+    publishers = {}
+    for enclave in root.iter('enclave'):
+        for group in enclave.iter('topics'):
+            for topic in group.iter('topic'):
+                assert topic.text in known, topic.text
+                if group.get('publish') == 'ALLOW':
+                    publishers.setdefault(topic.text, set()).add(enclave.get('path'))
+    assert publishers[topics.SETPOINT_TOPIC] == {'/xytable/controller'}
+    assert publishers[topics.ENCODER_TOPIC] == {'/xytable/hardware'}

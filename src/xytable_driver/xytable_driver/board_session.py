@@ -32,6 +32,7 @@ class BoardSession:
         self.last_k = -1
         self.finished = False
         self.held = None                   # lockstep: a setpoint held for the recorder
+        self.intruded = False              # a setpoint came from beside the commander
 
     # ------------------------------------------------------------------- board -> host
     def on_frame(self, f: P.Frame, now: float) -> tuple[str, ...] | None:
@@ -76,6 +77,21 @@ class BoardSession:
             self.counts['rejected_range'] += 1
             return False
         return True
+
+    def intrusion(self, reason: str) -> str | None:
+        """Someone beside the commander sends setpoints (xytable_contract.commander): a host
+        fault; until re-armed the node answers each sample with zero current itself. The
+        fault's message the first time."""
+        self.intruded = True
+        if self.fault:
+            return None
+        self.fault = reason
+        return reason
+
+    @property
+    def zeroing(self) -> bool:
+        """The node answers the board's samples with zero setpoints (an intrusion fault)."""
+        return self.intruded and self.fault.startswith('intruder')
 
     def link_failed(self, exc: Exception) -> str | None:
         """A frame could not be written: counted; the fault's message the first time."""

@@ -35,6 +35,8 @@ from builtin_interfaces.msg import Time
 
 from xytable_contract import wire as P
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
+from xytable_contract.commander import CommanderGuard
+from xytable_common.commander_watch import rearm_service, setpoint_publishers
 from xytable_contract.run_gate import RunGate
 from xytable_driver.board_session import BoardSession
 from xytable_driver.params import driver_schema
@@ -53,7 +55,9 @@ class DriverNode(Node):
     def __init__(self) -> None:
         super().__init__(HARDWARE_NODE)    # the same node name as the emulator: a drop-in
         self.done = False
-        self.exit_code = 0
+        self._failed = False
+        self.guard = CommanderGuard(contract.SETPOINT_TOPIC)
+        self._unarmed = ''
         rate = self._configure()
         self._tx = P.Sequencer()
         self._parser = P.FrameParser()
@@ -68,6 +72,11 @@ class DriverNode(Node):
         self._reader.start()
         log_info(self, f'driver on {self._port}: {self._mode} at {rate:g} Hz; waiting for the board '
                        f'and {self._required} subscriber(s)')
+
+    @property
+    def exit_code(self) -> int:
+        """Non-zero when the board never started or someone beside the commander commanded."""
+        return EXIT_RUNTIME_FAULT if self._failed or self.session.intruded else 0
 
     def _configure(self) -> float:
         """Declare the schema (xytable_driver.params), open the board's port, build the
@@ -107,13 +116,13 @@ class DriverNode(Node):
         # lockstep flow control, and the end of run) is served by a HotPath.
         self.hot_path = HotPath(self)
         self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC,
-                                lambda msg, _info: self._on_setpoint(msg),
+                                self._on_setpoint,
                                 qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS)
         self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
                                 lambda msg, _info: self._on_progress(msg), qos)
         self.hot_path.subscribe(UInt64, contract.RUN_END_TOPIC,
                                 lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS)
-        self.create_service(Trigger, '~/rearm', self._on_rearm)
+        self.create_service(Trigger, '~/rearm', rearm_service(self, self.guard, self._rearm))
 
     # ------------------------------------------------------------------------ the wire
     def _send(self, ftype: int, *fields) -> None:
@@ -148,6 +157,8 @@ class DriverNode(Node):
         s = self.session
         if action[0] == 'sample':
             self._publish_sample(s.last_k, *s.last_counts, action[1])
+            if s.zeroing:         # an intruder: the host answers with zero current itself
+                self._offer(AmplifierSetpoint(sample=s.last_k + 1, x_da=0, y_da=0))
         elif action[0] == 'finish':
             self._finish()
         elif action[0] == 'reset':
@@ -172,10 +183,22 @@ class DriverNode(Node):
             self._publish_sample(s.last_k, *s.last_counts, EncoderSample.STATUS_FAULT)
 
     # ------------------------------------------------------------------------- ROS side
-    def _on_setpoint(self, msg: AmplifierSetpoint) -> None:
+    def _on_setpoint(self, msg: AmplifierSetpoint, info=None) -> None:
         s = self.session
+        if s.armed and not s.finished:
+            intrusion = self.guard.check_message(
+                info.get('publication_sequence_number') if info else None,
+                lambda: setpoint_publishers(self))
+            if intrusion:                      # never sent to the board
+                self._intrusion(intrusion)
+                return
         if not s.accepts_setpoint(int(msg.x_da), int(msg.y_da)):
             return
+        self._offer(msg)
+
+    def _offer(self, msg: AmplifierSetpoint) -> None:
+        """To the board now, or held while the recorder lags (lockstep pacing)."""
+        s = self.session
         if self._mode == 'lockstep' and s.gate.recorder_holds(s.last_k, time.monotonic()):
             s.held = msg      # the board waits for this setpoint: holding it paces the run
             return
@@ -191,6 +214,15 @@ class DriverNode(Node):
         self.session.held = None
         self._send(P.SETPOINT, int(msg.sample) & 0xFFFFFFFF, int(msg.x_da), int(msg.y_da))
         self.session.counts['setpoints_sent'] += 1
+
+    def _intrusion(self, reason: str) -> None:
+        """A fault naming the intruder: zero current from the next sample on (the host sends
+        it), encoder FAULT, /diagnostics ERROR, a non-zero exit."""
+        if self.session.intrusion(reason):
+            self._fault(f'{reason}; zero current, fault latched')
+            self._offer(AmplifierSetpoint(sample=self.session.last_k + 1, x_da=0, y_da=0))
+        else:                      # latched already: an intruder named once its name is known
+            self.get_logger().error(reason)
 
     def _arm(self) -> None:
         mode = P.MODE_LOCKSTEP if self._mode == 'lockstep' else P.MODE_REALTIME
@@ -219,20 +251,30 @@ class DriverNode(Node):
         message = s.board_silent(now)
         if message:
             self._fault(message + '; not commanding')
+        if s.armed and not s.finished:
+            intrusion = self.guard.check_graph(setpoint_publishers(self))
+            if intrusion:
+                self._intrusion(intrusion)
 
     def _poll_start(self, now: float) -> None:
         s = self.session
         ready = (s.boot_id is not None
                  and self._enc_pub.get_subscription_count() >= self._required
                  and all(self.count_subscribers(t) >= c for t, c in self._extra_waits))
+        self._unarmed = ''
+        if ready and self._required:     # the commander handshake (xytable_contract.commander)
+            self._unarmed = self.guard.handshake(setpoint_publishers(self)) or ''
+            ready = not self._unarmed
         verdict = s.gate.start_check(now, ready)
         if verdict == 'start':
             self._arm()
-            log_info(self, 'board armed: sampling started')
+            log_info(self, f'board armed for the commander {self.guard.commander}: sampling '
+                           'started')
         elif verdict == 'timeout':
-            why = 'no HELLO from the board' if s.boot_id is None else 'too few subscribers'
+            why = ('no HELLO from the board' if s.boot_id is None else
+                   self._unarmed or 'too few subscribers')
             self.get_logger().error(f'not started after {s.gate.start_timeout_s} s: {why}')
-            self.exit_code = EXIT_RUNTIME_FAULT
+            self._failed = True
             self.done = True
 
     def _finish(self) -> None:
@@ -249,17 +291,17 @@ class DriverNode(Node):
         if self.session.gate.set_run_end(int(msg.data)):
             self.get_logger().info(f'the run ends at sample {self.session.gate.end}')
 
-    def _on_rearm(self, request, response):
+    def _rearm(self) -> str:
         if self.session.boot_id is None:
-            response.success, response.message = False, 'no board seen'
-            return response
+            raise ValueError('no board seen')
         self._arm()
-        response.success = True
-        response.message = f're-armed at sample {self.session.last_k}'
-        return response
+        return f're-armed at sample {self.session.last_k}'
 
     def _publish_diagnostics(self) -> None:
         level, message, values = self.session.status(self._parser, self._mode, self._port)
+        values['commander'] = str(self.guard.commander or self.guard.commander_node or '')
+        values['intrusions'] = self.guard.intrusions
+        values['intruders'] = ', '.join(f'{n} (gid {g})' for g, n in self.guard.intruders.items())
         arr = DiagnosticArray()
         arr.header.stamp = _stamp(max(self.session.last_k, 0) * self._period_ns)
         arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame_id, level,

@@ -61,6 +61,7 @@ class Emulator:
         self.started = self.finished = False
         self.free_running = False             # lockstep after a watchdog trip: real-time pacing
         self.done = False                     # the node may exit
+        self.intruded = False                 # a setpoint came from beside the commander
         self._answered = False                # lockstep: the setpoint of k + 1 is in
         self._wait_since = now()
         self._last_send = 0.0
@@ -214,6 +215,16 @@ class Emulator:
         self._log('info', f'the run ends at sample {self.gate.end} ({self.gate.end_reason()})')
         if self.started and not self.finished and self.gate.ends_at(self.k):
             self.finish(self.gate.end_reason())
+
+    def intrusion(self, reason: str) -> None:
+        """Someone beside the commander sends setpoints (xytable_contract.commander): zero
+        current and a latched fault, reported at once; the run is a failure."""
+        if self.finished:
+            return
+        self.intruded = True
+        self.amp.trip(reason)
+        self._log('error', f'{reason}; zero current, fault latched')
+        self._diagnostics()
 
     def rearm(self) -> str:
         self.amp.rearm(self.k)

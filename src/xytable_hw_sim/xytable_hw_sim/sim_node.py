@@ -33,6 +33,8 @@ from std_msgs.msg import UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
+from xytable_contract.commander import CommanderGuard
+from xytable_common.commander_watch import rearm_service, setpoint_publishers
 from xytable_contract.params import HARDWARE_PARAMS
 from xytable_contract.run_gate import RunGate
 from xytable_common.node_utils import (ConfigError, declare_schema, HotPath, diagnostic_status,
@@ -59,9 +61,11 @@ class XYTableSimNode(Node):
 
     def __init__(self) -> None:
         super().__init__(HARDWARE_NODE)
-        self.exit_code = 0
+        self._failed = False                 # it could not start
+        self.guard = CommanderGuard(contract.SETPOINT_TOPIC)
         self._wall_offset_s = time.time() - time.monotonic()   # DDS stamps are system time
         self._warn_rejected = Throttle(1.0)
+        self._unarmed = ''                   # why the commander handshake failed, if it did
         self._declare_and_build()
         self._connect()
         self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
@@ -74,7 +78,12 @@ class XYTableSimNode(Node):
 
     @property
     def done(self) -> bool:
-        return self.core.done or self.exit_code != 0
+        return self.core.done or self._failed
+
+    @property
+    def exit_code(self) -> int:
+        """Non-zero when the run could not start or someone beside the commander commanded."""
+        return EXIT_RUNTIME_FAULT if self._failed or self.core.intruded else 0
 
     # ----------------------------------------------------------------------------- set-up
     def _declare_and_build(self) -> None:
@@ -133,7 +142,7 @@ class XYTableSimNode(Node):
                                 lambda msg, _info: core.run_end(int(msg.data)),
                                 contract.RUN_END_QOS)
         self.hot_path.set_deadline(core.next_instant, core.tick)
-        self.create_service(Trigger, '~/rearm', self._on_rearm)
+        self.create_service(Trigger, '~/rearm', rearm_service(self, self.guard, self.core.rearm))
 
     # ------------------------------------------------------------------------ publishing
     def _publish_sample(self) -> None:
@@ -150,6 +159,9 @@ class XYTableSimNode(Node):
     def _publish_diagnostics(self) -> None:
         level, message, values = self.core.diagnostic_values(STATS_WINDOW)
         values['cpu_s'] = f'{time.process_time():.3f}'
+        values['commander'] = str(self.guard.commander or self.guard.commander_node or '')
+        values['intrusions'] = self.guard.intrusions
+        values['intruders'] = ', '.join(f'{n} (gid {g})' for g, n in self.guard.intruders.items())
         arr = DiagnosticArray()
         arr.header.stamp = conversions.stamp(self.core.t_ns(self.core.k))   # the sample clock
         arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame, level, message, values)]
@@ -168,34 +180,56 @@ class XYTableSimNode(Node):
     def _on_poll(self) -> None:
         core = self.core
         if core.started or core.finished:
+            if core.started and not core.finished:
+                self._check_commander()
             core.poll(False)
             return
         subs = self._enc_pub.get_subscription_count()
         verdict = core.poll(self._graph_ready(subs))
         if verdict == 'start':
             self._wall_offset_s = time.time() - time.monotonic()
+            self.get_logger().info(f'armed for the commander {self.guard.commander}')
         elif verdict == 'timeout':
             self.get_logger().error(
                 f'only {subs} of {self._required} subscribers on {contract.ENCODER_TOPIC} after '
-                f'{core.gate.start_timeout_s} s; is the controller running?')
-            self.exit_code = EXIT_RUNTIME_FAULT
+                f'{core.gate.start_timeout_s} s; is the controller running?'
+                + (f' ({self._unarmed})' if self._unarmed else ''))
+            self._failed = True
         elif verdict == 'wait' and not core.gate.settling:
             self._log_waiting(subs)
 
+    def _check_commander(self) -> None:
+        """While sampling: nobody beside the commander on table/setpoint (a node that joins
+        without a commander, with required_subscribers 0, arms on the first that comes)."""
+        pubs = setpoint_publishers(self)
+        if not self.guard.armed and not self.guard.commander_node:
+            if pubs and self.guard.handshake(pubs) is None:
+                self.get_logger().info(f'armed for the commander {self.guard.commander}')
+            return
+        reason = self.guard.check_graph(pubs)
+        if reason:
+            self.core.intrusion(reason)
+
     def _graph_ready(self, subs: int) -> bool:
-        """Both modes: the controller's setpoint publisher is matched (a realtime run must not
-        lose its first setpoints to discovery) and every wait_for_subscribers entry is; the
-        gate adds the recorder's readiness."""
-        return subs >= self._required and (
-            self._required == 0 or self.count_publishers(contract.SETPOINT_TOPIC) > 0) and all(
-            self.count_subscribers(t) >= c for t, c in self._extra_waits)
+        """Both modes: the commander's setpoint publisher is matched, alone (a realtime run
+        must not lose its first setpoints to discovery; xytable_contract.commander), and every
+        wait_for_subscribers entry is; the gate adds the recorder's readiness."""
+        self._unarmed = ''
+        if subs < self._required or not all(
+                self.count_subscribers(t) >= c for t, c in self._extra_waits):
+            return False
+        if self._required == 0:
+            return True
+        self._unarmed = self.guard.handshake(setpoint_publishers(self)) or ''
+        return not self._unarmed
 
     def _log_waiting(self, subs: int) -> None:
         self.get_logger().info(
             f'waiting: {subs}/{self._required} subscribers on {contract.ENCODER_TOPIC}, '
             f'{self.count_publishers(contract.SETPOINT_TOPIC)} setpoint publisher(s), '
             + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits)
-            + ('' if self.core.gate.recorder_ready else ', recorder not ready'),
+            + ('' if self.core.gate.recorder_ready else ', recorder not ready')
+            + (f'; not armed: {self._unarmed}' if self._unarmed else ''),
             throttle_duration_sec=0.5)
 
     def _on_setpoint(self, raw: bytes, info=None) -> None:
@@ -205,6 +239,13 @@ class XYTableSimNode(Node):
             self.get_logger().error(f'{contract.SETPOINT_TOPIC}: {exc}; dropped',
                                     throttle_duration_sec=5.0)
             return
+        if self.core.started:
+            intrusion = self.guard.check_message(
+                info.get('publication_sequence_number') if info else None,
+                lambda: setpoint_publishers(self))
+            if intrusion:                    # never applied
+                self.core.intrusion(intrusion)
+                return
         rejected = self.core.setpoint(sample, x_da, y_da, self._arrival_s(info))
         if rejected and self._warn_rejected():
             self.get_logger().warn(f'setpoint for sample {sample} rejected ({rejected}) '
@@ -217,12 +258,6 @@ class XYTableSimNode(Node):
         if not received:
             return now
         return min(now, received * 1e-9 - self._wall_offset_s)
-
-    def _on_rearm(self, request, response):
-        response.success = True
-        response.message = self.core.rearm()
-        self.get_logger().info(response.message)
-        return response
 
     def safe_stop(self) -> None:
         """Zero current on every way out; report the final counters."""
