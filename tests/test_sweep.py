@@ -3,7 +3,6 @@ import json
 import os
 import re
 import subprocess
-import sys
 import time
 
 import pytest
@@ -28,14 +27,18 @@ def test_quick_sweep_on_the_embedded_cluster_and_resume(tmp_path):
     assert summary['points'] == 4 and summary['diverged'] == 0       # 2 T_a x 2 seeds
     rows = _rows(out)
     assert len(rows) == 4
-    # a point is the headless closed loop it names
+    # a point is the closed loop it names: the same figure from the pure-Python reference
+    # cores (not the compiled engine the sweep runs on), for the scenario spelled out here
     from xytable_bringup.headless import run_headless
     r = next(r for r in rows.values()
              if r['controller.adaptation.convergence_time_s'] == 2.0 and r['seed'] == 2)
     ref = run_headless({'mode': 'adaptive', 'friction_model': 'full', 'direction_dependent': True,
                         'initial_fraction': 0.0, 'adaptation.convergence_time_s': 2.0},
-                       {'cycles': 2}, seed=2, engine='numba').cycle_stats()
+                       {'cycles': 2}, seed=2, engine='python').cycle_stats()
     assert r['last_y_max_mm'] == ref[-1]['y_max_mm']
+    other = next(r for r in rows.values()
+                 if r['controller.adaptation.convergence_time_s'] != 2.0 and r['seed'] == 2)
+    assert other['last_y_max_mm'] != r['last_y_max_mm']      # the grid's axis took effect
     # interrupted after two points: a rerun only runs the other two, with the same results
     lines = open(os.path.join(out, 'points.jsonl')).read().splitlines()
     with open(os.path.join(out, 'points.jsonl'), 'w') as fh:
@@ -48,27 +51,43 @@ def test_quick_sweep_on_the_embedded_cluster_and_resume(tmp_path):
            {k: v['last_y_max_mm'] for k, v in rows.items()}
 
 
-def test_sweep_on_an_external_scheduler(tmp_path):
-    env = dict(os.environ)
-    sched = subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_scheduler', '--host',
-                              '127.0.0.1', '--port', '0', '--no-dashboard'], env=env,
-                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+def plain_shell_env() -> dict:
+    """The environment of a new shell: this process's, less everything the workspace's
+    environment (./xytable, install/setup.sh) put in."""
+    drop = ('VIRTUAL_ENV', 'PYTHONPATH', 'AMENT_PREFIX_PATH', 'CMAKE_PREFIX_PATH',
+            'LD_LIBRARY_PATH', 'PYTHONDONTWRITEBYTECODE', '_ROS_WHEELS_BOOTSTRAP_COMPLETE')
+    env = {k: v for k, v in os.environ.items()
+           if k not in drop and not k.startswith(('COLCON', 'ROS_', 'XYTABLE'))}
+    env['PATH'] = os.pathsep.join(p for p in os.environ['PATH'].split(os.pathsep)
+                                  if not p.startswith(ROOT))
+    return env
+
+
+def test_sweep_on_a_cluster_started_as_the_readme_says(tmp_path):
+    """README, "A Dask cluster": ./xytable dask scheduler, ./xytable dask worker ADDRESS and
+    ./xytable sweep --scheduler ADDRESS, each from a plain shell."""
+    env = plain_shell_env()
+    cmd = os.path.join(ROOT, 'xytable')
+    sched = subprocess.Popen([cmd, 'dask', 'scheduler', '--host', '127.0.0.1', '--port', '0'],
+                             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                             text=True)
     workers = None
     try:
         address = None
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         while address is None and time.monotonic() < deadline:
             line = sched.stdout.readline()
             m = re.search(r'Scheduler at:\s+(tcp://\S+)', line)
             if m:
                 address = m.group(1)
         assert address, 'the scheduler did not report its address'
-        workers = subprocess.Popen([sys.executable, '-m', 'distributed.cli.dask_worker', address,
-                                    '--nworkers', '2', '--nthreads', '1', '--no-dashboard'],
+        workers = subprocess.Popen([cmd, 'dask', 'worker', address, '--nworkers', '2'], cwd=ROOT,
                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         out = str(tmp_path / 'ext')
-        proc = xytable(['sweep', SPEC, '--quick', '--scheduler', address, '--out', out,
-                        '--no-progress'], env, timeout=600, check=True)
+        proc = subprocess.run([cmd, 'sweep', SPEC, '--quick', '--scheduler', address, '--out',
+                               out, '--no-progress'], cwd=ROOT, env=env, capture_output=True,
+                              text=True, timeout=600)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
         assert address in proc.stdout
         summary = json.load(open(os.path.join(out, 'summary.json')))
         assert summary['points'] == 4 and summary['diverged'] == 0

@@ -223,6 +223,23 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_dask(args) -> int:
+    """./xytable dask scheduler|worker: dask's own command in this workspace's environment.
+
+    A scheduler unpickles the sweep's tasks and a worker runs them: both import
+    xytable_bringup, which a `dask scheduler` started outside the workspace cannot. One worker
+    process a core, one thread each (the points are single-threaded), unless told otherwise."""
+    from xytable_bringup.cluster import dask_command
+    try:
+        cmd = dask_command(args.role, args.address, list(args.dask_args))
+    except ValueError as exc:
+        print(f'[xytable] dask: {exc}', file=sys.stderr)
+        return 2
+    sys.stdout.flush()
+    os.execv(sys.executable, cmd)
+    return 0    # not reached
+
+
 def cmd_study(args) -> int:
     """./xytable study"""
     from xytable_bringup.study import study
@@ -267,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest='command', metavar='COMMAND')
     cmd = {name[4:]: f for name, f in globals().items() if name.startswith('cmd_')}
     for add in (cli_args.add_run, cli_args.add_identify, cli_args.add_data,
-                cli_args.add_experiments, cli_args.add_tools):
+                cli_args.add_experiments, cli_args.add_cluster, cli_args.add_tools):
         add(sub, cmd)
     return p
 

@@ -129,8 +129,8 @@ def add_experiments(sub, cmd: dict) -> None:
     sw.add_argument('spec', metavar='SPEC.yaml', help='sweep spec (src/xytable_bringup/sweeps/)')
     sw.add_argument('--workers', type=int, help='embedded LocalCluster workers (default: cores)')
     sw.add_argument('--scheduler', metavar='ADDRESS', help='an existing Dask scheduler, e.g. '
-                    'tcp://10.0.0.5:8786 (its workers run in this workspace\'s environment: '
-                    '. tools/bootstrap.sh; xytable_env; dask worker ADDRESS)')
+                    'tcp://10.0.0.5:8786, started with ./xytable dask scheduler (its workers: '
+                    './xytable dask worker ADDRESS, in a checkout of the same commit)')
     sw.add_argument('--quick', action='store_true', help="the spec's quick: subset (smoke test)")
     sw.add_argument('--out', help='output directory (default runs/sweeps/<spec name>)')
     sw.add_argument('--no-progress', action='store_true', help='no progress bar')
@@ -141,6 +141,20 @@ def add_experiments(sub, cmd: dict) -> None:
     st.add_argument('--workers', type=int, help='Dask workers of the sweeps (default: cores)')
     st.add_argument('--seeds', type=int, default=20, help='seeds of the ablation (default 20)')
     st.set_defaults(func=cmd['study'])
+
+
+def add_cluster(sub, cmd: dict) -> None:
+    """The Dask cluster of ./xytable sweep and study, in this workspace's environment."""
+    d = sub.add_parser('dask', help="a Dask scheduler or worker for sweeps, in this "
+                       "workspace's environment",
+                       description='A Dask scheduler or worker that can run the sweep points '
+                       '(it imports the workspace\'s packages: a plain `dask scheduler` '
+                       'cannot). Any further arguments go to dask\'s own command.')
+    d.add_argument('role', choices=('scheduler', 'worker'))
+    d.add_argument('address', nargs='?', help='worker: the scheduler, e.g. tcp://10.0.0.5:8786')
+    d.add_argument('dask_args', nargs=argparse.REMAINDER,
+                   help='passed to dask scheduler / dask worker (e.g. --port 8786, --nworkers 4)')
+    d.set_defaults(func=cmd['dask'])
 
 
 def add_tools(sub, cmd: dict) -> None:
