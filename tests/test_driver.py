@@ -32,7 +32,7 @@ def test_driver_run_matches_the_emulator_bit_for_bit(reference_runs, ros_env, tm
     assert drv.info['hardware'] == 'driver'
 
 
-def test_driver_over_udp(ros_env, tmp_path):
+def test_driver_over_udp_is_the_pty_path_bit_for_bit(reference_runs, ros_env, tmp_path):
     from xytable_bringup.graph import executable
     board = subprocess.Popen([executable('xytable_hw_sim', 'emulated_board'), '--transport', 'udp',
                               '--port', '0', '--seed', '5'], env=ros_env, stdout=subprocess.PIPE,
@@ -41,12 +41,15 @@ def test_driver_over_udp(ros_env, tmp_path):
         port = board.stdout.readline().strip()
         assert port.startswith('udp:127.0.0.1:')
         bag = str(tmp_path / 'udp')
-        xytable(['run', '--hardware', 'driver', '--port', port, '--cycles', '1', '--seed', '5',
+        xytable(['run', '--hardware', 'driver', '--port', port, '--cycles', '2', '--seed', '5',
                  '--bag', bag], ros_env, check=True)
-        run = _load(bag)
-        assert len(run.encoder_sample) > 1000
-        rows = json.loads(xytable(['analyze', bag, '--json'], ros_env, check=True).stdout)['cycles']
-        assert rows[0]['y_max_mm'] < 10.0
+        # lockstep over UDP is the pty path's run (which is the emulator's), bit for bit
+        emu, udp = _load(reference_runs['adaptive']), _load(bag)
+        np.testing.assert_array_equal(emu.encoder_sample, udp.encoder_sample)
+        np.testing.assert_array_equal(emu.encoder_counts, udp.encoder_counts)
+        np.testing.assert_array_equal(emu.parameters, udp.parameters)
+        np.testing.assert_array_equal(emu.da_command, udp.da_command)
+        assert udp.info['hardware'] == 'driver'
     finally:
         board.terminate()
         board.wait(10)

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 from helpers.cli import ROOT, xytable
 
@@ -234,22 +235,40 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
     assert setpoints[41] == (0, 0)        # NaN reference for sample 41
 
 
-def test_realtime_with_injected_latency_jitter_and_drops_is_counted(ros_env, tmp_path):
+def test_realtime_with_injected_latency_jitter_and_drops_is_counted(reference_runs, ros_env,
+                                                                    tmp_path):
+    """Setpoints delayed 4 +- 3 ms and 5 % dropped at 200 Hz (a 5 ms period): counted late and
+    missing. Either the loop still tracks better than PD does without any of it (cycle 1,
+    lockstep, the same seed), or it tripped (on the following-error limit, or the amplifier
+    watchdog when the delays, plus a loaded host, leave it 50 ms without a setpoint); and
+    while it was under control the true error never went beyond the 30 mm limit by more than
+    one sample's travel at the circle's top speed (before the limit existed, one such run
+    left the 200 mm circle by 237 mm)."""
+    from xytable_analysis.bag_io import load_run
+    from xytable_analysis.metrics import fault_mask, truth_error
     bag = str(tmp_path / 'inj')
-    proc = xytable(['run', '--mode', 'realtime', '--cycles', '1', '--bag', bag,
+    proc = xytable(['run', '--mode', 'realtime', '--cycles', '1', '--seed', '5', '--bag', bag,
                     '--inject', 'delay=0.004,jitter=0.003,drop=0.05'], ros_env, timeout=120)
-    # it ends tracking within the following-error limit (30 mm), or tripped: on the limit,
-    # or by the amplifier watchdog when the injected delays (plus a loaded host) leave it
-    # without a setpoint for 50 ms; never beyond (before the limit existed, one such run left
-    # the 200 mm circle by 237 mm)
     tripped = proc.returncode == 3 and 'tripped during the run' in proc.stderr
     assert proc.returncode == 0 or tripped, proc.stdout + proc.stderr
     js = json.loads(xytable(['analyze', bag, '--json'], ros_env, check=True).stdout)
     assert int(js['hardware']['late']) > 50 and int(js['hardware']['missing']) > 20
+    pd = json.loads(xytable(['analyze', reference_runs['pd'], '--json'], ros_env,
+                            check=True).stdout)
+    pd_cycle1 = next(r for r in pd['cycles_truth'] if r['cycle'] == 1)
     evaluated = [r for r in js['cycles_truth'] if not r.get('faulted')]
     assert tripped or evaluated
     for r in evaluated:
-        assert r['x_max_mm'] < 30.0 and r['y_max_mm'] < 30.0, r
+        assert r['y_max_mm'] < pd_cycle1['y_max_mm'] and r['x_max_mm'] < pd_cycle1['x_max_mm'], \
+            (r, pd_cycle1)
+    run = load_run(bag)
+    sample, _phase, _cycle, err = truth_error(run)
+    controlled = ~fault_mask(run, sample)
+    if np.any(~controlled):
+        controlled &= sample < sample[~controlled].min()
+    top_speed_mps = 0.2 * 4 * np.pi / 3.5                       # R_d omega_d, eq. (8)
+    limit_mm = 30.0 + top_speed_mps * run.sample_period_s * 1e3
+    assert np.max(np.abs(err[controlled])) * 1e3 <= limit_mm
 
 
 def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env):

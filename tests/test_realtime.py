@@ -22,19 +22,36 @@ def _last_cycle_y_max(summary):
 
 def test_headline_in_realtime_tracks_like_lockstep(reference_runs, ros_env, tmp_path):
     """Full adaptive from unknown parameters (the headline) at 200 Hz on the wall clock: the
-    last cycle's y max is within 2x of the lockstep run with the same seed. PD-level control
-    (~20x) or a diverged adaptation (~100x) cannot meet this bound."""
+    last cycle's y max is within 1.25x of the lockstep run with the same seed (the realtime
+    study's target; PD-level control is ~35x, a diverged adaptation ~100x), and nearly every
+    setpoint came on time: late and missing together at most 1 % of the samples."""
     bag = str(tmp_path / 'rt')
     proc = xytable(['run', '--mode', 'realtime', '--cycles', '2', '--seed', '5', '--bag', bag],
                    ros_env, timeout=180)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     rt, ls = _summary(bag, ros_env), _summary(reference_runs['adaptive'], ros_env)
     ratio = _last_cycle_y_max(rt) / _last_cycle_y_max(ls)
-    assert ratio <= 2.0, (ratio, rt['cycles_truth'], rt['hardware'], rt['controller'])
+    assert ratio <= 1.25, (ratio, rt['cycles_truth'], rt['hardware'], rt['controller'])
+    hw = rt['hardware']
+    late, missing = int(hw['late']), int(hw['missing'])
+    assert late + missing <= 0.01 * rt['samples'], hw
     # every instant was sampled and published: no index gap in the bag, and the controller
     # never had to hold zero output
     assert rt['encoder_gaps'] == 0, rt['hardware']
     assert rt['controller']['held'] == '0', (rt['controller'], _held_lines(bag))
+
+
+def _median_error_ratio(bag: str, lockstep_bag: str) -> float:
+    """The median |true y error| over the last cycle, realtime / lockstep."""
+    import numpy as np
+    from xytable_analysis.bag_io import load_run
+    from xytable_analysis.metrics import truth_error
+    out = []
+    for b in (bag, lockstep_bag):
+        _sample, phase, cycle, err = truth_error(load_run(b))
+        last = (phase == 1) & (cycle == cycle.max())
+        out.append(float(np.median(np.abs(err[last, 1]))))
+    return out[0] / out[1]
 
 
 def _held_lines(bag: str) -> list[str]:
@@ -97,8 +114,16 @@ def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(refere
     ctl = rt['controller']
     assert ctl['held'] == '0' and ctl['long_gaps'] == '0', ctl
     assert int(ctl['stale']) >= 2 * stalls, ctl          # each stall: a burst, observed
-    # the loop stays in control through the stalls. What a stall itself costs depends on where
-    # it falls: one at a y reversal holds the wrong Coulomb compensation for 25 ms (measured
-    # ratios 1.1 to 4.5 over three runs); PD-level control is ~35x, a diverged one ~1000x
-    ratio = _last_cycle_y_max(rt) / _last_cycle_y_max(ls)
-    assert ratio <= 10.0, (ratio, rt['cycles_truth'], ctl)
+    # Between stalls the loop tracks as in lockstep: the median error of the last cycle is
+    # within 1.5x of lockstep's (measured 1.04-1.31 in five runs). What one stall costs at
+    # most: at a y reversal, the setpoint from before the stall stays applied through it and
+    # one more sample, so the Coulomb compensation is wrong by 2 a_c for t = 30 ms: at most
+    # (2 a_c / m) t^2 / 2 (Table 2: 2.6 mm); the worst cycle may exceed lockstep's by that
+    # (measured +0.04 to +1.0 mm). PD-level control is ~35x lockstep's 0.3 mm.
+    from xytable_hw_sim.table2 import table2_axes
+    y = table2_axes()[1]
+    t = 0.025 + 0.005
+    one_stall_m = 0.5 * (y.coulomb_pos_n + y.coulomb_neg_n) / y.mass_kg * t * t
+    assert _median_error_ratio(bag, reference_runs['adaptive']) <= 1.5
+    excess = _last_cycle_y_max(rt) - _last_cycle_y_max(ls)
+    assert excess <= one_stall_m * 1e3, (excess, one_stall_m, rt['cycles_truth'], ctl)

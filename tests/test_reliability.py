@@ -141,12 +141,82 @@ def test_board_end_stop_reaches_the_driver_with_the_axis(ros_env, tmp_path):
     assert data.encoder_counts[data.encoder_status == 1][0, 0] == stop
 
 
+def _zero_from_the_trip_and_latched(bag):
+    """The controller's trip sample; checks: zero DA from it on (its states), the hardware's
+    fault latched after it (encoder FAULT), zero current applied from then on (the truth),
+    and every cycle from the trip's on left out of both tables."""
+    from xytable_analysis.bag_io import load_run
+    from xytable_analysis.metrics import cycles_from_encoder, cycles_from_truth
+    data = load_run(bag)
+    ctl = data.diagnostics['xytable_controller']
+    trip = int(ctl['safety_trip'].rsplit(' ', 1)[1])
+    sp = dict(zip(data.state_sample.tolist(), map(tuple, data.da_command.tolist())))
+    assert all(v == (0, 0) for k, v in sp.items() if k >= trip)
+    faulted = data.encoder_sample[data.encoder_status == 1]
+    assert len(faulted) and int(faulted.min()) > trip, 'the hardware latched its fault'
+    assert np.all(data.encoder_status[data.encoder_sample >= faulted.min()] != 0)   # latched
+    applied = _truth_applied(bag)
+    assert all(v == (0, 0) for k, v in applied.items() if k > trip + 1)
+    enc, tru = cycles_from_encoder(data), cycles_from_truth(data)
+    assert [r['cycle'] for r in enc if r.get('faulted')] == \
+        [r['cycle'] for r in tru if r.get('faulted')] != []
+    return data, trip
+
+
+def _truth_applied(bag) -> dict:
+    from pathlib import Path
+    from rosbags.highlevel import AnyReader
+    with AnyReader([Path(bag)]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/table/truth']
+        return {m.sample: tuple(m.da_applied) for m in
+                (reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(connections=conns))}
+
+
 def test_soft_travel_limit_trips_the_controller(ros_env, tmp_path):
     bag = str(tmp_path / 'soft')
     proc = xytable(['run', '--cycles', '1', '--bag', bag,
                     '--set', 'controller.safety.travel_max_m=[0.95,1.05]'], ros_env, timeout=180)
     assert proc.returncode == 3, proc.stdout + proc.stderr
     assert 'travel limit: x = 0.95' in proc.stderr and 'soft limits [0.55, 0.95] m' in proc.stderr
+    data, trip = _zero_from_the_trip_and_latched(bag)
+    assert data.diagnostics['xytable_controller']['safety_trip'].startswith('travel limit: x')
+
+
+OBSTACLE = ['--set', 'hw_sim.fault.obstacle_axis=y', '--set', 'hw_sim.fault.obstacle_position_m=0.9',
+            '--set', 'hw_sim.fault.obstacle_from_s=1.0']
+
+
+def test_an_obstacle_trips_the_default_following_error_limit_before_any_end_stop(ros_env,
+                                                                               tmp_path):
+    """What the following-error limit (30 mm, the default) exists for: an obstacle blocks y at
+    0.9 m (the reference goes on to 1.0 m). The controller trips on it soon after contact,
+    with zero current from the trip; the hardware never reaches an end stop. With the limit
+    out of the way (1 m) the same run pushes against the obstacle with a saturated DA
+    converter for most of a second: what the limit prevents."""
+    bag = str(tmp_path / 'obstacle')
+    proc = xytable(['run', '--scenario', 'pd', '--cycles', '1', '--bag', bag, *OBSTACLE],
+                   ros_env, timeout=180)
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert 'following error: y = ' in proc.stderr and 'exceeds 30 mm' in proc.stderr, proc.stderr
+    assert 'travel limit' not in proc.stderr
+    data, trip = _zero_from_the_trip_and_latched(bag)
+    contact = _first_contact(data, 0.9)
+    dt = data.sample_period_s
+    assert contact is not None and 0 < (trip - contact) * dt < 0.5, (contact, trip)
+    saturated_before_trip = int(np.sum(data.saturated[data.state_sample < trip][:, 1]))
+    free = str(tmp_path / 'unlimited')
+    xytable(['run', '--scenario', 'pd', '--cycles', '1', '--bag', free, *OBSTACLE, '--set',
+             'controller.safety.following_error_m=[1.0,1.0]'], ros_env, timeout=180, check=True)
+    from xytable_analysis.bag_io import load_run
+    pushed = int(np.sum(load_run(free).saturated[:, 1]))
+    assert pushed * dt > 0.5 and pushed > 10 * max(saturated_before_trip, 1), \
+        (pushed, saturated_before_trip)
+
+
+def _first_contact(data, at_m):
+    """The first sample at which the truth has y on the obstacle."""
+    hit = np.where(np.isclose(data.truth_position[:, 1], at_m, atol=1e-12))[0]
+    return int(data.truth_sample[hit[0]]) if len(hit) else None
 
 
 def test_supervisor_lets_a_starting_recorder_open_its_bag_before_stopping_it(tmp_path):

@@ -37,30 +37,38 @@ def test_steady_state_gain_solves_the_dare(build, noise):
     np.testing.assert_allclose(gain, p_ref @ m.H / s, rtol=1e-6)
 
 
+def _track_constant_acceleration(kf, dt, acc, n=400):
+    """Feed z_k = acc t_k^2 / 2 (no force input); the prediction error at t_n [m]."""
+    for k in range(n):
+        t = k * dt
+        kf.correct(0.5 * acc * t * t)
+        kf.predict(0.0)
+    t1 = n * dt
+    return 0.5 * acc * t1 * t1 - kf.position_m
+
+
 def test_ca_model_predicts_constant_acceleration_without_lag():
-    dt, mass = 0.005, 4.3
-    m = constant_acceleration_model(dt, mass, 200.0, 1e-7)
+    """The ca model's state holds the unknown acceleration: its prediction error vanishes,
+    far below its own prediction noise (the steady-state covariance, sqrt P_qq)."""
+    dt, mass, acc = 0.005, 4.3, 2.5
+    kf = SteadyStateKalman(constant_acceleration_model(dt, mass, 200.0, 1e-7), 0.0)
+    err = _track_constant_acceleration(kf, dt, acc)
+    assert abs(err) < 1e-6 * np.sqrt(kf.covariance[0, 0]), err
+    assert kf.velocity_mps == pytest.approx(acc * 400 * dt, rel=1e-9)
+
+
+def test_cv_model_lags_an_unknown_acceleration_by_the_bias_its_gain_predicts():
+    """The cv model's prediction error under a constant unknown acceleration settles where
+    its own gain puts it: e = A (I - L H) e + d, d = [acc dt^2 / 2, acc dt] the model
+    mismatch per sample, so e = (I - A (I - L H))^-1 d. The bias the ca model removes."""
+    dt, mass, acc = 0.005, 4.3, 2.5
+    m = constant_velocity_model(dt, mass, 5.0, 1e-7)
     kf = SteadyStateKalman(m, 0.0)
-    acc = 2.5            # an unknown constant disturbance acceleration (no force input)
-    for k in range(400):
-        t = k * dt
-        kf.correct(0.5 * acc * t * t)
-        kf.predict(0.0)
-    t1 = 400 * dt
-    assert kf.position_m == pytest.approx(0.5 * acc * t1 * t1, abs=1e-6)
-    assert kf.velocity_mps == pytest.approx(acc * t1, abs=1e-4)
-
-
-def test_cv_model_lags_an_unknown_acceleration():
-    dt, mass = 0.005, 4.3
-    kf = SteadyStateKalman(constant_velocity_model(dt, mass, 5.0, 1e-7), 0.0)
-    acc = 2.5
-    for k in range(400):
-        t = k * dt
-        kf.correct(0.5 * acc * t * t)
-        kf.predict(0.0)
-    t1 = 400 * dt
-    assert abs(kf.position_m - 0.5 * acc * t1 * t1) > 1e-6   # the bias the ca model removes
+    err = _track_constant_acceleration(kf, dt, acc, n=2000)
+    closed = m.A @ (np.eye(2) - np.outer(kf.gain, m.H))
+    bias = np.linalg.solve(np.eye(2) - closed, [0.5 * acc * dt * dt, acc * dt])[0]
+    assert err == pytest.approx(bias, rel=1e-6)
+    assert bias > 0.25 * np.sqrt(kf.covariance[0, 0])     # visible against its own noise
 
 
 def test_known_force_is_used_in_the_prediction():

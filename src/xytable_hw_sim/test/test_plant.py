@@ -144,12 +144,14 @@ def test_quantization_rounds_half_away_from_zero():
 
 
 def _run(seed, ripple=True, n=400):
+    """Encoder counts and the ripple force per sample of a plant driven by a fixed input."""
     plant = XYTablePlant(RigParams(X, Y, ripple_enabled=ripple), seed, (0.8, 0.8))
-    out = []
+    out, ripple_n = [], []
     for k in range(n):
-        plant.step(int(900 * math.sin(0.05 * k)), int(700 * math.cos(0.07 * k)))
+        rec = plant.step(int(900 * math.sin(0.05 * k)), int(700 * math.cos(0.07 * k)))
         out.append(plant.encoder_counts())
-    return out, plant
+        ripple_n.append((rec.axes[0].disturbance_n, rec.axes[1].disturbance_n))
+    return out, ripple_n
 
 
 def test_deterministic_bit_identical():
@@ -161,9 +163,18 @@ def test_deterministic_bit_identical():
 
 
 def test_ripple_switch_changes_only_the_ripple():
-    a, pa = _run(3, ripple=False)
-    b, pb = _run(5, ripple=False)
-    assert a == b   # no ripple: the seed does not matter
+    """Ripple on: 2 a_n (rand - 0.5) per axis and sample from random.Random(seed), x first,
+    as the Appendix draws it; off: no ripple force, and the seed no longer matters."""
+    import random
+    on, ripple_on = _run(3)
+    off, ripple_off = _run(3, ripple=False)
+    off_other, _ = _run(5, ripple=False)
+    assert off == off_other and on != off
+    assert all(r == (0.0, 0.0) for r in ripple_off)
+    rng = random.Random(3)
+    expected = [(2.0 * X.ripple_n * (rng.random() - 0.5), 2.0 * Y.ripple_n * (rng.random() - 0.5))
+                for _ in ripple_on]
+    assert ripple_on == expected
 
 
 def test_saturation_is_clamped_and_counted():

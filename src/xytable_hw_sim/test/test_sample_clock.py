@@ -4,7 +4,9 @@ import math
 
 import pytest
 
+from xytable_contract.run_gate import RunGate
 from xytable_hw_sim.amplifier import AmplifierStage
+from xytable_hw_sim.emulator import Emulator
 from xytable_hw_sim.plant import RigParams, XYTablePlant
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
@@ -81,32 +83,46 @@ def test_the_latch_takes_only_setpoints_that_arrived_by_the_instant():
 
 
 def _sample_loop(host_ticks, setpoint_of):
-    """The emulator node's realtime tick on a scripted host timeline (pure)."""
+    """The emulator's own realtime loop (emulator.Emulator: start, then tick at each host
+    wake-up) on a scripted host timeline; an ideal controller answers every sample it
+    publishes 0.1 ms after the sample's instant."""
     x, y = table2_axes()
-    plant = XYTablePlant(RigParams(x, y, TS), 3, (0.8, 0.8))
-    amp = AmplifierStage(timeout_samples=100)
-    clock = SampleClock(TS)
-    clock.start(0.0)
-    published = [(0, plant.encoder_counts())]
-    amp.latch(0, 0.0)
-    for now in host_ticks:
-        for n in clock.due(now):
-            plant.step(*amp.applied)
-            published.append((n, plant.encoder_counts()))
-            # the controller answers sample n at once (an ideal controller)
-            amp.offer(n + 1, *setpoint_of(n), n, arrival_s=clock.time_of(n) + 1e-4)
-            amp.latch(n, clock.time_of(n))
-    return published, clock, amp
+    now = [0.0]
+    published = []
+    gate = RunGate(max_samples=0, lag_limit=0, recorder_timeout_s=2.0, start_timeout_s=10.0,
+                   created_s=0.0)
+    emu = Emulator(plant=XYTablePlant(RigParams(x, y, TS), 3, (0.8, 0.8)),
+                   travel=(0.3, 1.3, 0.3, 1.3), amp=AmplifierStage(timeout_samples=100),
+                   mode='realtime', dt=TS, gate=gate, lockstep_timeout_s=1.0, linger_s=0.5,
+                   now=lambda: now[0], wall_ns=lambda: 0,
+                   publish=lambda: published.append((emu.k, emu.plant.encoder_counts())),
+                   diagnostics=lambda: None, log=lambda *_: None)
+
+    def answer(since):
+        for k, _ in published[since:]:
+            emu.setpoint(k + 1, *setpoint_of(k), emu.clock.time_of(k) + 1e-4)
+    emu.start(0)
+    answer(0)
+    for t in host_ticks:
+        now[0] = t
+        before = len(published)
+        emu.tick()
+        answer(before)
+    return published, emu.clock, emu.amp
 
 
 def test_the_sample_loop_integrates_and_publishes_every_instant_through_host_pauses():
     smooth = [k * TS + 2e-5 for k in range(1, 41)]
     paused = [t for t in smooth if not 0.05 < t < 0.10] + [0.1003]
     paused.sort()
-    a, _, _ = _sample_loop(smooth, lambda n: (300, -200))
+    a, _, amp_a = _sample_loop(smooth, lambda n: (300, -200))
     b, clock, amp = _sample_loop(paused, lambda n: (300, -200))
-    assert [k for k, _ in b] == list(range(41))             # every instant, in order
+    assert [k for k, _ in a] == [k for k, _ in b] == list(range(41))   # every instant, in order
     assert clock.overruns >= 9
-    # the plant integrated the same instants with the latched setpoints: same final reading
+    assert amp_a.counters.on_time == 40 and amp_a.counters.missing == 0
+    # the samples of the pause went out late, so their setpoints could not come in time:
+    # missing, the previous one held, and not held against the controller by the watchdog
+    assert amp.counters.missing >= 9 and not amp.fault
+    # the plant integrated the same instants with the latched setpoints: same readings
     # whenever the setpoint does not depend on the host (a late host only delays publication)
-    assert a[-1] == b[-1]
+    assert a == b

@@ -62,6 +62,7 @@ class Emulator:
         self.free_running = False             # lockstep after a watchdog trip: real-time pacing
         self.done = False                     # the node may exit
         self.intruded = False                 # a setpoint came from beside the commander
+        self._obstacle: list | None = None    # fault injection: [axis, at, from, side]
         self._answered = False                # lockstep: the setpoint of k + 1 is in
         self._wait_since = now()
         self._last_send = 0.0
@@ -121,8 +122,21 @@ class Emulator:
         self._emit()
         self._wait_since = self._now()
 
+    def set_obstacle(self, axis: int, at_m: float, from_s: float) -> None:
+        """Fault injection: from ``from_s`` of the sample clock on, the carriage cannot pass
+        ``at_m`` on ``axis`` from the side it is on then; the amplifiers stay on."""
+        self._obstacle = [axis, at_m, from_s, 0.0]
+
     def _end_stops(self) -> None:
-        """The hardware travel limit: an axis on an end stop trips the amplifiers."""
+        """An injected obstacle stops the axis (nothing trips); the hardware travel limit: an
+        axis on an end stop trips the amplifiers."""
+        ob = self._obstacle
+        if ob is not None and (self.k + 1) * self.dt >= ob[2]:
+            if not ob[3]:                      # the side it is on when the obstacle appears
+                ob[3] = 1.0 if self.plant.position_m[ob[0]] >= ob[1] else -1.0
+                self._log('warn', f'fault injection: an obstacle at {"xy"[ob[0]]} = '
+                          f'{ob[1]:g} m from sample {self.k + 1} on')
+            self.plant.block(ob[0], ob[1], ob[3])
         hits = self.plant.hit_end_stops(self.travel)
         if hits and not self.amp.fault:
             self.amp.trip('travel limit: ' + '; '.join(hits))

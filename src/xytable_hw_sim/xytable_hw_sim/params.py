@@ -46,6 +46,17 @@ EMULATOR_PARAMS: list[Param] = [
     Param('table2_file', '', 'Table 2 YAML in paper units ("" = packaged)'),
 ]
 
+# Fault injection: what the safety limits exist for (off by default).
+FAULT_PARAMS: list[Param] = [
+    Param('fault.obstacle_axis', '', 'an obstacle blocks this axis ("" none | x | y): the '
+          'carriage stops on it, the amplifiers stay on (no limit switch)',
+          choices=('', 'x', 'y')),
+    Param('fault.obstacle_position_m', 1.0, 'where the obstacle is on that axis [m]; the '
+          'carriage cannot pass it from the side it is on when the obstacle appears', -1.0, 3.0),
+    Param('fault.obstacle_from_s', 0.0, 'the obstacle appears this long after sampling starts '
+          '(sample clock) [s]', 0.0, 1e6),
+]
+
 
 def plant_params(table2_file: str | None = None) -> list[Param]:
     """``plant.<axis>.<field>``, defaults from Table 2 (packaged, or the file given)."""
@@ -55,7 +66,7 @@ def plant_params(table2_file: str | None = None) -> list[Param]:
 
 def emulator_schema(table2_file: str | None = None) -> list[Param]:
     """Every parameter of the emulator node."""
-    return [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *plant_params(table2_file)]
+    return [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS, *plant_params(table2_file)]
 
 
 def validate(p: Mapping[str, Any]) -> tuple[RigParams, tuple[float, float], tuple[float, ...]]:
@@ -73,3 +84,11 @@ def validate(p: Mapping[str, Any]) -> tuple[RigParams, tuple[float, float], tupl
                     int(p['da_max']), bool(p['ripple_enabled']))
     rig.validate()
     return rig, init, travel
+
+
+def obstacle(p: Mapping[str, Any]) -> tuple[int, float, float] | None:
+    """(axis index, position [m], from [s]) of the fault.obstacle_* parameters, or None."""
+    axis = p.get('fault.obstacle_axis', '')
+    if not axis:
+        return None
+    return 'xy'.index(axis), float(p['fault.obstacle_position_m']), float(p['fault.obstacle_from_s'])

@@ -236,6 +236,16 @@ class XYTablePlant:
                 state.position_m, state.velocity_mps = stop, 0.0
         return hits
 
+    def block(self, axis: int, at_m: float, side: float) -> bool:
+        """An obstacle at ``at_m`` on one axis (0 x, 1 y) that the carriage, on the ``side``
+        of it (-1 below, +1 above), cannot pass: found beyond it at the end of a sample, the
+        axis is stopped on it (position on it, velocity zero). True if it was."""
+        state = (self._x, self._y)[axis]
+        if (state.position_m - at_m) * side >= 0.0:
+            return False
+        state.position_m, state.velocity_mps = at_m, 0.0
+        return True
+
     def encoder_counts(self) -> tuple[int, int]:
         """Measured output pos = round((z - off) / fac) per axis [counts]."""
         px, py = self.params.x, self.params.y

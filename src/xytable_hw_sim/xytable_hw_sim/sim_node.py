@@ -46,7 +46,7 @@ from rosgraph_msgs.msg import Clock
 from xytable_hw_sim import conversions
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.emulator import Emulator
-from xytable_hw_sim.params import EMULATOR_PARAMS, plant_params, validate
+from xytable_hw_sim.params import EMULATOR_PARAMS, FAULT_PARAMS, obstacle, plant_params, validate
 from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.sample_clock import warm_up
 
@@ -90,7 +90,7 @@ class XYTableSimNode(Node):
         """Declare the schema (xytable_hw_sim.params), check it, build the emulator's core."""
         from rclpy.clock import Clock as RclClock, ClockType
         self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        p = declare_schema(self, [*HARDWARE_PARAMS, *EMULATOR_PARAMS])
+        p = declare_schema(self, [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS])
         try:
             p.update(declare_schema(self, plant_params(p['table2_file'])))
         except (OSError, ValueError) as exc:
@@ -118,6 +118,8 @@ class XYTableSimNode(Node):
             mode=self._mode, dt=self._dt, gate=gate, lockstep_timeout_s=p['lockstep_timeout_s'],
             linger_s=p['finish_linger_s'], now=time.monotonic, wall_ns=time.time_ns,
             publish=self._publish_sample, diagnostics=self._publish_diagnostics, log=self._log)
+        if obstacle(p) is not None:
+            self.core.set_obstacle(*obstacle(p))
 
     def _connect(self) -> None:
         """Publishers, the sample path's subscriptions and deadline, the rearm service."""
