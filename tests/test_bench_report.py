@@ -1,6 +1,7 @@
 """BENCHMARKS.md's realtime study table and its failed-run lines (pure formatting of the
 study's results: xytable_bringup.bench_report)."""
-from xytable_bringup.bench_report import _failed_line, study_markdown
+from xytable_bringup.bench_report import (_failed_line, benchmarks_document, study_document,
+                                         study_markdown, verdict)
 
 
 def _row(seed, ratio, timing, **extra):
@@ -35,6 +36,37 @@ def test_a_failed_run_says_why_where_its_time_went_and_where_its_bag_is():
 def test_the_study_says_the_hosts_wake_up_floor_at_its_start_and_end():
     floor = [{'p50_us': 21.0, 'p99_us': 64.4, 'max_us': 900.0},
              {'p50_us': 35.0, 'p99_us': 910.5, 'max_us': 3283.6}]
-    text = study_markdown({'machine': 'm', 'date': 'd', 'rows': [_row(1, 1.0, {})],
+    text = study_document({'machine': 'm', 'date': 'd', 'rows': [_row(1, 1.0, {})],
                            'wakeup_floor': floor})
     assert 'p50 21 / p99 64 / max 900 µs; p50 35 / p99 910 / max 3284 µs.' in text
+
+
+def test_every_target_has_a_verdict_and_a_failed_run_is_named():
+    assert verdict(2.45, '>=', 3.0) == 'not met' and verdict(3.1, '>=', 3.0) == 'met'
+    assert verdict(None, '<', 2.0) == 'not measured'
+    res = {'command': './xytable bench', 'commit': 'abc123', 'lockstep_rtf_1khz_composed': 2.45,
+           'analyze_s_60s_1khz': 2.06, 'realtime_tracking_ratio_200hz': 1.0,
+           'runs': [{'name': 'rt_full-adaptive_1000hz_s1_emulator', 'status': 'failed',
+                     'why': '[xytable] tripped during the run: hardware: no valid setpoint for '
+                            '51 samples (timeout 50)', 'kept_bag': None, 'timing': {}},
+                    {'name': 'lockstep_200hz', 'status': 'ok', 'why': ''}]}
+    doc = benchmarks_document(res)
+    assert 'commit `abc123`' in doc
+    assert 'RTF 2.45 (target RTF ≥ 3: not met)' in doc
+    assert '2.06 s | 17' not in doc and 'target < 2 s for 60 s: not met' in doc
+    assert 'target ≤ 1.25: met' in doc
+    assert '1 of 2 graph runs did not complete cleanly' in doc
+    assert '`rt_full-adaptive_1000hz_s1_emulator` failed: [xytable] tripped during the run' in doc
+    # claims that need a measurement are not made without one
+    assert "encoder stream is the lockstep run's" not in doc
+    assert 'No published message is lost' not in doc and 'none is missing' not in doc
+
+
+def test_the_study_says_met_or_not_met_per_case_and_names_a_failed_pair():
+    rows = [_row(1, 1.0, {}), _row(2, None, {}, error='rt_x failed: [xytable] tripped'),
+            dict(_row(1, 1.3, {}), scenario='pd')]
+    doc = study_document({'machine': 'm', 'date': 'd', 'command': 'c', 'commit': 'abc',
+                          'rows': rows})
+    assert '| full-adaptive, 200 Hz, emulator | 1.00, failed | n/a | ≤ 1.25: not measured' in doc
+    assert '| pd, 200 Hz, emulator | 1.30 | 1.30 | ≤ 1.1: not met |' in doc
+    assert '0 of 2 cases meet their target. 1 run pair(s) did not complete:' in doc

@@ -78,3 +78,38 @@ def test_the_sros2_policy_lets_only_the_controller_publish_setpoints():
                     publishers.setdefault(topic.text, set()).add(enclave.get('path'))
     assert publishers[topics.SETPOINT_TOPIC] == {'/xytable/controller'}
     assert publishers[topics.ENCODER_TOPIC] == {'/xytable/hardware'}
+
+
+def _figure(text: str, pattern: str) -> float:
+    m = re.search(pattern, text)
+    assert m, pattern
+    return float(m.group(1))
+
+
+def test_the_error_figures_quoted_in_readme_and_controller_yaml_are_the_reproductions():
+    """The following-error row of the README's fault table and controller.yaml's comment quote
+    PD's and the adaptive run's first-cycle y max: docs/reproduction/results.json's, rounded."""
+    import json
+    results = json.load(open(os.path.join(ROOT, 'docs', 'reproduction', 'results.json')))
+    cycle1 = {case: next(r['y_max_mm'] for r in results['cases'][case]['per_cycle_encoder']
+                         if r['cycle'] == 1) for case in ('pd', 'full-unknown-adaptive')}
+    readme = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read()
+    yaml_text = open(os.path.join(ROOT, 'src', 'xytable_control', 'config', 'controller.yaml'),
+                     encoding='utf-8').read()
+    for text in (readme, yaml_text):
+        assert _figure(text, r'PD peaks at ~(\d+) mm') == round(cycle1['pd'])
+        assert _figure(text, r'from 0 % at ~(\d+) mm') == round(cycle1['full-unknown-adaptive'])
+
+
+def test_benchmarks_and_the_realtime_study_are_their_committed_results():
+    """BENCHMARKS.md and docs/realtime_study.md are exactly what their generators make of the
+    results of one invocation each (docs/bench/*.json): no number or claim without a result."""
+    import json
+    from xytable_bringup.bench_report import benchmarks_document, study_document
+    for doc, results, make in (('BENCHMARKS.md', 'bench.json', benchmarks_document),
+                               (os.path.join('docs', 'realtime_study.md'), 'realtime_study.json',
+                                study_document)):
+        res = json.load(open(os.path.join(ROOT, 'docs', 'bench', results), encoding='utf-8'))
+        assert res['commit'] != 'unknown' and res['command'].startswith('./xytable bench')
+        text = open(os.path.join(ROOT, doc), encoding='utf-8').read()
+        assert text == make(res), f'{doc} is not generated from docs/bench/{results}'

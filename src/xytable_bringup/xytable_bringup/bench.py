@@ -26,7 +26,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import re
 import shutil
 import subprocess
 import sys
@@ -34,8 +33,8 @@ import tempfile
 import time
 
 import numpy as np
-import yaml
-from xytable_contract.codes import HARDWARE_STATUS
+
+from xytable_bringup.bench_runs import graph_run, RunLog, tracking_pair
 
 
 def _per_call_us(fn, n: int) -> float:
@@ -99,153 +98,14 @@ def pingpong(env: dict, n: int = 5000) -> dict:
         pong.wait()
 
 
-_LOG_T = re.compile(r'\[(\d+\.\d+)\]')
-
-
-def _sampling_window(bag: str) -> float:
-    """Wall time from 'sampling started' to 'finished' in the emulator's log [s] (the rig's
-    log when composed)."""
-    t_start = t_end = None
-    log = os.path.join(bag, 'xytable', 'emulator.log')
-    if not os.path.exists(log):
-        log = os.path.join(bag, 'xytable', 'rig.log')
-    with open(log, encoding='utf-8') as fh:
-        for line in fh:
-            m = _LOG_T.search(line)
-            if not m:
-                continue
-            if 'sampling started' in line:
-                t_start = float(m.group(1))
-            elif 'finished after' in line:
-                t_end = float(m.group(1))
-    if t_start is None or t_end is None:
-        raise RuntimeError(f'{bag}: emulator log lacks the start or end of sampling')
-    return t_end - t_start
-
-
-def steal_s() -> float:
-    """CPU time the hypervisor took from this VM so far, all CPUs (/proc/stat 'steal') [s]."""
-    try:
-        with open('/proc/stat', encoding='ascii') as fh:
-            fields = fh.readline().split()
-        return int(fields[8]) / os.sysconf('SC_CLK_TCK')
-    except (OSError, IndexError, ValueError):
-        return float('nan')
-
-
-def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode: str,
-              scenario: str | None = None, seed: int = 1, hardware: str = 'emulator',
-              compose: bool = False) -> dict:
-    """One ./xytable run; returns its timing, counters, tracking and the bag path."""
-    from xytable_analysis.bag_io import load_run
-    from xytable_analysis.metrics import cycles_from_truth, cycles_from_encoder
-    bag = os.path.join(out_dir, name)
-    cmd = [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', str(cycles),
-           '--sample-rate', f'{rate:g}', '--mode', mode, '--bag', bag, '--seed', str(seed),
-           '--hardware', hardware] + (['--scenario', scenario] if scenario else []) + (
-               ['--compose'] if compose else [])
-    t0, steal0 = time.perf_counter(), steal_s()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
-    command_s = time.perf_counter() - t0
-    stolen = steal_s() - steal0
-    if proc.returncode != 0:
-        raise RunFailed(name, proc.stderr, *_keep_failed(bag))
-    window = _sampling_window(bag)
-    run = load_run(bag)
-    hw = run.diagnostics.get(HARDWARE_STATUS, {})
-    ctl = run.diagnostics.get('xytable_controller', {})
-    with open(os.path.join(bag, 'xytable', 'cpu.yaml'), encoding='utf-8') as fh:
-        cpu = yaml.safe_load(fh)
-    samples = int(hw.get('sample', len(run.encoder_sample)))
-    total_msgs = sum(run.topics.values())
-    rows = cycles_from_truth(run) or cycles_from_encoder(run)
-    return {'bag': bag, 'samples': samples, 'wall_s': window, 'samples_per_s': samples / window,
-            'rtf': samples / rate / window, 'messages': total_msgs, 'command_s': command_s,
-            # the hypervisor's share of the run (all cores x command_s is what there was)
-            'steal_fraction': stolen / ((os.cpu_count() or 1) * command_s),
-            'messages_per_s': total_msgs / window,
-            # every instant 0..samples is published: those not in the bag are lost
-            'lost_encoder_samples': samples + 1 - len(run.encoder_sample),
-            'last_cycle_y_max_mm': (rows[-1].get('y_max_mm') if rows else None),
-            'faulted': any(r.get('faulted') for r in rows),
-            'late': int(hw.get('late', 0)), 'missing': int(hw.get('missing', 0)),
-            'on_time': int(hw.get('on_time', 0)),
-            'latency_over_period': int(hw.get('latency_over_period', 0)),
-            'bridged': int(ctl.get('bridged', 0)), 'held': int(ctl.get('held', 0)),
-            'stale': int(ctl.get('stale', 0)),
-            'overruns': int(hw.get('overruns', 0)),
-            'lateness_p99_us': float(hw.get('lateness_p99_us', 'nan')),
-            'lateness_max_us': float(hw.get('lateness_max_us', 'nan')),
-            'jitter_p50_us': float(hw.get('period_jitter_p50_us', 'nan')),
-            'jitter_p99_us': float(hw.get('period_jitter_p99_us', 'nan')),
-            'jitter_max_us': float(hw.get('period_jitter_max_us', 'nan')),
-            'latency_p50_us': float(hw.get('latency_p50_us', 'nan')),
-            'latency_p99_us': float(hw.get('latency_p99_us', 'nan')),
-            'timing': run_timing(hw, ctl),
-            'cpu_s': cpu, 'cpu_percent': {k: 100.0 * v / window for k, v in cpu.items()}}
-
-
-class RunFailed(RuntimeError):
-    """A bench run that exited non-zero: its output's tail, where its bag was kept, and the
-    timing its diagnostics had recorded (run_timing)."""
-
-    def __init__(self, name: str, stderr: str, kept: str | None, timing: dict) -> None:
-        super().__init__(f'bench run {name} failed (bag kept: {kept or "none"}):\n'
-                         f'{stderr[-2000:]}')
-        self.kept, self.timing = kept, timing
-
-
-def run_timing(hw: dict, ctl: dict) -> dict:
-    """Where a run's time went: the hardware's and the controller's diagnostics named in
-    xytable_analysis.metrics.TIMING_KEYS, as numbers (None where not reported)."""
-    from xytable_analysis.metrics import TIMING_KEYS
-    out = {}
-    for values, keys in ((hw, TIMING_KEYS['hardware']), (ctl, TIMING_KEYS['controller'])):
-        for key in keys:
-            try:
-                out[key] = float(values[key])
-            except (KeyError, TypeError, ValueError):
-                out[key] = None
-    return out
-
-
-def _keep_failed(bag: str) -> tuple[str | None, dict]:
-    """A failed run's bag moved out of the bench's temporary directory to
-    runs/bench-failed/ (kept for a look: where did the time go), with its run_timing."""
-    from xytable_analysis.bag_io import load_run
-    from xytable_bringup.run import repo_root
-    if not os.path.isdir(bag):
-        return None, {}
-    timing: dict = {}
-    try:
-        run = load_run(bag)
-        timing = run_timing(run.diagnostics.get(HARDWARE_STATUS, {}),
-                            run.diagnostics.get('xytable_controller', {}))
-    except Exception:  # noqa: BLE001 - a bag a crash left unreadable is kept all the same
-        pass
-    kept = os.path.join(repo_root(), 'runs', 'bench-failed',
-                        f'{time.strftime("%Y%m%d-%H%M%S")}_{os.path.basename(bag)}')
-    os.makedirs(os.path.dirname(kept), exist_ok=True)
-    shutil.move(bag, kept)
-    return kept, timing
-
-
-def tracking_pair(env: dict, out_dir: str, rate: float, cycles: int, scenario: str, seed: int,
-                  hardware: str = 'emulator') -> dict:
-    """The same run in realtime and in lockstep; the ratio of their last-cycle y max."""
-    name = f'{scenario}_{rate:g}hz_s{seed}_{hardware}'
-    rt = graph_run(env, out_dir, f'rt_{name}', rate, cycles, 'realtime', scenario, seed, hardware)
-    ls = graph_run(env, out_dir, f'ls_{name}', rate, cycles, 'lockstep', scenario, seed, hardware)
-    ok = not rt['faulted'] and rt['last_cycle_y_max_mm'] and ls['last_cycle_y_max_mm']
-    return {'realtime': rt, 'lockstep': ls,
-            'ratio': rt['last_cycle_y_max_mm'] / ls['last_cycle_y_max_mm'] if ok else float('inf')}
-
-
 def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
-    """Realtime/lockstep tracking ratio over scenarios, seeds, rates and the driver path."""
+    """Realtime/lockstep tracking ratio over scenarios, seeds, rates and the driver path.
+    Every run gets its row in ``runs`` (failed or faulted ones say why); a case whose pair
+    did not complete has its ratio None and the reason."""
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('XYTABLE_BENCH_DOMAIN', '88'),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     out_dir = tempfile.mkdtemp(prefix='xytable-rtstudy-')
+    runs = RunLog()
     # the host's own floor at the study's start and end: a sleeping SCHED_FIFO thread's
     # lateness at 1 kHz with the wake-up latency request the runs hold (nothing else running)
     floor = [wakeup_latency(env, 5000, ('latency0',))['latency0']]
@@ -256,32 +116,59 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
     for scenario, rate, hardware in cases:
         for seed in seeds:
             log(f'[xytable] realtime study: {scenario} {rate:g} Hz {hardware} seed {seed} ...')
-            try:
-                pair = tracking_pair(env, out_dir, rate, 4, scenario, seed, hardware)
-            except RuntimeError as exc:          # a run that failed (e.g. a watchdog trip)
-                rows.append({'scenario': scenario, 'rate_hz': rate, 'hardware': hardware,
-                             'seed': seed, 'ratio': float('inf'), 'error': str(exc)[-300:],
-                             'kept_bag': getattr(exc, 'kept', None),
-                             'timing': getattr(exc, 'timing', {}),
-                             'late_fraction': 0.0, 'missing_fraction': 0.0,
-                             'latency_p99_ms': float('nan')})
-                continue
-            rt = pair['realtime']
-            rows.append({'scenario': scenario, 'rate_hz': rate, 'hardware': hardware,
-                         'seed': seed, 'ratio': pair['ratio'],
-                         'realtime_y_max_mm': rt['last_cycle_y_max_mm'],
-                         'lockstep_y_max_mm': pair['lockstep']['last_cycle_y_max_mm'],
-                         'late_fraction': rt['late'] / max(rt['samples'], 1),
-                         'missing_fraction': rt['missing'] / max(rt['samples'], 1),
-                         'overruns': rt['overruns'], 'bridged': rt['bridged'],
-                         'held': rt['held'], 'latency_p99_ms': rt['latency_p99_us'] / 1e3,
-                         'timing': rt['timing'],
-                         'steal_fraction': rt['steal_fraction']})
+            pair = tracking_pair(env, out_dir, rate, 4, scenario, seed, runs, hardware)
+            rows.append(study_row(scenario, rate, hardware, seed, pair, runs))
     shutil.rmtree(out_dir, ignore_errors=True)
     floor.append(wakeup_latency(env, 5000, ('latency0',))['latency0'])
-    return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores',
-            'date': time.strftime('%Y-%m-%d'), 'cycles': 4, 'rows': rows,
-            'wakeup_floor': floor}
+    return {**provenance('./xytable bench --realtime-study'
+                         + (f' --seeds {len(seeds)}' if len(seeds) != 3 else '')),
+            'cycles': 4, 'rows': rows, 'runs': runs.rows, 'wakeup_floor': floor}
+
+
+def study_row(scenario: str, rate: float, hardware: str, seed: int, pair: dict,
+              runs: RunLog) -> dict:
+    """One case and seed of the study: the ratio and the realtime run's counters, or why
+    there is no ratio (the failed or faulted runs of the pair)."""
+    row = {'scenario': scenario, 'rate_hz': rate, 'hardware': hardware, 'seed': seed,
+           'ratio': pair['ratio'], 'encoder_stream': pair['encoder_stream']}
+    rt = pair['realtime']
+    if pair['ratio'] is None:
+        names = {f'{m}_{scenario}_{rate:g}hz_s{seed}_{hardware}' for m in ('rt', 'ls')}
+        bad = [r for r in runs.failed if r['name'] in names]
+        row['error'] = '; '.join(f'{r["name"]} {r["status"]}: {r["why"]}' for r in bad) or \
+            'no last cycle to compare'
+        row['kept_bag'] = next((r.get('kept_bag') for r in bad if r.get('kept_bag')), None)
+        row['timing'] = next((r.get('timing') for r in bad if r.get('timing')), {})
+    if rt is not None:
+        samples = max(rt['samples'], 1)
+        row.update({'realtime_y_max_mm': rt['last_cycle_y_max_mm'],
+                    'lockstep_y_max_mm': (pair['lockstep'] or {}).get('last_cycle_y_max_mm'),
+                    'late_fraction': rt['late'] / samples,
+                    'missing_fraction': rt['missing'] / samples,
+                    'overruns': rt['overruns'], 'bridged': rt['bridged'], 'held': rt['held'],
+                    'latency_p99_ms': rt['latency_p99_us'] / 1e3, 'timing': rt['timing'],
+                    'steal_fraction': rt['steal_fraction']})
+    return row
+
+
+def provenance(command: str) -> dict:
+    """Where results come from: the machine, the date, the command and the commit (with
+    '+changes' when tracked files differ from it)."""
+    from xytable_bringup.run import repo_root
+    root = repo_root()
+
+    def git(*args):
+        try:
+            return subprocess.run(['git', '-C', root, *args], capture_output=True, text=True,
+                                  timeout=30).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ''
+    commit = git('rev-parse', '--short=12', 'HEAD') or 'unknown'
+    if git('status', '--porcelain', '--untracked-files=no'):
+        commit += '+changes'
+    return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores, '
+                       f'Python {platform.python_version()}',
+            'date': time.strftime('%Y-%m-%d %H:%M'), 'command': command, 'commit': commit}
 
 
 # the wake-up measurements: the OS's idling (-1) and the request the realtime runs hold (0)
@@ -302,13 +189,14 @@ def wakeup_latency(env: dict, n: int, keys=tuple(WAKEUP_SETTINGS)) -> dict:
 
 
 def bench(quick: bool = False, log=print) -> dict:
-    """Run every measurement; return the result object."""
+    """Run every measurement; return the result object. A graph run that fails or faults
+    gets its row in ``runs`` with why, and its figures are absent; the rest is measured."""
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('XYTABLE_BENCH_DOMAIN', '88'),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     out_dir = tempfile.mkdtemp(prefix='xytable-bench-')
-    res: dict = {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores, '
-                            f'Python {platform.python_version()}',
-                 'date': time.strftime('%Y-%m-%d')}
+    runs = RunLog()
+    res: dict = {**provenance('./xytable bench' + (' --quick' if quick else '')),
+                 'runs': runs.rows}
     log('[xytable] bench: cores ...')
     res.update(core_costs())
     log('[xytable] bench: ping-pong ...')
@@ -323,23 +211,30 @@ def bench(quick: bool = False, log=print) -> dict:
             res[f'wakeup_{q}_{key}'] = w[q]
     res['wakeup_fifo'] = wake['default']['fifo']
     res['wakeup_latency_request_held'] = wake['latency0']['latency_request']
-    _lockstep(res, env, out_dir, pp, quick, log)
+    _lockstep(res, env, out_dir, pp, quick, log, runs)
     for rate, key in ((200.0, '200hz'), (1000.0, '1khz')):
         log(f'[xytable] bench: realtime {key} against lockstep ...')
-        pair = tracking_pair(env, out_dir, rate, 2 if quick else 4, 'full-adaptive', 1)
+        pair = tracking_pair(env, out_dir, rate, 2 if quick else 4, 'full-adaptive', 1, runs)
         res[f'realtime_tracking_ratio_{key}'] = pair['ratio']
-        _realtime(res, key, pair['realtime'])
+        res[f'realtime_encoder_stream_{key}'] = pair['encoder_stream']
+        if pair['realtime'] is not None:
+            _realtime(res, key, pair['realtime'])
     shutil.rmtree(out_dir, ignore_errors=True)
     return res
 
 
-def _lockstep(res: dict, env: dict, out_dir: str, pp: dict, quick: bool, log) -> None:
+def _lockstep(res: dict, env: dict, out_dir: str, pp: dict, quick: bool, log,
+              runs: RunLog) -> None:
     """Lockstep through the graph, four processes and composed, at 200 Hz and 1 kHz."""
     for rate, key in ((200.0, '200hz'), (1000.0, '1khz')):
         for compose, suffix in ((False, ''), (True, '_composed')):
             log(f'[xytable] bench: lockstep {key}{suffix.replace("_", " ")} ...')
-            g = graph_run(env, out_dir, f'lockstep_{key}{suffix}', rate, 1 if quick else 3,
-                          'lockstep', compose=compose)
+            name = f'lockstep_{key}{suffix}'
+            g = runs.attempt(name, lambda: graph_run(env, out_dir, name, rate,
+                                                     1 if quick else 3, 'lockstep',
+                                                     compose=compose))
+            if g is None:
+                continue
             k = f'{key}{suffix}'
             res[f'lockstep_samples_per_s_{k}'] = g['samples_per_s']
             res[f'lockstep_rtf_{k}'] = g['rtf']

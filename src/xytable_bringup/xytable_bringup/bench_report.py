@@ -1,62 +1,177 @@
-"""BENCHMARKS.md from the results of ``./xytable bench`` (and its ``--realtime-study``): the
-tables and the prose, every number in it generated from the same results."""
+"""BENCHMARKS.md from the results of one ``./xytable bench`` invocation, and the realtime
+study's own document from one ``./xytable bench --realtime-study``: tables, targets with
+their verdicts, and prose whose every number and claim is computed from those results."""
 from __future__ import annotations
 
-def study_markdown(study: dict) -> str:
-    """The realtime study as a BENCHMARKS.md table (one row per case, worst and mean of seeds)."""
-    lines = [f'Machine: {study["machine"]}; {study["date"]}; command: '
-             '`./xytable bench --realtime-study` (4 cycles, seeds '
-             f'{sorted({r["seed"] for r in study["rows"]})})', '',
-             '| case | ratio per seed (realtime / lockstep, y max of the last cycle) | worst | '
-             'late / missing (worst seed) | latency p99 (worst) | watchdog peak / longest '
-             'sample gap at the controller (worst seed) | CPU stolen by the host '
-             '(realtime runs, per seed) |', '|---|---|---|---|---|---|---|']
-    keys = []
-    for r in study['rows']:
-        k = (r['scenario'], r['rate_hz'], r['hardware'])
-        if k not in keys:
-            keys.append(k)
-    for k in keys:
-        rs = [r for r in study['rows'] if (r['scenario'], r['rate_hz'], r['hardware']) == k]
-        ratios = ', '.join(f'{r["ratio"]:.2f}' for r in rs)
-        late = max(r['late_fraction'] for r in rs)
-        miss = max(r['missing_fraction'] for r in rs)
-        lat = max(r['latency_p99_ms'] for r in rs)
-        steal = ', '.join(f'{100 * r["steal_fraction"]:.1f} %' if 'steal_fraction' in r
-                          else 'not measured' for r in rs)
-        lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | {max(r["ratio"] for r in rs):.2f} | '
-                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | '
-                     f'{_peaks(rs, k[1])} | {steal} |')
-    floor = study.get('wakeup_floor')
-    if floor:
-        lines += ['', 'The host\'s own floor, at the study\'s start and end (a SCHED_FIFO thread '
-                  'sleeping to 1 kHz instants, with the wake-up latency request the runs hold, '
-                  'nothing else running): ' + '; '.join(
-                      f'p50 {w["p50_us"]:.0f} / p99 {w["p99_us"]:.0f} / max {w["max_us"]:.0f} µs'
-                      for w in floor) + '. Each 1 kHz sample takes several such wake-ups in a '
-                  '1 ms period: with a p99 near a period, no loop of this design meets the '
-                  '< 0.1 % late target.']
+import math
+
+from xytable_bringup.bench_runs import error_line
+
+# (result key, comparison, bound, what the target is): BENCHMARKS.md's targets
+TARGETS = {
+    'headless_rtf_1khz': ('>=', 100.0, '≥ 100×'),
+    'lockstep_ratio_200hz': ('>=', 0.70, '≥ 0.70 of the ping-pong'),
+    'lockstep_ratio_1khz': ('>=', 0.70, '≥ 0.70 of the ping-pong'),
+    'lockstep_rtf_200hz_composed': ('>=', 10.0, 'RTF ≥ 10'),
+    'lockstep_rtf_1khz_composed': ('>=', 3.0, 'RTF ≥ 3'),
+    'realtime_tracking_ratio_200hz': ('<=', 1.25, '≤ 1.25'),
+    'realtime_tracking_ratio_1khz': ('<=', 1.5, '≤ 1.5'),
+    'realtime_late_fraction_1khz': ('<', 0.001, 'late < 0.1 %'),
+    'analyze_s_60s_1khz': ('<', 2.0, '< 2 s for 60 s'),
+}
+# the realtime study's targets per case (scenario, rate, hardware): the worst seed's ratio
+STUDY_TARGETS = {('full-adaptive', 200.0, 'emulator'): 1.25,
+                 ('full-unknown-adaptive', 200.0, 'emulator'): 1.25,
+                 ('pd', 200.0, 'emulator'): 1.1, ('full-adaptive', 1000.0, 'emulator'): 1.5,
+                 ('full-adaptive', 200.0, 'driver'): 1.25}
+STUDY_LATE_1KHZ = 0.001
+
+
+def verdict(value, op: str, bound: float) -> str:
+    """'met', 'not met', or 'not measured' (no value: its run failed)."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return 'not measured'
+    ok = {'>=': value >= bound, '<=': value <= bound, '<': value < bound}[op]
+    return 'met' if ok else 'not met'
+
+
+def target(res: dict, key: str) -> str:
+    """'target ≥ 100×: met' for a result key of TARGETS."""
+    op, bound, text = TARGETS[key]
+    return f'target {text}: {verdict(res.get(key), op, bound)}'
+
+
+def _formatter(res: dict):
+    """f(key, fmt): a result formatted, or n/a."""
+    def f(key, fmt='{:.1f}'):
+        v = res.get(key)
+        return 'n/a' if v is None else fmt.format(v)
+    return f
+
+
+def provenance_line(res: dict) -> str:
+    return (f'Machine: {res.get("machine")}; {res.get("date")}; command: '
+            f'`{res.get("command", "./xytable bench")}` on commit `{res.get("commit", "unknown")}`')
+
+
+def markdown(res: dict) -> str:
+    """The BENCHMARKS.md table (with its provenance line)."""
+    f = _formatter(res)
+    rows = _speed_rows(res, f) + _realtime_rows(res, f) + _bag_rows(res, f)
+    lines = [provenance_line(res), '', '| measurement | result | note / target |',
+             '|---|---|---|']
+    lines += [f'| {a} | {b} | {c} |' for a, b, c in rows]
     return '\n'.join(lines)
 
 
-def _peaks(rows: list[dict], rate_hz: float) -> str:
-    """The worst watchdog count [samples, ms] and the worst gap between two encoder samples at
-    the controller [ms] over the seeds (bench.run_timing), or 'not measured'."""
-    def worst(key):
-        vals = [r.get('timing', {}).get(key) for r in rows]
-        vals = [v for v in vals if v is not None]
-        return max(vals) if vals else None
-    silence, gap = worst('setpoint_silence_max'), worst('sample_gap_max_us')
-    if silence is None and gap is None:
-        return 'not measured'
-    a = 'n/a' if silence is None else f'{silence:.0f} ({1e3 * silence / rate_hz:.0f} ms)'
-    return f'{a} / {"n/a" if gap is None else f"{gap / 1e3:.1f} ms"}'
+def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
+    """Cores, headless, ping-pong, lockstep and the realtime tracking ratios."""
+    return [
+        ('cores: plant step (both axes)', f('plant_step_us', '{:.1f} µs'), ''),
+        ('cores: Kalman correct + predict (both axes)', f('kalman_us', '{:.1f} µs'), ''),
+        ('cores: controller update (Kalman + Slotine–Li + adaptation)', f('controller_update_us', '{:.1f} µs'), ''),
+        ('cores: adaptive law alone', f('adaptive_law_us', '{:.1f} µs'), ''),
+        ('headless closed loop at 1 kHz (numba engine)', f('headless_rtf_1khz', '{:.0f}× real time'),
+         f'{target(res, "headless_rtf_1khz")}; {f("headless_us_per_sample_1khz", "{:.2f}")} µs a '
+         f'sample; first call (compile or cache) {f("headless_numba_first_call_s", "{:.1f}")} s'),
+        ('headless closed loop at 1 kHz (Python reference cores)',
+         f('headless_rtf_1khz_python', '{:.0f}× real time'), 'the reference the engine is tested against'),
+        ('raw rclpy ping-pong (two processes)', f('pingpong_steps_per_s', '{:.0f} steps/s'),
+         f'p50 {f("pingpong_rtt_p50_us", "{:.0f}")} µs, p99 {f("pingpong_rtt_p99_us", "{:.0f}")} µs'),
+        ('lockstep graph 200 Hz (recorder included)', f('lockstep_samples_per_s_200hz', '{:.0f} samples/s'),
+         f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.2f}")} '
+         f'({target(res, "lockstep_ratio_200hz")})'),
+        ('lockstep graph 1 kHz (recorder included)', f('lockstep_samples_per_s_1khz', '{:.0f} samples/s'),
+         f'RTF {f("lockstep_rtf_1khz", "{:.2f}")}, ratio {f("lockstep_ratio_1khz", "{:.2f}")} '
+         f'({target(res, "lockstep_ratio_1khz")})'),
+        ('lockstep composed rig 200 Hz (one process, recorder included)',
+         f('lockstep_samples_per_s_200hz_composed', '{:.0f} samples/s'),
+         f'RTF {f("lockstep_rtf_200hz_composed", "{:.2f}")} '
+         f'({target(res, "lockstep_rtf_200hz_composed")}); whole command '
+         f'{f("lockstep_command_rtf_200hz_composed", "{:.2f}")}'),
+        ('lockstep composed rig 1 kHz', f('lockstep_samples_per_s_1khz_composed', '{:.0f} samples/s'),
+         f'RTF {f("lockstep_rtf_1khz_composed", "{:.2f}")} '
+         f'({target(res, "lockstep_rtf_1khz_composed")}); whole command '
+         f'{f("lockstep_command_rtf_1khz_composed", "{:.2f}")}'),
+        ('realtime 200 Hz: tracking ratio (full-adaptive, y max last cycle, realtime / lockstep)',
+         f('realtime_tracking_ratio_200hz', '{:.2f}'), target(res, 'realtime_tracking_ratio_200hz')),
+        ('realtime 1 kHz: tracking ratio', f('realtime_tracking_ratio_1khz', '{:.2f}'),
+         target(res, 'realtime_tracking_ratio_1khz')),
+    ]
+
+
+def _pct(res: dict, key: str, digits: int = 3) -> str:
+    v = res.get(key)
+    return 'n/a' if v is None else f'{100 * v:.{digits}f} %'
+
+
+def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
+    """Late/missing, latency against the counters, lateness, steal, CPU: per rate."""
+    rows = [
+        (f'wake-up of a SCHED_FIFO thread at 1 kHz {label}, p50 / p99 / p99.9 / max',
+         ' / '.join(f(f'wakeup_{q}_{key}', '{:.0f}') for q in ('p50_us', 'p99_us', 'p999_us',
+                                                               'max_us')) + ' µs late', note)
+        for key, label, note in (
+            ('default', 'as the OS idles the CPUs', 'the floor under every wake-up of the loop'
+             + ('' if res.get('wakeup_fifo', True) else ' (SCHED_FIFO refused: normal)')),
+            ('latency0', 'with --cpu-latency-us 0', 'what the realtime runs hold'
+             + ('' if res.get('wakeup_latency_request_held', True) else
+                ' (REFUSED here: the default idling)')))]
+    for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz')):
+        cpu = res.get(f'realtime_cpu_percent_{key}') or {}
+        rows += [
+            (f'realtime {label}: late / missing setpoints',
+             f'{_pct(res, f"realtime_late_fraction_{key}")} / '
+             f'{_pct(res, f"realtime_missing_fraction_{key}")}',
+             target(res, 'realtime_late_fraction_1khz') if key == '1khz' else ''),
+            (f'realtime {label}: t_k → setpoint k+1 arrival, p50 / p99',
+             f'{f(f"realtime_latency_p50_ms_{key}", "{:.3f}")} / '
+             f'{f(f"realtime_latency_p99_ms_{key}", "{:.3f}")} ms',
+             f'not on time {res.get(f"realtime_not_on_time_{key}")} = after their instant '
+             f'{res.get(f"realtime_latency_over_period_{key}")} + never sent '
+             f'{res.get(f"realtime_unanswered_{key}")} (mismatch '
+             f'{res.get(f"realtime_counter_mismatch_{key}")})'),
+            (f'realtime {label}: sampling lateness p99 / max, overruns',
+             f'{f(f"realtime_lateness_p99_us_{key}", "{:.0f}")} / '
+             f'{f(f"realtime_lateness_max_us_{key}", "{:.0f}")} µs, '
+             f'{res.get(f"realtime_overruns_{key}")}', ''),
+            (f'realtime {label}: CPU taken by the hypervisor during the run (steal)',
+             _pct(res, f'realtime_steal_fraction_{key}', 1),
+             'a VM: stolen time stalls the sample loop, whatever its priority'),
+            (f'realtime {label}: CPU per node',
+             ', '.join(f'{k} {v:.0f} %' for k, v in cpu.items()) or 'n/a', ''),
+        ]
+    return rows
+
+
+def _bag_rows(res: dict, f) -> list[tuple[str, str, str]]:
+    """The recorder and the analysis."""
+    return [
+        ('recorder at 1 kHz realtime', f('recorder_messages_per_s_1khz', '{:.0f} msg/s'),
+         f'published encoder samples missing from the bag: {res.get("recorder_lost_samples_1khz")}'),
+        ('recorder in lockstep 1 kHz (flow-controlled)', f('lockstep_messages_per_s_1khz', '{:.0f} msg/s'),
+         f'encoder samples missing from the bag: {res.get("lockstep_lost_samples_1khz")}'),
+        ('analyze a 1 kHz bag', f('analyze_s_60s_1khz', '{:.2f} s'),
+         f'{f("analyze_bag_duration_s", "{:.0f}")} s bag scaled to 60 s; '
+         f'{target(res, "analyze_s_60s_1khz")}'),
+    ]
+
+
+def runs_lines(runs: list[dict]) -> list[str]:
+    """Every graph run that failed or faulted, with why and where its time went."""
+    bad = [r for r in runs if r['status'] != 'ok']
+    if not runs:
+        return []
+    if not bad:
+        return [f'All {len(runs)} graph runs of this invocation completed without a fault.']
+    return [f'{len(bad)} of {len(runs)} graph runs did not complete cleanly (their figures are '
+            'n/a above):', ''] + [f'- `{r["name"]}` {r["status"]}: {_failed_line(r)}' for r in bad]
 
 
 def _failed_line(r: dict) -> str:
-    """A failed study run: why, where its time went, and where its bag was kept."""
+    """A failed run: why, where its time went, and where its bag was kept."""
     t = r.get('timing') or {}
-    parts = [_error_line(r['error'])]
+    parts = [error_line(r.get('error') or r.get('why') or '?')]
     if t.get('setpoint_silence_max') is not None:
         parts.append(f'watchdog peak {t["setpoint_silence_max"]:.0f} samples at instant '
                      f'{t["setpoint_silence_max_at"]:.0f}')
@@ -71,257 +186,223 @@ def _failed_line(r: dict) -> str:
     return '; '.join(parts)
 
 
-def _formatter(res: dict):
-    """f(key, fmt): a result formatted, or n/a."""
-    def f(key, fmt='{:.1f}'):
-        v = res.get(key)
-        return 'n/a' if v is None else fmt.format(v)
-    return f
-
-
-def markdown(res: dict) -> str:
-    """The BENCHMARKS.md table."""
-    f = _formatter(res)
-    rows = _speed_rows(f) + _realtime_rows(res, f) + _bag_rows(res, f)
-    lines = [f'Machine: {res.get("machine")}; {res.get("date")}; command: `./xytable bench`', '',
-             '| measurement | result | note / target |', '|---|---|---|']
-    lines += [f'| {a} | {b} | {c} |' for a, b, c in rows]
-    return '\n'.join(lines)
-
-
-def _speed_rows(f) -> list[tuple[str, str, str]]:
-    """Cores, headless, ping-pong, lockstep and the realtime tracking ratios."""
-    return [
-        ('cores: plant step (both axes)', f('plant_step_us', '{:.1f} µs'), ''),
-        ('cores: Kalman correct + predict (both axes)', f('kalman_us', '{:.1f} µs'), ''),
-        ('cores: controller update (Kalman + Slotine–Li + adaptation)', f('controller_update_us', '{:.1f} µs'), ''),
-        ('cores: adaptive law alone', f('adaptive_law_us', '{:.1f} µs'), ''),
-        ('headless closed loop at 1 kHz (numba engine)', f('headless_rtf_1khz', '{:.0f}× real time'),
-         f'≥ 100×; {f("headless_us_per_sample_1khz", "{:.2f}")} µs a sample; first call '
-         f'(compile or cache) {f("headless_numba_first_call_s", "{:.1f}")} s'),
-        ('headless closed loop at 1 kHz (Python reference cores)',
-         f('headless_rtf_1khz_python', '{:.0f}× real time'), 'the reference the engine is tested against'),
-        ('raw rclpy ping-pong (two processes)', f('pingpong_steps_per_s', '{:.0f} steps/s'),
-         f'p50 {f("pingpong_rtt_p50_us", "{:.0f}")} µs, p99 {f("pingpong_rtt_p99_us", "{:.0f}")} µs'),
-        ('lockstep graph 200 Hz (recorder included)', f('lockstep_samples_per_s_200hz', '{:.0f} samples/s'),
-         f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.2f}")} (target ≥ 0.70)'),
-        ('lockstep graph 1 kHz (recorder included)', f('lockstep_samples_per_s_1khz', '{:.0f} samples/s'),
-         f'RTF {f("lockstep_rtf_1khz", "{:.2f}")}, ratio {f("lockstep_ratio_1khz", "{:.2f}")} (target ≥ 0.70)'),
-        ('lockstep composed rig 200 Hz (one process, recorder included)',
-         f('lockstep_samples_per_s_200hz_composed', '{:.0f} samples/s'),
-         f'RTF {f("lockstep_rtf_200hz_composed", "{:.2f}")} (target ≥ 10); whole command '
-         f'{f("lockstep_command_rtf_200hz_composed", "{:.2f}")}'),
-        ('lockstep composed rig 1 kHz', f('lockstep_samples_per_s_1khz_composed', '{:.0f} samples/s'),
-         f'RTF {f("lockstep_rtf_1khz_composed", "{:.2f}")} (target ≥ 3); whole command '
-         f'{f("lockstep_command_rtf_1khz_composed", "{:.2f}")}'),
-        ('realtime 200 Hz: tracking ratio (full-adaptive, y max last cycle, realtime / lockstep)',
-         f('realtime_tracking_ratio_200hz', '{:.2f}'), 'target ≤ 1.25'),
-        ('realtime 1 kHz: tracking ratio', f('realtime_tracking_ratio_1khz', '{:.2f}'), 'target ≤ 1.5'),
-    ]
-
-
-def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
-    """Late/missing, latency against the counters, lateness, steal, CPU: per rate."""
-    rows = [
-        (f'wake-up of a SCHED_FIFO thread at 1 kHz {label}, p50 / p99 / p99.9 / max',
-         ' / '.join(f(f'wakeup_{q}_{key}', '{:.0f}') for q in ('p50_us', 'p99_us', 'p999_us',
-                                                               'max_us')) + ' µs late', note)
-        for key, label, note in (
-            ('default', 'as the OS idles the CPUs', 'the floor under every wake-up of the loop'
-             + ('' if res.get('wakeup_fifo', True) else ' (SCHED_FIFO refused: normal)')),
-            ('latency0', 'with --cpu-latency-us 0', 'what the realtime runs hold'
-             + ('' if res.get('wakeup_latency_request_held', True) else
-                ' (REFUSED here: the default idling)')
-             + '; p99.9 and max take in the VM\'s own stalls of every process (tens of ms), '
-               'which no priority or idle state avoids'))]
+def _stream_sentence(res: dict) -> str:
+    """What the encoder streams of the realtime and lockstep runs of a seed share."""
+    out = []
     for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz')):
-        rows += [
-            (f'realtime {label}: late / missing setpoints',
-             f'{100 * res.get(f"realtime_late_fraction_{key}", 0):.3f} % / '
-             f'{100 * res.get(f"realtime_missing_fraction_{key}", 0):.3f} %',
-             'late < 0.1 % at 1 kHz'),
-            (f'realtime {label}: t_k → setpoint k+1 arrival, p50 / p99',
-             f'{f(f"realtime_latency_p50_ms_{key}", "{:.3f}")} / '
-             f'{f(f"realtime_latency_p99_ms_{key}", "{:.3f}")} ms',
-             f'not on time {res.get(f"realtime_not_on_time_{key}")} = after their instant '
-             f'{res.get(f"realtime_latency_over_period_{key}")} + never sent '
-             f'{res.get(f"realtime_unanswered_{key}")} (mismatch '
-             f'{res.get(f"realtime_counter_mismatch_{key}")})'),
-            (f'realtime {label}: sampling lateness p99 / max, overruns',
-             f'{f(f"realtime_lateness_p99_us_{key}", "{:.0f}")} / '
-             f'{f(f"realtime_lateness_max_us_{key}", "{:.0f}")} µs, '
-             f'{res.get(f"realtime_overruns_{key}")}', ''),
-            (f'realtime {label}: CPU taken by the hypervisor during the run (steal)',
-             f'{100 * res.get(f"realtime_steal_fraction_{key}", float("nan")):.1f} %',
-             'a VM: stolen time stalls the sample loop, whatever its priority'),
-            (f'realtime {label}: CPU per node',
-             ', '.join(f'{k} {v:.0f} %' for k, v in res.get(f'realtime_cpu_percent_{key}', {}).items()), ''),
-        ]
-    return rows
+        s = res.get(f'realtime_encoder_stream_{key}')
+        if not s:
+            continue
+        if s['identical']:
+            out.append(f'at {label} the realtime run\'s encoder stream is the lockstep run\'s, '
+                       f'bit for bit ({s["samples"]} samples)')
+        else:
+            first = s['first_difference']
+            out.append(f'at {label} it is the lockstep run\'s up to sample '
+                       f'{"the end" if first is None else first - 1} of {s["samples"]}, where the '
+                       'two paths part (a late or missing setpoint)')
+    return ('Compared sample by sample, ' + '; '.join(out) + '.') if out else ''
 
 
-def _bag_rows(res: dict, f) -> list[tuple[str, str, str]]:
-    """The recorder and the analysis."""
-    return [
-        ('recorder at 1 kHz realtime', f('recorder_messages_per_s_1khz', '{:.0f} msg/s'),
-         f'published encoder samples missing from the bag: {res.get("recorder_lost_samples_1khz")}'),
-        ('recorder in lockstep 1 kHz (flow-controlled)', f('lockstep_messages_per_s_1khz', '{:.0f} msg/s'),
-         f'encoder samples missing from the bag: {res.get("lockstep_lost_samples_1khz")}'),
-        ('analyze a 1 kHz bag', f('analyze_s_60s_1khz', '{:.2f} s'),
-         f'{f("analyze_bag_duration_s", "{:.0f}")} s bag; target < 2 s for 60 s'),
-    ]
-
-
-def _error_line(error: str) -> str:
-    """The line of a failed run's output that says why (the last '[xytable]' line)."""
-    lines = [ln.strip() for ln in error.splitlines() if ln.strip()]
-    said = [ln for ln in lines if ln.startswith('[xytable]')]
-    return (said or lines or ['?'])[-1][:200]
-
-
-def realtime_prose(res: dict, study: dict | None = None) -> str:
-    """BENCHMARKS.md's realtime paragraph, its numbers taken from the results it describes."""
-    def pct(key):
-        return 100.0 * res.get(key, float('nan'))
+def realtime_prose(res: dict) -> str:
+    """BENCHMARKS.md's realtime paragraphs, every number and claim from ``res``."""
+    f = _formatter(res)
+    r2, r1 = res.get('realtime_tracking_ratio_200hz'), res.get('realtime_tracking_ratio_1khz')
+    tolerated = (r1 is not None and r1 <= TARGETS['realtime_tracking_ratio_1khz'][1])
     lines = [
-        f'**Realtime tracking.** Full-adaptive on the wall clock tracks like the same run in '
-        f'lockstep: ratio {res["realtime_tracking_ratio_200hz"]:.2f} at 200 Hz and '
-        f'{res["realtime_tracking_ratio_1khz"]:.2f} at 1 kHz (below 1 means realtime happened to '
-        f'end lower; a single late or bridged sample changes the adaptation\'s path, and the last '
-        f'cycle\'s y max varies by tens of percent between such paths). With nothing late a '
-        f'realtime run is the lockstep run, bit for bit in the encoder stream.',
+        f'**Realtime tracking.** Full-adaptive on the wall clock against the same run in '
+        f'lockstep: ratio {f("realtime_tracking_ratio_200hz", "{:.2f}")} at 200 Hz '
+        f'({target(res, "realtime_tracking_ratio_200hz")}) and '
+        f'{f("realtime_tracking_ratio_1khz", "{:.2f}")} at 1 kHz '
+        f'({target(res, "realtime_tracking_ratio_1khz")}). ' + _stream_sentence(res)
+        + (' Below 1 means realtime happened to end lower: once one setpoint is late the '
+           'adaptation takes another path.' if (r2 is not None and r2 < 1.0)
+           or (r1 is not None and r1 < 1.0) else ''),
         '',
-        f'**Latency and counters.** From the sample instant t_k to the arrival of setpoint k+1: '
-        f'p50 {res["realtime_latency_p50_ms_200hz"]:.2f} / p99 '
-        f'{res["realtime_latency_p99_ms_200hz"]:.2f} ms at 200 Hz (a 5 ms period), p50 '
-        f'{res["realtime_latency_p50_ms_1khz"]:.2f} / p99 {res["realtime_latency_p99_ms_1khz"]:.2f} '
-        f'ms at 1 kHz (a 1 ms period). The counters agree with the latencies: at 1 kHz '
-        f'{res["realtime_not_on_time_1khz"]} instants had no on-time setpoint = '
-        f'{res["realtime_latency_over_period_1khz"]} setpoints that arrived after their instant '
-        f'+ {res["realtime_unanswered_1khz"]} samples the controller never answered (it acted on '
-        f'a newer one of a burst, its filter taking their measurements, or they never reached '
-        f'it and were bridged), mismatch {res["realtime_counter_mismatch_1khz"]} '
-        f'(instant 0, which has no setpoint by definition). Late setpoints at 1 kHz: '
-        f'{pct("realtime_late_fraction_1khz"):.2f} %, missing {pct("realtime_missing_fraction_1khz"):.2f} % '
-        f'(target: late < 0.1 %, '
-        f'{"met" if pct("realtime_late_fraction_1khz") < 0.1 else "not met"}). What bounds it: the round trip emulator → controller '
-        f'→ emulator costs about {res["realtime_latency_p50_ms_1khz"]:.2f} ms at the median in '
-        f'Python over DDS on two shared cores (sampling lateness of the emulator\'s sample '
-        f'instants p99 {res["realtime_lateness_p99_us_1khz"]:.0f} µs, controller and emulator each '
-        f'{res["realtime_cpu_percent_1khz"].get("controller", 0):.0f} % and '
-        f'{res["realtime_cpu_percent_1khz"].get("emulator", 0):.0f} % of a core), so the tail '
-        f'of the distribution crosses the 1 ms period; a late setpoint is applied one sample '
-        f'later, which the tracking ratio shows the loop tolerates. Each sample takes several '
-        f'thread wake-ups (the emulator\'s instant, the DDS reception threads and the nodes\' '
-        f'threads, both ways): a SCHED_FIFO thread sleeping to 1 kHz instants ran p50 '
-        f'{res.get("wakeup_p50_us_default", float("nan")):.0f} / p99 '
-        f'{res.get("wakeup_p99_us_default", float("nan")):.0f} µs late as the OS idles the CPUs '
-        f'(on a VM an idle vCPU halts and the hypervisor wakes it), p50 '
-        f'{res.get("wakeup_p50_us_latency0", float("nan")):.0f} / p99 '
-        f'{res.get("wakeup_p99_us_latency0", float("nan")):.0f} µs with the wake-up latency '
-        f'request the realtime runs hold (`--cpu-latency-us 0`, /dev/cpu_dma_latency). The '
-        f'executor\'s housekeeping (timers, parameter services: several hundred µs a call in '
-        f'Python) runs right after a sample is answered, never across the next instant or the '
-        f'next sample\'s arrival (HotPath guard deadlines).',
     ]
-    if study:
-        worst = {}
-        for r in study['rows']:
-            k = (r['scenario'], r['rate_hz'], r['hardware'])
-            worst[k] = max(worst.get(k, 0.0), r['ratio'])
-        failed = [r for r in study['rows'] if r.get('error')]
-        lines += ['', '**Over seeds** (`--realtime-study`, table above): worst ratio ' + '; '.join(
-            f'{s} {rate:g} Hz {hw} {w:.2f}' for (s, rate, hw), w in worst.items()) + '.'
-            + (f' {len(failed)} run(s) failed: ' + '; '.join(
-                f'{r["scenario"]} {r["rate_hz"]:g} Hz {r["hardware"]} seed {r["seed"]}: '
-                f'{_failed_line(r)}' for r in failed)
-               if failed else ' No run failed or faulted.')]
+    if res.get('realtime_not_on_time_1khz') is not None:
+        mismatch = res['realtime_counter_mismatch_1khz']
+        lines.append(
+            f'**Latency and counters.** From the sample instant t_k to the arrival of setpoint '
+            f'k+1: p50 {f("realtime_latency_p50_ms_200hz", "{:.2f}")} / p99 '
+            f'{f("realtime_latency_p99_ms_200hz", "{:.2f}")} ms at 200 Hz (a 5 ms period), p50 '
+            f'{f("realtime_latency_p50_ms_1khz", "{:.2f}")} / p99 '
+            f'{f("realtime_latency_p99_ms_1khz", "{:.2f}")} ms at 1 kHz (a 1 ms period). At 1 kHz '
+            f'{res["realtime_not_on_time_1khz"]} instants had no on-time setpoint: '
+            f'{res["realtime_latency_over_period_1khz"]} setpoints that arrived after their '
+            f'instant and {res["realtime_unanswered_1khz"]} samples the controller never '
+            f'answered (it acted on a newer one of a burst, or bridged it), which leaves '
+            f'{mismatch} unexplained'
+            + (' (instant 0, which has no setpoint by definition).' if mismatch == 1 else
+               ' (1 is expected: instant 0, which has no setpoint by definition).')
+            + f' Late setpoints at 1 kHz: {_pct(res, "realtime_late_fraction_1khz", 2)}, missing '
+            f'{_pct(res, "realtime_missing_fraction_1khz", 2)} '
+            f'({target(res, "realtime_late_fraction_1khz")})'
+            + ('; a late setpoint is applied one sample later, which the 1 kHz tracking ratio '
+               'shows the loop tolerates.' if tolerated else '.')
+            + f' Each sample takes several thread wake-ups (the emulator\'s instant, the DDS '
+            f'reception threads, the nodes\' threads, both ways): a SCHED_FIFO thread sleeping '
+            f'to 1 kHz instants ran p50 {f("wakeup_p50_us_default", "{:.0f}")} / p99 '
+            f'{f("wakeup_p99_us_default", "{:.0f}")} µs late as the OS idles the CPUs, p50 '
+            f'{f("wakeup_p50_us_latency0", "{:.0f}")} / p99 {f("wakeup_p99_us_latency0", "{:.0f}")} '
+            f'µs with the wake-up latency request the realtime runs hold (`--cpu-latency-us 0`).')
     return '\n'.join(lines)
 
 
-def benchmarks_document(res: dict, study: dict | None) -> str:
-    """BENCHMARKS.md, every number in it taken from ``res`` (bench) and ``study``
-    (--realtime-study): ``./xytable bench --document BENCHMARKS.md --study-json FILE``."""
+def _recorder_sentence(res: dict) -> str:
+    lost = {k: res.get(k) for k in ('lockstep_lost_samples_200hz', 'lockstep_lost_samples_1khz',
+                                    'lockstep_lost_samples_200hz_composed',
+                                    'lockstep_lost_samples_1khz_composed',
+                                    'recorder_lost_samples_200hz', 'recorder_lost_samples_1khz')}
+    known = {k: v for k, v in lost.items() if v is not None}
+    if not known:
+        return '**Recorder.** Not measured (its runs failed).'
+    missing = {k: v for k, v in known.items() if v}
+    head = (f'**Recorder.** Of the {len(known)} measured runs\' bags, '
+            + ('none is missing a published encoder sample' if not missing else
+               ', '.join(f'{k} is missing {v}' for k, v in missing.items())) + '.')
+    return (head + ' In lockstep the hardware never runs more than `recorder_lag_limit` '
+            "samples ahead of the recorder's progress report; in real time every instant is "
+            "published (late ones late) and the recorder's reliable subscriptions keep 10,000 "
+            'messages per topic between its batches.')
+
+
+def benchmarks_document(res: dict) -> str:
+    """BENCHMARKS.md from one ``./xytable bench`` invocation's results."""
+    g = _formatter(res)
     parts = [
         '# Benchmarks', '',
-        'Produced by `./xytable bench --document BENCHMARKS.md --study-json STUDY` (`--json` for '
-        'the raw numbers; `--quick` for a short smoke run; `--realtime-study` for the realtime '
-        'ratio over scenarios, seeds, 1 kHz and the driver path, whose JSON STUDY is). All figures '
-        'come from one run on the project machine kind (2 cores shared by every process and the '
-        'DDS threads, so expect ±30 % between runs). Targets are reported here, never asserted in '
-        'tests; every number in the prose below is generated from the same results.', '',
-        markdown(res), '',
-        '## Realtime', '', realtime_prose(res, study), '']
-    if study:
-        parts += [study_markdown(study), '',
-                  'Targets (issue 12): ≤ 1.25 for full-adaptive and full-unknown-adaptive at 200 Hz, '
-                  '≤ 1.1 for pd, ≤ 1.25 through the driver at 200 Hz, ≤ 1.5 at 1 kHz with < 0.1 % '
-                  'late setpoints. The driver path has no latency column: the driver does not see '
-                  "the board's latch times.", '']
-    return '\n'.join(parts + _bounds(res))
-
-
-def _bounds(res: dict) -> list[str]:
-    """'What bounds the figures', its numbers from ``res``."""
-    def g(key, fmt='{:.0f}'):
-        v = res.get(key)
-        return 'n/a' if v is None else fmt.format(v)
-    cpu1k = res.get('realtime_cpu_percent_1khz', {})
-    return [
+        f'Generated by `./xytable bench --document BENCHMARKS.md` from one invocation '
+        f'(`{res.get("command")}`, commit `{res.get("commit")}`): every number, verdict and '
+        'claim below is computed from its results (`--json` prints them; `--results-json FILE` '
+        'regenerates this page from saved ones). Two cores are shared by every process and the '
+        'DDS threads: expect ±30 % between invocations. Targets are reported here, never '
+        'asserted in tests. The realtime study over scenarios, seeds, 1 kHz and the driver '
+        'path is a document of its own: [docs/realtime_study.md](docs/realtime_study.md).', '',
+        markdown(res), '', *runs_lines(res.get('runs', [])), '',
+        '## Realtime', '', realtime_prose(res), '',
         '## What bounds the figures', '',
-        "**The sample path (HotPath).** rclpy's executors rebuild their wait set from every entity "
-        'of a node (parameter services, QoS event handlers, timers) in Python for each callback '
-        'they run, about 0.25 ms a callback here. The emulator, the controller and the driver '
-        'therefore wait on their sample-path subscriptions directly (rclpy\'s WaitSet, as '
-        '`rclpy.wait_for_message` does) and let the SingleThreadedExecutor serve only the rest '
-        '(parameters, services, diagnostics timers) between samples '
-        '(`xytable_common/hot_path.py`, `HotPath`). At 1 kHz in realtime the controller now '
-        f'uses {cpu1k.get("controller", float("nan")):.0f} % and the emulator '
-        f'{cpu1k.get("emulator", float("nan")):.0f} % of a core. The EventsExecutor is not used '
-        'for the sample path: its timer handling has open upstream bugs of the same kind as the '
-        'stall and the lost timer seen here (rclcpp#2803, a timer missed and never run again; '
-        'rclcpp#2771, bursts after an overrun; rclpy\'s EventsExecutor is a port of that design, '
-        'rclpy#1391). The sample path\'s messages skip the rosidl Python messages, whose '
-        'setters cost more than the rest of handling a sample: encoder samples (controller) and '
-        'setpoints (emulator) are taken as CDR and decoded with `struct`, setpoints and the '
-        'record-only streams are packed the same way (each layout tested against rclpy\'s '
-        'serialisation).', '',
-        f'**Lockstep.** The four-process graph runs {g("lockstep_samples_per_s_200hz")} samples/s at '
-        f'200 Hz (RTF {g("lockstep_rtf_200hz", "{:.1f}")}); composed in one process '
-        f'(`--compose`, `rig_container`) {g("lockstep_samples_per_s_200hz_composed")} samples/s '
-        f'(RTF {g("lockstep_rtf_200hz_composed", "{:.1f}")}), and '
-        f'{g("lockstep_samples_per_s_1khz_composed")} samples/s at 1 kHz (RTF '
-        f'{g("lockstep_rtf_1khz_composed", "{:.1f}")}). Composed, each message still goes through '
-        'DDS (an outside `ros2 topic echo` sees everything), but no sample waits for another '
-        'process to be scheduled. Composed, the executor serves the trajectory only between '
-        'samples (about 100 times a second); it once took one reference request a wake-up, fell '
-        'behind the controller\'s requests (one per 25 samples), the published horizon shrank to '
-        'the current sample and lockstep ran at 25 samples per wake-up; each wake-up now takes '
-        'every queued request and acts on the newest. The whole command, with start-up '
-        '(discovery, the recorder\'s '
-        'readiness) and the printed analysis, runs at RTF '
-        f'{g("lockstep_command_rtf_200hz_composed", "{:.1f}")} composed at 200 Hz for a 3-cycle run. '
-        'Composed realtime serialises the recorder with the sample loop in one thread, so '
-        'realtime stays on the process graph.', '',
-    ] + _bounds_offline(g)
+        '**The sample path (HotPath).** rclpy\'s executors rebuild their wait set from every '
+        'entity of a node for each callback they run. The emulator, the controller and the '
+        'driver therefore wait on their sample-path subscriptions directly (rclpy\'s WaitSet) '
+        'and let the SingleThreadedExecutor serve only the rest (parameters, services, '
+        'diagnostics timers) between samples (`xytable_common/hot_path.py`). The sample path\'s '
+        'messages are taken and packed as CDR with `struct` (each layout tested against rclpy\'s '
+        f'serialisation). At 1 kHz in realtime the controller used '
+        f'{(res.get("realtime_cpu_percent_1khz") or {}).get("controller", float("nan")):.0f} % '
+        f'and the emulator '
+        f'{(res.get("realtime_cpu_percent_1khz") or {}).get("emulator", float("nan")):.0f} % '
+        'of a core.', '',
+        f'**Lockstep.** The four-process graph ran {g("lockstep_samples_per_s_200hz", "{:.0f}")} '
+        f'samples/s at 200 Hz, {g("lockstep_ratio_200hz", "{:.2f}")} of the raw two-process '
+        f'ping-pong ({g("pingpong_steps_per_s", "{:.0f}")} steps/s): each sample is one round '
+        f'trip between two processes. Composed in one process (`--compose`) it ran '
+        f'{g("lockstep_samples_per_s_200hz_composed", "{:.0f}")} samples/s at 200 Hz and '
+        f'{g("lockstep_samples_per_s_1khz_composed", "{:.0f}")} at 1 kHz; each message still goes '
+        'through DDS (an outside `ros2 topic echo` sees everything), but no sample waits for '
+        'another process to be scheduled. The whole command, start-up and the printed analysis '
+        f'included, ran at RTF {g("lockstep_command_rtf_200hz_composed", "{:.1f}")} composed at '
+        '200 Hz.', '',
+        f'**Headless closed loop.** The compiled engine (`headless_jit.py`, numba) cost '
+        f'{g("headless_us_per_sample_1khz", "{:.2f}")} µs a sample '
+        f'({g("headless_rtf_1khz", "{:.0f}")}× real time at 1 kHz, {target(res, "headless_rtf_1khz")}); '
+        f'the pure-Python reference cores it is tested against bit for bit ran at '
+        f'{g("headless_rtf_1khz_python", "{:.0f}")}× (plant step {g("plant_step_us", "{:.1f}")} µs, '
+        f'controller update {g("controller_update_us", "{:.1f}")} µs). The first call compiled or '
+        f'loaded the cache in {g("headless_numba_first_call_s", "{:.1f}")} s.', '',
+        f'**Analysis.** {g("analyze_s_60s_1khz", "{:.2f}")} s per 60 s of a 1 kHz bag, scaled from '
+        f'a {g("analyze_bag_duration_s", "{:.0f}")} s bag ({target(res, "analyze_s_60s_1khz")}): '
+        'fixed-layout topics are decoded in one vectorised numpy pass '
+        '(`xytable_analysis/fast_decode.py`).', '',
+        _recorder_sentence(res), '']
+    return '\n'.join(parts)
 
 
-def _bounds_offline(g) -> list[str]:
-    """The headless loop, the analysis and the recorder."""
-    return [
-        f'**Headless closed loop ({g("headless_rtf_1khz")}× real time at 1 kHz; target 100×).** '
-        f'The compiled engine (`headless_jit.py`, numba) costs {g("headless_us_per_sample_1khz", "{:.2f}")} µs '
-        'a sample and is bit-identical to the pure-Python cores (tested); the Python reference '
-        f'runs at {g("headless_rtf_1khz_python")}× (plant step {g("plant_step_us", "{:.1f}")} µs, '
-        f'controller update {g("controller_update_us", "{:.1f}")} µs). The first call compiles '
-        f'or loads the cache ({g("headless_numba_first_call_s", "{:.1f}")} s here). `./xytable '
-        'sweep` runs its points on it.', '',
-        f'**Analysis ({g("analyze_s_60s_1khz", "{:.2f}")} s per 60 s of a 1 kHz bag, scaled from a '
-        f'{g("analyze_bag_duration_s")} s bag; target < 2 s).** Fixed-layout topics are decoded in '
-        "one vectorised numpy pass, with the layout derived from the bag's own schema and "
-        "verified against rosbags' decoder (`xytable_analysis/fast_decode.py`).", '',
-        '**Recorder.** No published message is lost (`missing from the bag` above): in lockstep '
-        'the hardware never runs more than `recorder_lag_limit` (400) samples ahead of the '
-        "recorder's progress report; in real time every instant is published (late ones late) "
-        "and the recorder's reliable subscriptions keep 10,000 messages per topic between its "
-        'batches.', '']
+# ---------------------------------------------------------------------- the realtime study
+def study_markdown(study: dict) -> str:
+    """The realtime study's table (one row per case) with each case's target and verdict."""
+    lines = [provenance_line(study) + f' ({study.get("cycles", 4)} cycles, seeds '
+             f'{sorted({r["seed"] for r in study["rows"]})})', '',
+             '| case | ratio per seed (realtime / lockstep, y max of the last cycle) | worst | '
+             'target | late / missing (worst seed) | latency p99 (worst) | watchdog peak / '
+             'longest sample gap at the controller (worst seed) | CPU stolen by the host '
+             '(realtime runs, per seed) |', '|---|---|---|---|---|---|---|---|']
+    for k, rs in _cases(study).items():
+        ratios = ', '.join('failed' if r['ratio'] is None else f'{r["ratio"]:.2f}' for r in rs)
+        done = [r['ratio'] for r in rs if r['ratio'] is not None]
+        worst = max(done) if len(done) == len(rs) else None
+        late = max((r.get('late_fraction', 0.0) for r in rs), default=0.0)
+        miss = max((r.get('missing_fraction', 0.0) for r in rs), default=0.0)
+        lat = max((r.get('latency_p99_ms', float('nan')) for r in rs), default=float('nan'))
+        steal = ', '.join(f'{100 * r["steal_fraction"]:.1f} %' if 'steal_fraction' in r
+                          else 'not measured' for r in rs)
+        lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | '
+                     f'{"n/a" if worst is None else f"{worst:.2f}"} | {_study_target(k, worst, late)} | '
+                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | '
+                     f'{_peaks(rs, k[1])} | {steal} |')
+    return '\n'.join(lines)
+
+
+def _cases(study: dict) -> dict:
+    out: dict = {}
+    for r in study['rows']:
+        out.setdefault((r['scenario'], r['rate_hz'], r['hardware']), []).append(r)
+    return out
+
+
+def _study_target(case, worst, late) -> str:
+    bound = STUDY_TARGETS.get(case)
+    if bound is None:
+        return '-'
+    text = f'≤ {bound:g}' + (' and late < 0.1 %' if case[1] == 1000.0 else '')
+    if worst is None:
+        return f'{text}: not measured (a run failed)'
+    ok = worst <= bound and (case[1] != 1000.0 or late < STUDY_LATE_1KHZ)
+    return f'{text}: {"met" if ok else "not met"}'
+
+
+def _peaks(rows: list[dict], rate_hz: float) -> str:
+    """The worst watchdog count [samples, ms] and the worst gap between two encoder samples at
+    the controller [ms] over the seeds (bench_runs.run_timing), or 'not measured'."""
+    def worst(key):
+        vals = [(r.get('timing') or {}).get(key) for r in rows]
+        vals = [v for v in vals if v is not None]
+        return max(vals) if vals else None
+    silence, gap = worst('setpoint_silence_max'), worst('sample_gap_max_us')
+    if silence is None and gap is None:
+        return 'not measured'
+    a = 'n/a' if silence is None else f'{silence:.0f} ({1e3 * silence / rate_hz:.0f} ms)'
+    return f'{a} / {"n/a" if gap is None else f"{gap / 1e3:.1f} ms"}'
+
+
+def study_document(study: dict) -> str:
+    """docs/realtime_study.md from one ``./xytable bench --realtime-study`` invocation."""
+    failed = [r for r in study['rows'] if r.get('error')]
+    floor = study.get('wakeup_floor') or []
+    verdicts = [_study_target(k, (max(r['ratio'] for r in rs)
+                                  if all(r['ratio'] is not None for r in rs) else None),
+                              max((r.get('late_fraction', 0.0) for r in rs), default=0.0))
+                for k, rs in _cases(study).items()]
+    met = sum(v.endswith(': met') for v in verdicts)
+    lines = [
+        '# Realtime against lockstep: the study', '',
+        f'Generated by `./xytable bench --realtime-study --document docs/realtime_study.md` '
+        f'from one invocation (`{study.get("command")}`, commit `{study.get("commit")}`). For '
+        'each case and seed the same run goes once on the wall clock and once in lockstep; the '
+        'ratio is the y max of the last cycle, realtime / lockstep (below 1: realtime happened '
+        'to end lower). Targets: the table\'s column; the driver path has no latency figure (the '
+        'driver does not see the board\'s latch times).', '',
+        study_markdown(study), '',
+        f'{met} of {len(verdicts)} cases meet their target.'
+        + (f' {len(failed)} run pair(s) did not complete:' if failed else ' Every run completed.'),
+    ]
+    lines += [f'- {r["scenario"]} {r["rate_hz"]:g} Hz {r["hardware"]} seed {r["seed"]}: '
+              f'{_failed_line(r)}' for r in failed]
+    if floor:
+        lines += ['', 'The host\'s own floor, at the study\'s start and end (a SCHED_FIFO thread '
+                  'sleeping to 1 kHz instants, with the wake-up latency request the runs hold, '
+                  'nothing else running): ' + '; '.join(
+                      f'p50 {w["p50_us"]:.0f} / p99 {w["p99_us"]:.0f} / max {w["max_us"]:.0f} µs'
+                      for w in floor) + '. Each 1 kHz sample takes several such wake-ups in a '
+                  '1 ms period.']
+    return '\n'.join(lines) + '\n'

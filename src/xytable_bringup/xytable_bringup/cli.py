@@ -151,46 +151,38 @@ def cmd_reproduce(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    """./xytable bench"""
-    from xytable_bringup.bench import bench, realtime_study
-    from xytable_bringup.bench_report import markdown, study_markdown
+    """./xytable bench [--realtime-study]: measure (or load --results-json), write the document
+    (--document), print the JSON (--json) or the table. Every run is in the results with its
+    status; the exit code is 3 if any run failed or faulted, after everything is written."""
+    import json
+    from xytable_bringup import bench_report
     log = (lambda *a: print(*a, file=sys.stderr, flush=True))
-    try:
-        if args.realtime_study:
-            res = realtime_study(seeds=tuple(range(1, args.seeds + 1)), log=log)
-            import json
-            print(json.dumps(res, indent=2) if args.json else study_markdown(res))
-            return 0
-        import json
-        if args.results_json:
+    if args.results_json:
+        try:
             with open(args.results_json, encoding='utf-8') as fh:
                 res = json.load(fh)
-        else:
-            res = bench(quick=args.quick, log=log)
-    except RuntimeError as exc:
-        print(f'[xytable] bench: {exc}', file=sys.stderr)
-        return 3
-    except (OSError, ValueError) as exc:
-        print(f'[xytable] bench: --results-json {args.results_json}: {exc}', file=sys.stderr)
-        return 2
+        except (OSError, ValueError) as exc:
+            print(f'[xytable] bench: --results-json {args.results_json}: {exc}', file=sys.stderr)
+            return 2
+        study = 'rows' in res
+    else:
+        from xytable_bringup.bench import bench, realtime_study
+        study = args.realtime_study
+        res = (realtime_study(seeds=tuple(range(1, args.seeds + 1)), log=log) if study
+               else bench(quick=args.quick, log=log))
     if args.document:
-        from xytable_bringup.bench_report import benchmarks_document
-        study = None
-        if args.study_json:
-            try:
-                with open(args.study_json, encoding='utf-8') as fh:
-                    study = json.load(fh)
-            except (OSError, ValueError) as exc:
-                print(f'[xytable] bench: --study-json {args.study_json}: {exc}', file=sys.stderr)
-                return 2
         with open(args.document, 'w', encoding='utf-8') as fh:
-            fh.write(benchmarks_document(res, study))
+            fh.write(bench_report.study_document(res) if study
+                     else bench_report.benchmarks_document(res))
         print(f'[xytable] bench: wrote {args.document}', file=sys.stderr)
     if args.json:
         print(json.dumps(res, indent=2))
     else:
-        print(markdown(res))
-    return 0
+        print(bench_report.study_markdown(res) if study else bench_report.markdown(res))
+    bad = [r for r in res.get('runs', []) if r['status'] != 'ok']
+    for r in bad:
+        print(f'[xytable] bench: run {r["name"]} {r["status"]}: {r["why"]}', file=sys.stderr)
+    return 3 if bad else 0
 
 
 def cmd_test(args) -> int:

@@ -119,10 +119,10 @@ def add_experiments(sub, cmd: dict) -> None:
                    help='realtime/lockstep tracking ratio over scenarios, seeds, 1 kHz and the '
                         'driver path (about 10 min)')
     b.add_argument('--seeds', type=int, default=3, help='--realtime-study: seeds 1..N')
-    b.add_argument('--document', metavar='FILE', help='write BENCHMARKS.md (tables and prose) to FILE')
-    b.add_argument('--study-json', metavar='FILE', help='--document: a saved --realtime-study --json')
-    b.add_argument('--results-json', metavar='FILE', help='use saved bench --json results instead '
-                   'of measuring')
+    b.add_argument('--document', metavar='FILE', help='write the document of this invocation '
+                   '(BENCHMARKS.md; with --realtime-study docs/realtime_study.md) to FILE')
+    b.add_argument('--results-json', metavar='FILE', help='use the saved --json results of one '
+                   'invocation (bench or --realtime-study) instead of measuring')
     b.set_defaults(func=cmd['bench'])
 
     sw = sub.add_parser('sweep', help='grid/random sweep of the closed loop on Dask')

@@ -41,7 +41,7 @@ xytable_controller:
       mass_source: nominal         # inertia of the prediction: nominal | adapted (measured in kalman.py)
       input: net                   # force of the prediction: net (commanded less the model friction) | commanded (the paper)
     safety:                        # trips to zero current, latched (xytable_control/safety.py)
-      following_error_m: [0.03, 0.03]   # |q_d - q| per axis [m]: PD peaks at ~11 mm, adaptive from 0 % at ~5 mm, R_d = 200 mm
+      following_error_m: [0.03, 0.03]   # |q_d - q| per axis [m]: PD peaks at ~11 mm, adaptive from 0 % at ~3 mm, R_d = 200 mm
       travel_min_m: [0.55, 0.55]   # soft limits [m]: the default task's extent +- 0.05 m
       travel_max_m: [1.05, 1.05]   #   (./xytable run sets them from the trajectory it runs)
     calibration:                   # data-sheet scaling of the rig
