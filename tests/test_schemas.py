@@ -59,8 +59,11 @@ def test_run_checks_sets_with_the_nodes_message_before_starting(ros_env):
     with pytest.raises(RunError) as err:
         prepare(RunSpec(sets=['hw_sim.travel_limits_m=[0.3, 1.3, 0.3, 9.0]']))
     assert err.value.code == 2 and "'travel_limits_m'" in str(err.value) and 'out of range' in str(err.value)
-    with pytest.raises(RunError, match='unknown parameter'):
-        prepare(RunSpec(sets=['hw_sim.plant.x.mass_kg=60'], hardware='driver'))
+    with pytest.raises(RunError, match='unknown parameter'):       # a real board's table
+        prepare(RunSpec(sets=['hw_sim.plant.x.mass_kg=60'], hardware='driver',
+                        port='/dev/ttyUSB0'))
+    emulated = prepare(RunSpec(sets=['hw_sim.plant.x.mass_kg=60'], hardware='driver'))
+    assert emulated.params['xytable_hw_sim']['plant.x.mass_kg'] == 60.0   # the board's
     from xytable_bringup.graph import executable
     node = subprocess.run([executable('xytable_hw_sim', 'sim_node'), '--ros-args', '-p',
                            'travel_limits_m:=[0.3, 1.3, 0.3, 9.0]'], env=ros_env,

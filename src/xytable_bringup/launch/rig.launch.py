@@ -7,6 +7,7 @@ the run's length on ``table/run_end``. Arguments::
 
     scenario:=full-unknown-adaptive  cycles:=4  mode:=lockstep|realtime  sample_rate_hz:=200  seed:=1
     bag:=runs/<name>  hardware:=emulator|driver  port:=/dev/ttyUSB0 (driver)
+    plant:=appendix|rig     (the emulated table: the paper's model, or the real rig's dynamics)
     compose:=false|true     (true: every node in one process, rig_container)
     rt_priority:=50  cpu_latency_us:=0   (realtime: the sample loop's scheduling, as ./xytable run)
     set:="controller.mode=pd;hw_sim.ripple_enabled=false"
@@ -32,6 +33,8 @@ ARGS = {
     'seed': ('1', 'torque-ripple seed'),
     'bag': ('', 'bag directory to create (default runs/<time>_<scenario>_s<seed>)'),
     'hardware': ('emulator', 'emulator | driver'),
+    'plant': ('appendix', 'the emulated table: appendix (the paper\'s model) | rig (the real '
+              'rig\'s dynamics, xytable_hw_sim/config/plants/rig.yaml)'),
     'port': ('', 'driver: the board port (required with hardware:=driver)'),
     'compose': ('false', 'true: all nodes in one process (rig_container)'),
     'rt_priority': ('50', 'realtime: SCHED_FIFO priority of hardware and controller (0: off)'),
@@ -55,7 +58,8 @@ def _nodes(context):
                    bag=arg['bag'] or None, sets=[s for s in arg['set'].split(';') if s.strip()],
                    hardware=hardware, port=arg['port'] or None,
                    compose=arg['compose'].lower() in ('true', '1', 'yes'), supervised=False,
-                   rt_priority=int(arg['rt_priority']), cpu_latency_us=int(arg['cpu_latency_us']))
+                   rt_priority=int(arg['rt_priority']), cpu_latency_us=int(arg['cpu_latency_us']),
+                   plant=arg['plant'])
     prep = prepare(spec)
     work = tempfile.mkdtemp(prefix='xytable-launch-')
     files = write_param_files(prep, work)

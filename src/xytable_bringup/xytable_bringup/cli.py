@@ -38,7 +38,8 @@ def cmd_run(args) -> int:
                    inject=inject, hardware=args.hardware, port=args.port,
                    board_args=(args.board_args or '').split(),
                    stall_timeout_s=args.stall_timeout, rt_priority=args.rt_priority,
-                   cpu_latency_us=args.cpu_latency_us, compose=args.compose, nominal=args.nominal)
+                   cpu_latency_us=args.cpu_latency_us, compose=args.compose, nominal=args.nominal,
+                   plant=args.plant)
     try:
         prep = prepare(spec)
     except RunError as exc:
@@ -71,7 +72,7 @@ def cmd_identify(args) -> int:
                    seed=args.seed, bag=args.bag, sets=args.set or [], domain_id=args.domain_id,
                    ripple=not args.no_ripple, hardware=args.hardware, port=args.port,
                    rt_priority=args.rt_priority, cpu_latency_us=args.cpu_latency_us,
-                   experiment='identify')
+                   experiment='identify', plant=args.plant)
     try:
         return identify(spec, args.axis, args.out)
     except RunError as exc:

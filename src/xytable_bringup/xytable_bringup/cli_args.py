@@ -7,6 +7,9 @@ import argparse
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 RATE_HELP = f'sample rate [Hz], {SAMPLE_RATE_MIN_HZ:g}..{SAMPLE_RATE_MAX_HZ:g}'
+PLANT_HELP = ('the emulated table: appendix (the paper\'s simulation model, the default) or rig '
+              '(with the real rig\'s dynamics: xytable_hw_sim/config/plants/rig.yaml); also '
+              'through a driver\'s emulated board')
 
 
 CPU_LATENCY_HELP = ('realtime: while the run lasts, keep the CPUs out of idle states slower '
@@ -48,6 +51,7 @@ def add_run(sub, cmd: dict) -> None:
                    help='relay setpoints through a fault injector (latency, jitter, drops)')
     r.add_argument('--nominal', metavar='FILE',
                    help="the controller's nominal model from ./xytable identify --out FILE")
+    r.add_argument('--plant', default='appendix', help=PLANT_HELP)
     r.set_defaults(func=cmd['run'])
 
 
@@ -73,6 +77,7 @@ def add_identify(sub, cmd: dict) -> None:
     i.add_argument('--rt-priority', type=int, default=50, metavar='N',
                    help='realtime: SCHED_FIFO priority of the sample loop (0 = off)')
     i.add_argument('--cpu-latency-us', type=int, default=0, metavar='US', help=CPU_LATENCY_HELP)
+    i.add_argument('--plant', default='appendix', help=PLANT_HELP)
     i.set_defaults(func=cmd['identify'])
 
 

@@ -75,22 +75,34 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     n = total_samples(traj, dt)
     refs = [reference_at(traj, k * dt) for k in range(n + 1)]
     if engine == 'numba':
+        if not plant.params.appendix:
+            raise ValueError('engine numba mirrors the Appendix plant only; the real rig\'s '
+                             'effects (rig.*, a named plant) need engine: python')
         return _run_compiled(ctrl, plant, refs, n, start_position(traj))
     return _run_python(ctrl, plant, refs, n, start_position(traj))
 
 
 def _plant(plant_overrides: dict | None, dt: float, ripple: bool, seed: int, start) -> XYTablePlant:
-    """The emulator's plant with Table 2 and the overrides (``x.mass_kg``, ``da_min``, ...)."""
-    axes = dict(zip('xy', table2_axes()))
-    converter = {}                   # plant_overrides da_min / da_max: the rig's DA range
+    """The emulator's plant with Table 2 and the overrides: ``x.mass_kg`` (the ``plant.``
+    parameters without the prefix), ``da_min`` / ``da_max`` (the converter's range), and the
+    real rig's effects as the emulator's ``rig.`` parameters (``rig.y.resonance_hz``, or a
+    named plant's whole set: ``plant: rig``)."""
+    from xytable_hw_sim.params import validate
+    from xytable_hw_sim.plants import named_plant
+    from xytable_bringup.run_params import sim_defaults
+    p = sim_defaults()
+    p.update(sample_rate_hz=1.0 / dt, ripple_enabled=ripple)
     for key, value in (plant_overrides or {}).items():
-        if key in ('da_min', 'da_max'):
-            converter[key] = int(value)
-            continue
-        axis, _, name = key.partition('.')
-        axes[axis] = dataclasses.replace(axes[axis], **{name: float(value)})
-    return XYTablePlant(RigParams(axes['x'], axes['y'], dt, ripple_enabled=ripple, **converter),
-                        seed, start)
+        if key == 'plant':
+            p.update(named_plant(str(value)))
+        elif key in ('da_min', 'da_max'):
+            p[key] = int(value)
+        elif key.startswith('rig.'):
+            p[key] = value
+        else:
+            p[f'plant.{key}'] = float(value)
+    rig, _init, _travel = validate(p)
+    return XYTablePlant(rig, seed, start)
 
 
 def _run_python(ctrl, plant, refs, n: int, pred) -> HeadlessResult:

@@ -51,7 +51,8 @@ def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
     info = {'scenario': 'identify', 'axes': axes, 'seed': spec.seed,
             'clock_mode': spec.clock_mode, 'sample_rate_hz': spec.sample_rate_hz,
             'project_version': R.VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,
-            'total_samples': n, 'hardware': spec.hardware, 'parameters': params}
+            'total_samples': n, 'hardware': spec.hardware, 'plant': spec.plant,
+            'parameters': params}
     return R.PreparedRun(spec, params, bag, n, info)
 
 

@@ -149,6 +149,8 @@ def _start_board(graph: Graph, prep: PreparedRun, work: str, env: dict) -> str:
             '--travel-limits', *[repr(float(v)) for v in sim['travel_limits_m']]]
     if not sim['ripple_enabled']:
         args.append('--no-ripple')
+    # the plant behind the wire is the emulator's: Table 2 overrides and the rig's effects
+    args += ['--params-file', os.path.join(work, f'{SIM_NODE}.yaml')]
     board = graph.add(NodeProcess('board', 'xytable_hw_sim', 'emulated_board',
                                   args + list(prep.spec.board_args),
                                   os.path.join(work, 'board.log'), env, plain=True))

@@ -73,6 +73,8 @@ class RunSpec:
     nominal: str | None = None                   # YAML of ./xytable identify: the controller's
     #                                              nominal model
     experiment: str = 'track'                    # track (trajectory + controller) | identify
+    plant: str = 'appendix'                      # a named plant (xytable_hw_sim/config/plants):
+    #                                              appendix (the paper's model) | rig | ...
 
 
 def repo_root() -> str:
@@ -121,7 +123,8 @@ def prepare(spec: RunSpec) -> PreparedRun:
     info = {'scenario': spec.scenario, 'seed': spec.seed, 'clock_mode': spec.clock_mode,
             'sample_rate_hz': spec.sample_rate_hz, 'cycles': spec.cycles,
             'project_version': VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,
-            'total_samples': n, 'hardware': spec.hardware, 'nominal_file': spec.nominal,
+            'total_samples': n, 'hardware': spec.hardware, 'plant': spec.plant,
+            'nominal_file': spec.nominal,
             'parameters': params}
     return PreparedRun(spec, params, bag, n, info)
 
@@ -206,9 +209,14 @@ def realtime_env(spec: RunSpec, label: str) -> dict[str, str]:
 
 
 def hardware_params(spec: RunSpec, ready: dict[str, int]) -> dict:
-    """The emulator's (or driver's) parameters for a run; it starts sampling once the
-    subscriptions in ``ready`` (topic -> count) are matched."""
+    """The emulator's (or driver's) parameters for a run, with its named plant; it starts
+    sampling once the subscriptions in ``ready`` (topic -> count) are matched."""
+    from xytable_hw_sim.plants import named_plant
     sim = sim_defaults()
+    try:
+        sim.update(named_plant(spec.plant))
+    except (ValueError, OSError) as exc:
+        raise RunError(str(exc), EXIT_CONFIG) from None
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
                ripple_enabled=spec.ripple, required_subscribers=2,
                wait_for_subscribers=[f'{t}={n - (t == T.DIAGNOSTICS_TOPIC and not spec.supervised)}'

@@ -35,8 +35,13 @@ def hardware_schema(spec) -> list:
     """The typed schema of the run's hardware node (the emulator's, or the driver's)."""
     if spec.hardware == 'driver':
         from xytable_driver.params import driver_schema
-        from xytable_hw_sim.params import EMULATOR_PARAMS
-        return driver_schema() + EMULATOR_PARAMS   # the board takes the emulator's own
+        from xytable_hw_sim.params import EMULATOR_PARAMS, emulator_schema
+        own = driver_schema()
+        if spec.port:                 # a real board: no plant to set
+            return own + EMULATOR_PARAMS
+        names = {p.name for p in own}
+        # the emulated board takes the emulator's own (its plant, the rig's effects)
+        return own + [p for p in emulator_schema() if p.name not in names]
     from xytable_hw_sim.params import emulator_schema
     return emulator_schema()
 

@@ -11,6 +11,8 @@ Spec keys::
     name: adaptation_gains
     description: ...
     scenario: full-unknown-adaptive      # base controller overrides (./xytable run --list)
+    plant: appendix                      # the emulated table: appendix | rig (a named plant;
+    #                                      rig needs engine: python)
     cycles: 4                            # path cycles per run
     sample_rate_hz: 200                  # or put sample_rate_hz in the grid
     engine: numba                        # numba | python
@@ -26,7 +28,8 @@ Spec keys::
     quick: {grid: {...}, seeds: [1], cycles: 2}   # what --quick replaces (a small subset)
 
 Keys: ``controller.<param>`` (the controller node's parameters), ``plant.<axis>.<field>``
-(the emulator's true plant, e.g. ``plant.y.coulomb_pos_n``), ``trajectory.<param>``,
+(the emulator's true plant, e.g. ``plant.y.coulomb_pos_n``), ``rig.<axis>.<effect>`` and
+``rig.delay_samples`` (the real rig's effects over the named plant), ``trajectory.<param>``,
 ``sample_rate_hz`` and ``ripple``. Each finished point is appended to ``points.jsonl`` in the
 output directory at once, so an interrupted sweep resumes where it stopped (points already
 there are not run again); at the end ``results.parquet`` (and ``results.csv``) and
@@ -71,8 +74,8 @@ def load_spec(path: str, quick: bool = False) -> dict:
         if 'grid' in spec['quick'] and 'random' not in spec['quick']:
             spec.pop('random', None)
     spec.pop('quick', None)
-    known = {'name', 'description', 'scenario', 'cycles', 'sample_rate_hz', 'engine', 'seeds',
-             'fixed', 'grid', 'random'}
+    known = {'name', 'description', 'scenario', 'plant', 'cycles', 'sample_rate_hz', 'engine',
+             'seeds', 'fixed', 'grid', 'random'}
     unknown = sorted(set(spec) - known)
     if unknown:
         raise SpecError(f'sweep spec {path}: unknown keys {unknown}; known: {sorted(known)}')
@@ -83,6 +86,12 @@ def load_spec(path: str, quick: bool = False) -> dict:
     spec.setdefault('engine', 'numba')
     spec.setdefault('seeds', [1])
     spec.setdefault('fixed', {})
+    spec.setdefault('plant', 'appendix')
+    from xytable_hw_sim.plants import named_plant
+    try:
+        rig = named_plant(str(spec['plant']))
+    except ValueError as exc:
+        raise SpecError(f'sweep spec {path}: plant: {exc}') from None
     if spec['engine'] not in ('numba', 'python'):
         raise SpecError(f'sweep spec {path}: engine = {spec["engine"]!r}; allowed numba | python')
     if not isinstance(spec['seeds'], list) or not spec['seeds']:
@@ -92,6 +101,12 @@ def load_spec(path: str, quick: bool = False) -> dict:
         _check_key(path, key)
     if not spec.get('grid') and not spec.get('random'):
         raise SpecError(f'sweep spec {path}: give a grid: and/or a random: block')
+    effects = rig or any(str(k).startswith('rig.') for k in
+                         list(spec.get('grid', {})) + list(spec['fixed']))
+    if effects and spec['engine'] == 'numba':
+        raise SpecError(f'sweep spec {path}: the real rig\'s effects (plant: {spec["plant"]}, '
+                        'rig.* keys) need engine: python (the compiled engine mirrors the '
+                        'Appendix plant)')
     return spec
 
 
@@ -100,10 +115,13 @@ def _check_key(path: str, key: str) -> None:
     if key in ('sample_rate_hz', 'ripple') or head in ('controller', 'trajectory'):
         return
     parts = key.split('.')
-    if head == 'plant' and len(parts) == 3 and parts[1] in ('x', 'y'):
+    if head in ('plant', 'rig') and len(parts) == 3 and parts[1] in ('x', 'y'):
+        return
+    if key == 'rig.delay_samples':
         return
     raise SpecError(f'sweep spec {path}: key {key!r}: use controller.<param>, '
-                    'plant.<x|y>.<field>, trajectory.<param>, sample_rate_hz or ripple')
+                    'plant.<x|y>.<field>, rig.<x|y>.<effect>, trajectory.<param>, sample_rate_hz '
+                    'or ripple')
 
 
 def points(spec: dict) -> list[dict]:
@@ -131,9 +149,11 @@ def points(spec: dict) -> list[dict]:
     for combo in combos:
         params = {**spec['fixed'], **combo}
         for seed in spec['seeds']:
-            text = json.dumps({'p': params, 's': seed, 'c': spec['cycles'],
-                               'r': spec['sample_rate_hz'], 'sc': spec['scenario'],
-                               'e': spec['engine']}, sort_keys=True)
+            key = {'p': params, 's': seed, 'c': spec['cycles'], 'r': spec['sample_rate_hz'],
+                   'sc': spec['scenario'], 'e': spec['engine']}
+            if spec.get('plant', 'appendix') != 'appendix':   # the Appendix's keys unchanged
+                key['pl'] = spec['plant']
+            text = json.dumps(key, sort_keys=True)
             out.append({'params': params, 'seed': int(seed),
                         'key': hashlib.sha1(text.encode()).hexdigest()[:16]})
     return out
@@ -144,7 +164,7 @@ def run_point(spec: dict, point: dict) -> dict:
     from xytable_bringup.headless import run_headless
     from xytable_bringup.scenarios import scenario_overrides
     ctl = scenario_overrides(spec['scenario'])
-    plant, traj = {}, {'cycles': int(spec['cycles'])}
+    plant, traj = {'plant': spec.get('plant', 'appendix')}, {'cycles': int(spec['cycles'])}
     rate, ripple = float(spec['sample_rate_hz']), True
     for key, value in point['params'].items():
         head, _, rest = key.partition('.')
@@ -158,6 +178,8 @@ def run_point(spec: dict, point: dict) -> dict:
             traj[rest] = value
         elif head == 'plant':
             plant[rest] = value
+        elif head == 'rig':
+            plant[key] = value
     row = {'key': point['key'], 'seed': point['seed'], **point['params'], 'error': ''}
     t0 = time.perf_counter()
     try:

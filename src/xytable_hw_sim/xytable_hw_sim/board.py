@@ -91,11 +91,22 @@ class Board:
         self.fault_axes = 0             # the axes of a travel-limit fault (protocol FAULT)
         self.fault_reported = False
         if not hasattr(self, 'plant'):
-            x, y = table2_axes()
-            rig = RigParams(x, y, 1.0 / self.args.sample_rate_hz,
-                            ripple_enabled=not self.args.no_ripple)
-            self.plant = XYTablePlant(rig, self.args.seed, tuple(self.args.initial_position))
+            self.plant = self._build_plant()
         self.hello()
+
+    def _build_plant(self) -> XYTablePlant:
+        """The table behind the wire: Table 2, or the emulator's whole plant configuration
+        (Table 2 overrides, the rig's effects) from ``--params-file``."""
+        a = self.args
+        if a.params_file:
+            from xytable_hw_sim.params import load_parameter_file, validate
+            p = load_parameter_file(a.params_file)
+            p.update(sample_rate_hz=a.sample_rate_hz, ripple_enabled=not a.no_ripple)
+            rig, _init, _travel = validate(p)
+        else:
+            x, y = table2_axes()
+            rig = RigParams(x, y, 1.0 / a.sample_rate_hz, ripple_enabled=not a.no_ripple)
+        return XYTablePlant(rig, a.seed, tuple(a.initial_position))
 
     def send(self, ftype: int, *fields) -> None:
         frame = P.encode(ftype, self.tx.next(), *fields)
@@ -262,6 +273,8 @@ def main(argv=None) -> int:
     ap.add_argument('--reset-at-sample', type=int)
     ap.add_argument('--mute-at-sample', type=int)
     ap.add_argument('--fault-seed', type=int, default=0)
+    ap.add_argument('--params-file', help='the emulator\'s ROS 2 parameter file: the plant '
+                    '(Table 2 overrides, rig.* effects) comes from it')
     args = ap.parse_args(argv)
     if not SAMPLE_RATE_MIN_HZ <= args.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
         print(f'--sample-rate-hz {args.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
@@ -272,7 +285,11 @@ def main(argv=None) -> int:
     print(link.path, flush=True)          # the first line: the supervisor reads it
     if scheduling:
         print(f'[board] scheduling: {scheduling}', flush=True)
-    board = Board(link, args)
+    try:
+        board = Board(link, args)
+    except ValueError as exc:
+        print(f'[board] {exc}', file=sys.stderr, flush=True)
+        return 2
     try:
         board.run()
     except KeyboardInterrupt:

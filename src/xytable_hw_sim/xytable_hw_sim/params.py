@@ -14,6 +14,7 @@ from typing import Any, Mapping
 from xytable_contract.params import HARDWARE_PARAMS, Param
 
 from xytable_hw_sim.plant import AxisParams, RigParams, WORKING_AREA_M
+from xytable_hw_sim.rig_dynamics import AxisEffects, EFFECT_FIELDS
 from xytable_hw_sim.table2 import table2_axes
 
 AXIS_FIELDS = list(AxisParams.__dataclass_fields__)
@@ -58,6 +59,45 @@ FAULT_PARAMS: list[Param] = [
 ]
 
 
+# The real rig's effects (rig_dynamics), per axis and for the DA transport delay; all off by
+# default (the Appendix plant). ./xytable run --plant rig sets them (config/plants/rig.yaml).
+_EFFECT_TEXT = {
+    'resonance_hz': ('first resonance of the transmission, motor side against the carriage '
+                     '[Hz] (0: rigid, the Appendix)', 0.0, 2000.0, None),
+    'resonance_damping': ('damping ratio of that resonance [-]', 0.0, 2.0, None),
+    'motor_mass_fraction': ('share of the inertia on the motor side [-]', 0.02, 0.98, None),
+    'encoder_side': ('where the encoder is: motor (the rig) | carriage', None, None,
+                     ('motor', 'carriage')),
+    'carriage_friction_share': ('share of the Coulomb and viscous friction at the carriage\'s '
+                                'slides [-] (the rest, and the periodic friction, at the motor)',
+                                0.0, 1.0, None),
+    'backlash_m': ('dead band of the transmission [m]', 0.0, 0.01, None),
+    'current_loop_hz': ('current-loop bandwidth (-3 dB) of the amplifier [Hz] (0: ideal)', 0.0,
+                        1e5, None),
+    'current_loop_order': ('order of the current loop: 1 | 2', 1, 2, None),
+    'current_loop_damping': ('second-order current loop: damping ratio [-]', 0.05, 5.0, None),
+    'stribeck_ratio': ('breakaway force over the Coulomb force (Stribeck) [-] (1: none)', 1.0,
+                       5.0, None),
+    'stribeck_velocity_mps': ('Stribeck velocity [m/s]', 1e-5, 1.0, None),
+    'coulomb_drift': ('bound of the Coulomb friction\'s relative drift during a run [-] (0: '
+                      'none)', 0.0, 0.9, None),
+    'coulomb_drift_rate_per_s': ('RMS rate of that drift [1/sqrt(s)]', 0.0, 10.0, None),
+}
+
+
+def rig_params() -> list[Param]:
+    """``rig.<axis>.<effect>`` and ``rig.delay_samples``, defaults off."""
+    defaults = AxisEffects()
+    out = [Param('rig.delay_samples', 0, 'DA codes applied this many samples late (transport '
+                 'and computation delay of the amplifier chain) [samples]', 0, 50)]
+    for axis in ('x', 'y'):
+        for name in EFFECT_FIELDS:
+            text, low, high, choices = _EFFECT_TEXT[name]
+            out.append(Param(f'rig.{axis}.{name}', getattr(defaults, name), f'{axis}: {text}',
+                             low, high, choices))
+    return out
+
+
 def plant_params(table2_file: str | None = None) -> list[Param]:
     """``plant.<axis>.<field>``, defaults from Table 2 (packaged, or the file given)."""
     return [Param(f'plant.{axis}.{f}', float(getattr(base, f)), f'{axis}: {AXIS_UNITS[f]}')
@@ -66,7 +106,8 @@ def plant_params(table2_file: str | None = None) -> list[Param]:
 
 def emulator_schema(table2_file: str | None = None) -> list[Param]:
     """Every parameter of the emulator node."""
-    return [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS, *plant_params(table2_file)]
+    return [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS, *rig_params(),
+            *plant_params(table2_file)]
 
 
 def validate(p: Mapping[str, Any]) -> tuple[RigParams, tuple[float, float], tuple[float, ...]]:
@@ -80,8 +121,12 @@ def validate(p: Mapping[str, Any]) -> tuple[RigParams, tuple[float, float], tupl
         raise ValueError(f'parameter travel_limits_m = {list(travel)!r} needs 4 values '
                          '[x_min, x_max, y_min, y_max] with min < max [m]')
     axes = [AxisParams(**{f: float(p[f'plant.{a}.{f}']) for f in AXIS_FIELDS}) for a in ('x', 'y')]
+    defaults = AxisEffects()
+    effects = tuple(AxisEffects(**{f: p.get(f'rig.{a}.{f}', getattr(defaults, f))
+                                   for f in EFFECT_FIELDS}) for a in ('x', 'y'))
     rig = RigParams(axes[0], axes[1], 1.0 / float(p['sample_rate_hz']), int(p['da_min']),
-                    int(p['da_max']), bool(p['ripple_enabled']))
+                    int(p['da_max']), bool(p['ripple_enabled']), effects,
+                    int(p.get('rig.delay_samples', 0)))
     rig.validate()
     return rig, init, travel
 
@@ -92,3 +137,33 @@ def obstacle(p: Mapping[str, Any]) -> tuple[int, float, float] | None:
     if not axis:
         return None
     return 'xy'.index(axis), float(p['fault.obstacle_position_m']), float(p['fault.obstacle_from_s'])
+
+
+def load_parameter_file(path: str, node: str = 'xytable_hw_sim') -> dict[str, Any]:
+    """The emulator's parameters from a ROS 2 parameter file (its ``node: ros__parameters:``
+    section, nested keys as dotted names) over the schema's defaults, checked against the
+    schema; ValueError naming the file and the parameter."""
+    import yaml
+    from xytable_contract.params import check_overrides, defaults
+    try:
+        with open(path, encoding='utf-8') as fh:
+            data = yaml.safe_load(fh) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f'parameter file {path}: {exc}') from None
+    section = (data.get(node) or {}).get('ros__parameters') if isinstance(data, dict) else None
+    if not isinstance(section, dict):
+        raise ValueError(f'parameter file {path} has no "{node}: ros__parameters:" section')
+    flat: dict[str, Any] = {}
+
+    def walk(prefix: str, value: Any) -> None:
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(f'{prefix}{k}.', v)
+        else:
+            flat[prefix[:-1]] = value
+    walk('', section)
+    schema = emulator_schema(flat.get('table2_file') or None)
+    known = {p.name for p in schema}
+    p = defaults(schema)
+    p.update(check_overrides(node, schema, {k: v for k, v in flat.items() if k in known}))
+    return p

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import math
 
 from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_hw_sim.rig_dynamics import AxisEffects
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,9 @@ class AxisParams:
 
 @dataclass(frozen=True)
 class RigParams:
-    """The whole emulated rig: two axes, the DA converter and the ripple switch."""
+    """The whole emulated rig: two axes, the DA converter, the ripple switch, and the real
+    rig's effects beyond the Appendix (rig_dynamics.AxisEffects per axis, and the DA codes'
+    transport delay), all off by default."""
 
     x: AxisParams
     y: AxisParams
@@ -64,11 +67,24 @@ class RigParams:
     da_min: int = -2048               # lowest DA code [counts]
     da_max: int = 2047                # highest DA code [counts]
     ripple_enabled: bool = True
+    effects: tuple = (AxisEffects(), AxisEffects())
+    delay_samples: int = 0            # the DA code is applied this many samples late
+
+    @property
+    def appendix(self) -> bool:
+        """Every effect off: the Appendix model, integrated exactly."""
+        return self.delay_samples == 0 and not any(e.active for e in self.effects)
 
     def validate(self) -> None:
         """Raise ValueError naming the first parameter out of range."""
         self.x.validate('x')
         self.y.validate('y')
+        for name, axis, e in (('x', self.x, self.effects[0]), ('y', self.y, self.effects[1])):
+            e.validate(name, max(axis.periodic_pos_n, axis.periodic_neg_n),
+                       min(axis.coulomb_pos_n, axis.coulomb_neg_n))
+        if not 0 <= self.delay_samples <= 50:
+            raise ValueError(f'rig.delay_samples = {self.delay_samples!r} is out of range; '
+                             'allowed: [0, 50]')
         if not (1.0 / SAMPLE_RATE_MAX_HZ - 1e-12 <= self.sample_period_s
                 <= 1.0 / SAMPLE_RATE_MIN_HZ + 1e-12):
             raise ValueError(f'sample_rate_hz = {1.0 / self.sample_period_s if self.sample_period_s > 0 else 0.0!r} '

@@ -46,7 +46,8 @@ from rosgraph_msgs.msg import Clock
 from xytable_hw_sim import conversions
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.emulator import Emulator
-from xytable_hw_sim.params import EMULATOR_PARAMS, FAULT_PARAMS, obstacle, plant_params, validate
+from xytable_hw_sim.params import (EMULATOR_PARAMS, FAULT_PARAMS, obstacle, plant_params,
+                                   rig_params, validate)
 from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.sample_clock import warm_up
 
@@ -90,7 +91,8 @@ class XYTableSimNode(Node):
         """Declare the schema (xytable_hw_sim.params), check it, build the emulator's core."""
         from rclpy.clock import Clock as RclClock, ClockType
         self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        p = declare_schema(self, [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS])
+        p = declare_schema(self, [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS,
+                                  *rig_params()])
         try:
             p.update(declare_schema(self, plant_params(p['table2_file'])))
         except (OSError, ValueError) as exc:
