@@ -24,7 +24,8 @@ setup(
         'console_scripts': [
             'controller_node = xytable_control.controller_node:main',
             'trajectory_node = xytable_control.trajectory_node:main',
-            'identify_node = xytable_control.identify_node:main'
+            'identify_node = xytable_control.identify_node:main',
+            'frf_node = xytable_control.identify_node:frf_main'
         ],
     },
 )

@@ -63,6 +63,27 @@ def cmd_run(args) -> int:
     return code
 
 
+def cmd_frf(args) -> int:
+    """./xytable frf"""
+    from xytable_analysis.bag_io import BagError
+    from xytable_bringup.frf import frf
+    from xytable_bringup.run import RunError, RunSpec
+    spec = RunSpec(scenario='frf', clock_mode=args.mode, sample_rate_hz=args.sample_rate,
+                   seed=args.seed, bag=args.bag, sets=args.set or [], domain_id=args.domain_id,
+                   ripple=not args.no_ripple, hardware=args.hardware, port=args.port,
+                   rt_priority=args.rt_priority, cpu_latency_us=args.cpu_latency_us,
+                   experiment='frf', plant=args.plant)
+    command = './xytable ' + ' '.join(sys.argv[1:]) if sys.argv[1:2] == ['frf'] else './xytable frf'
+    try:
+        return frf(spec, args.axis, args.out, command)
+    except RunError as exc:
+        print(f'[xytable] {exc}', file=sys.stderr)
+        return exc.code
+    except (BagError, ValueError) as exc:
+        print(f'[xytable] frf: {exc}', file=sys.stderr)
+        return 3
+
+
 def cmd_identify(args) -> int:
     """./xytable identify"""
     from xytable_analysis.bag_io import BagError
@@ -276,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
                     'workspace (venv, locked wheels, colcon build).')
     sub = p.add_subparsers(dest='command', metavar='COMMAND')
     cmd = {name[4:]: f for name, f in globals().items() if name.startswith('cmd_')}
-    for add in (cli_args.add_run, cli_args.add_identify, cli_args.add_data,
+    for add in (cli_args.add_run, cli_args.add_identify, cli_args.add_frf, cli_args.add_data,
                 cli_args.add_experiments, cli_args.add_cluster, cli_args.add_tools):
         add(sub, cmd)
     return p

@@ -81,6 +81,33 @@ def add_identify(sub, cmd: dict) -> None:
     i.set_defaults(func=cmd['identify'])
 
 
+def add_frf(sub, cmd: dict) -> None:
+    """./xytable frf: the plant's frequency response, as a rig is onboarded."""
+    f = sub.add_parser('frf', help="the plant's frequency response, margins of the controller",
+                       description='Constant-velocity strokes under a stabilising PD with a '
+                       'multisine force at the DA input, through the graph (a node in the '
+                       "controller's place); the plant's FRF by the closed-loop indirect method, "
+                       'Bode plots, a fitted model, and the loop margins of the controller as '
+                       'configured (controller.yaml, --set controller.* over it).')
+    f.add_argument('--hardware', default='emulator', choices=('emulator', 'driver'))
+    f.add_argument('--port', help='driver: board port; default: an emulated board')
+    f.add_argument('--plant', default='appendix', help=PLANT_HELP)
+    f.add_argument('--axis', default='y', choices=('x', 'y', 'both'), help='axes to measure')
+    f.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))
+    f.add_argument('--out', metavar='DIR', help='report directory (default <bag>_frf)')
+    f.add_argument('--bag', help='bag directory to create (default runs/<time>_frf_...)')
+    f.add_argument('--sample-rate', type=float, default=DEFAULT_SAMPLE_RATE_HZ, help=RATE_HELP)
+    f.add_argument('--seed', type=int, default=1, help='torque-ripple seed of the emulator')
+    f.add_argument('--no-ripple', action='store_true', help='switch the torque ripple off')
+    f.add_argument('--set', action='append', metavar='NODE.PARAM=VALUE',
+                   help='override a parameter: hw_sim, frf (the experiment: frf.period_s=4), '
+                        'recorder, or controller (the controller the margins are for)')
+    f.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID (default: env or 0)')
+    f.add_argument('--rt-priority', type=int, default=50, metavar='N')
+    f.add_argument('--cpu-latency-us', type=int, default=0, metavar='US', help=CPU_LATENCY_HELP)
+    f.set_defaults(func=cmd['frf'])
+
+
 def add_data(sub, cmd: dict) -> None:
     """The bag commands: analyze, replay, repair."""
     a = sub.add_parser('analyze', help='per-cycle tracking error and figures from bags')

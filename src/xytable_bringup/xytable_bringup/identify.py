@@ -23,32 +23,41 @@ IDENTIFY_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TO
 
 
 def prepare_identify(spec: R.RunSpec, axes: str) -> R.PreparedRun:
-    """Parameters of every node of the experiment, validated in-process."""
+    """Parameters of every node of the identification experiment, validated in-process."""
+    return prepare_experiment(spec, axes, IDENTIFY_NODE, default_identify_params(),
+                              identify_schema(), lambda p: total_samples(experiment_from_params(p)),
+                              'identify', 'identify')
+
+
+def prepare_experiment(spec: R.RunSpec, axes: str, node: str, defaults: dict, schema: list,
+                       length, label: str, set_prefix: str) -> R.PreparedRun:
+    """An experiment node in the controller's place (identification, frequency response):
+    every node's parameters, validated in-process; ``length(params)`` is its length in
+    samples (the hardware's run end)."""
     R.check_spec(spec)
-    idn = default_identify_params()
+    idn = dict(defaults)
     idn.update(sample_rate_hz=spec.sample_rate_hz, clock_mode=spec.clock_mode, axes=axes)
     sim = R.hardware_params(spec, IDENTIFY_READY)
     rec = R.recorder_params(spec, [t for t in R.RUN_TOPICS if t != T.REFERENCE_TOPIC], 0.5)
     rec['topics'] = [t for t in T.RIG_TOPIC_TYPES if t != T.absolute(T.REFERENCE_TOPIC)]
     try:
         sets = R.parse_sets(spec.sets)
-        schemas = {R.SIM_NODE: R.hardware_schema(spec), IDENTIFY_NODE: identify_schema(),
+        schemas = {R.SIM_NODE: R.hardware_schema(spec), node: schema,
                    R.RECORDER_NODE: RECORDER_PARAMS}
-        sets = R.check_sets(sets, schemas, 'the identification graph (hw_sim, identify, recorder)',
+        sets = R.check_sets(sets, schemas, f'the {label} graph (hw_sim, {set_prefix}, recorder)',
                             './xytable run')
-        idn.update(sets.get(IDENTIFY_NODE, {}))
+        idn.update(sets.get(node, {}))
         sim.update(sets.get(R.SIM_NODE, {}))
         rec.update(sets.get(R.RECORDER_NODE, {}))
         if float(idn['sample_rate_hz']) != float(sim['sample_rate_hz']):
             raise ValueError('sample_rate_hz differs between the nodes; use --sample-rate')
-        cfg = experiment_from_params(idn)
+        n = length(idn)
         R.validate_hardware(sim)
     except (ValueError, OSError, KeyError) as exc:
         raise R.RunError(f'configuration refused: {exc}', R.EXIT_CONFIG) from None
-    n = total_samples(cfg)
-    bag = R.new_bag(spec, f'identify_{axes}_s{spec.seed}')
-    params = {R.SIM_NODE: sim, IDENTIFY_NODE: idn, R.RECORDER_NODE: rec}
-    info = {'scenario': 'identify', 'axes': axes, 'seed': spec.seed,
+    bag = R.new_bag(spec, f'{label}_{axes}_s{spec.seed}')
+    params = {R.SIM_NODE: sim, node: idn, R.RECORDER_NODE: rec}
+    info = {'scenario': label, 'axes': axes, 'seed': spec.seed,
             'clock_mode': spec.clock_mode, 'sample_rate_hz': spec.sample_rate_hz,
             'project_version': R.VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,
             'total_samples': n, 'hardware': spec.hardware, 'plant': spec.plant,

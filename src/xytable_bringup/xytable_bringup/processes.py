@@ -99,6 +99,9 @@ def _start_processes(node, graph: Graph, spec: RunSpec, prep: PreparedRun, work:
     if spec.experiment == 'identify':         # the identification node in the controller's place
         from xytable_contract.codes import IDENTIFY_NODE
         node('controller', 'xytable_control', 'identify_node', IDENTIFY_NODE)
+    elif spec.experiment == 'frf':            # the frequency-response experiment, likewise
+        from xytable_contract.codes import FRF_NODE
+        node('controller', 'xytable_control', 'frf_node', FRF_NODE)
     else:
         node('trajectory', 'xytable_control', 'trajectory_node', TRAJECTORY_NODE)
         remap = []

@@ -72,7 +72,7 @@ class RunSpec:
     #                                              /diagnostics (False: a launch file)
     nominal: str | None = None                   # YAML of ./xytable identify: the controller's
     #                                              nominal model
-    experiment: str = 'track'                    # track (trajectory + controller) | identify
+    experiment: str = 'track'                    # track (trajectory + controller) | identify | frf
     plant: str = 'appendix'                      # a named plant (xytable_hw_sim/config/plants):
     #                                              appendix (the paper's model) | rig | ...
 

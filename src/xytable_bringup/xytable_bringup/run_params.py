@@ -8,7 +8,7 @@ import os
 
 import yaml
 from xytable_bag.params import RECORDER_NODE
-from xytable_contract.codes import HARDWARE_NODE, IDENTIFY_NODE
+from xytable_contract.codes import FRF_NODE, HARDWARE_NODE, IDENTIFY_NODE
 from xytable_control.settings import CONTROLLER_NODE, TRAJECTORY_NODE
 
 SIM_NODE = HARDWARE_NODE
@@ -16,7 +16,8 @@ NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'controller': CONTROLLER_NODE, CONTROLLER_NODE: CONTROLLER_NODE,
                 'trajectory': TRAJECTORY_NODE, TRAJECTORY_NODE: TRAJECTORY_NODE,
                 'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE,
-                'identify': IDENTIFY_NODE, IDENTIFY_NODE: IDENTIFY_NODE}
+                'identify': IDENTIFY_NODE, IDENTIFY_NODE: IDENTIFY_NODE,
+                'frf': FRF_NODE, FRF_NODE: FRF_NODE}
 
 
 def sim_defaults() -> dict:
@@ -57,7 +58,7 @@ def parse_sets(sets: list[str]) -> dict[str, dict]:
         node, param = key.split('.', 1)
         if node not in NODE_ALIASES:
             raise ValueError(f'--set {item!r}: unknown node {node!r}; known: hw_sim, controller, identify, '
-                             'trajectory, recorder')
+                             'frf, trajectory, recorder')
         try:
             value = yaml.safe_load(raw)
         except yaml.YAMLError:

@@ -82,8 +82,9 @@ def execute(prep: PreparedRun, out=sys.stdout) -> int:
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     monitor = None
     try:
-        what = (f'identify {prep.info.get("axes")}: {prep.total_samples} samples'
-                if spec.experiment == 'identify' else f'run {spec.scenario}: {spec.cycles} cycles')
+        what = (f'{spec.experiment} {prep.info.get("axes")}: {prep.total_samples} samples'
+                if spec.experiment in ('identify', 'frf')
+                else f'run {spec.scenario}: {spec.cycles} cycles')
         say(f'[xytable] {what}, {spec.clock_mode}, {spec.sample_rate_hz:g} Hz, seed {spec.seed}, '
             f'ROS domain {run.domain}')
         run.start()

@@ -19,7 +19,7 @@ def rearm_service(node, guard: CommanderGuard, rearm: Callable[[], str]):
     handshake, whoever calls it; ``rearm()`` clears the fault and says what it did (ValueError:
     it cannot now, and why)."""
     def handle(_request, response):
-        refused = guard.handshake(setpoint_publishers(node))
+        refused = guard.handshake(setpoint_publishers(node), rearm=True)
         if refused:
             response.success, response.message = False, f'not re-armed: {refused}'
             node.get_logger().error(response.message)

@@ -23,6 +23,13 @@ def test_a_second_publisher_while_armed_is_an_intruder_reported_once():
     assert g.check_graph([CTRL, ROGUE]) is None and g.intrusions == 1
 
 
+def test_a_publisher_whose_node_is_not_known_yet_is_waited_for():
+    g = CommanderGuard('table/setpoint')
+    unknown = Endpoint('_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_', CTRL.gid)
+    assert 'not known yet' in g.handshake([unknown]) and not g.armed
+    assert g.handshake([CTRL]) is None and g.commander_node == '/xytable_controller'
+
+
 def test_an_intruder_seen_before_its_node_name_is_named_when_the_name_comes():
     g = CommanderGuard('table/setpoint')
     g.handshake([CTRL])
@@ -46,7 +53,7 @@ def test_a_sequence_number_that_does_not_grow_comes_from_another_writer():
 def test_rearm_needs_the_commander_node_alone_whoever_asks():
     g = CommanderGuard('table/setpoint')
     g.handshake([CTRL])
-    assert g.handshake([CTRL, ROGUE]) is not None          # the rogue still there
-    assert 'not the commander /xytable_controller' in g.handshake([ROGUE])
-    assert g.handshake([CTRL_RESTARTED]) is None and g.commander == CTRL_RESTARTED
+    assert g.handshake([CTRL, ROGUE], rearm=True) is not None      # the rogue still there
+    assert 'not the commander /xytable_controller' in g.handshake([ROGUE], rearm=True)
+    assert g.handshake([CTRL_RESTARTED], rearm=True) is None and g.commander == CTRL_RESTARTED
     assert g.check_message(1, list) is None                 # a new writer: a new baseline

@@ -22,6 +22,7 @@ IDENTIFY_PHASE_BRAKE = 4    # PD tracking the stop after a constant-DA stroke
 IDENTIFY_PHASE_NAMES = ('hold', 'move', 'cruise', 'force', 'brake')
 # The identification node's name: its parameters key the run description in the bag.
 IDENTIFY_NODE = 'xytable_identify'
+FRF_NODE = 'xytable_frf'           # the frequency-response experiment, in the controller's place
 
 # The hardware side's node name (the emulator and the driver: a drop-in for each other) and
 # the name of its /diagnostics status.

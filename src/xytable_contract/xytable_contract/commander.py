@@ -71,16 +71,19 @@ class CommanderGuard:
     def armed(self) -> bool:
         return self.commander is not None
 
-    def handshake(self, publishers: list[Endpoint]) -> str | None:
+    def handshake(self, publishers: list[Endpoint], rearm: bool = False) -> str | None:
         """Arm with the one publisher there is. Returns None when armed, else why not.
 
-        After a fault, the publisher must be the first commander's node."""
+        Re-arming (``rearm``, after a fault): the publisher must be the first commander's
+        node. A publisher whose node's name the graph does not know yet waits for it."""
         if len(publishers) != 1:
             return (f'{len(publishers)} publishers on {self.topic}' +
                     (f' ({", ".join(map(str, publishers))})' if publishers else '') +
                     '; the hardware arms for exactly one commander')
         pub = publishers[0]
-        if self.commander_node and pub.node != self.commander_node:
+        if not _known(pub):
+            return f'the node of the publisher on {self.topic} (gid {pub.gid}) is not known yet'
+        if rearm and self.commander_node and pub.node != self.commander_node:
             return (f'the only publisher on {self.topic} is {pub}, not the commander '
                     f'{self.commander_node} the hardware was armed for')
         self._last_seq = None             # the baseline is the next setpoint's

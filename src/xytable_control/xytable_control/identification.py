@@ -137,7 +137,7 @@ def total_samples(cfg: ExperimentConfig) -> int:
 
 
 @dataclass
-class _Profile:
+class Profile:
     """A trapezoidal move from q0 to q1 starting at sample k0 (or a stop from (q0, v0))."""
 
     k0: int
@@ -212,7 +212,7 @@ class IdentificationCore:
         self.total = k
         self._index = -1
         self._hold = [None, None]          # position each axis holds [m]
-        self._profile: _Profile | None = None
+        self._profile: Profile | None = None
         self._braking = False
         self._last_q = [None, None]
         self._v = [0.0, 0.0]
@@ -249,7 +249,7 @@ class IdentificationCore:
             if self._hold[a] is None:
                 self._hold[a] = q[a]
         if seg.kind == 'move':
-            self._profile = _Profile(k, q[seg.axis], seg.target_m, seg.velocity_mps, ax.accel_mps2)
+            self._profile = Profile(k, q[seg.axis], seg.target_m, seg.velocity_mps, ax.accel_mps2)
             self._hold[seg.axis] = seg.target_m
         elif seg.kind == 'hold':
             self._hold[seg.axis] = q[seg.axis]
@@ -282,7 +282,7 @@ class IdentificationCore:
                 late = t > ax.force_slot_s - 1.0 - cfg.hold_s
                 if not self._braking and (beyond or late):
                     self._braking = True
-                    self._profile = _Profile(k, q[a], q[a], 0.0, ax.accel_mps2, v0=v[a] or 1e-9)
+                    self._profile = Profile(k, q[a], q[a], 0.0, ax.accel_mps2, v0=v[a] or 1e-9)
                 if not self._braking:
                     forces[a], refs[a], phase = seg.force_n, q[a], PHASE_FORCE
                     continue

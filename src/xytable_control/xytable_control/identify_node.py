@@ -22,20 +22,33 @@ from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample
 
 from xytable_control import conversions
 from xytable_control.identification import IdentificationCore, PHASE_NAMES
-from xytable_control.identify_settings import experiment_from_params, IDENTIFY_NODE, identify_schema
+from xytable_control.identify_settings import (experiment_from_params, frf_from_params, frf_schema,
+                                               IDENTIFY_NODE, identify_schema)
+from xytable_contract.codes import FRF_NODE
 
 
 class IdentifyNode(Node):
     """Constant-velocity and constant-DA strokes, sample by sample."""
 
+    NODE_NAME = IDENTIFY_NODE
+    EXPERIMENT = 'identification'
+
+    @staticmethod
+    def schema():
+        return identify_schema()
+
+    @staticmethod
+    def make_core(params):
+        return IdentificationCore(experiment_from_params(params))
+
     def __init__(self) -> None:
-        super().__init__(IDENTIFY_NODE)
+        super().__init__(self.NODE_NAME)
         self.done = False
         self.exit_code = 0
-        params = declare_schema(self, identify_schema())
+        params = declare_schema(self, self.schema())
         self._frame = params['frame_id']
         try:
-            self._core = IdentificationCore(experiment_from_params(params))
+            self._core = self.make_core(params)
         except ValueError as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
         self._period_ns = int(round(self._core.cfg.sample_period_s * 1e9))
@@ -70,8 +83,9 @@ class IdentifyNode(Node):
         self.create_timer(0.05, self._on_watch, clock=wall)
         self.create_timer(1.0, self._publish_diagnostics, clock=wall)
         c = self._core
+        axes = getattr(c.cfg, 'identify', None) or c.cfg.measure
         self.get_logger().info(
-            f'identification of {", ".join(c.cfg.identify)}: {len(c.segments)} segments, '
+            f'{self.EXPERIMENT} of {", ".join(axes)}: {len(c.segments)} segments, '
             f'{c.total} samples ({c.total * c.cfg.sample_period_s:.1f} s) at '
             f'{1.0 / c.cfg.sample_period_s:g} Hz, {params["clock_mode"]} input')
 
@@ -155,7 +169,7 @@ class IdentifyNode(Node):
             level, message = DiagnosticStatus.OK, 'running'
         values = dict(self.counts, sample=self._last, total_samples=c.total,
                       segment=f'{self._segment + 1}/{len(c.segments)}',
-                      phase=PHASE_NAMES[self._phase], mode='identify')
+                      phase=PHASE_NAMES[self._phase], mode=self.EXPERIMENT)
         arr = DiagnosticArray()
         arr.header.stamp = self._last_stamp
         arr.status = [diagnostic_status('xytable_controller', self._frame, level, message, values)]
@@ -169,9 +183,31 @@ class IdentifyNode(Node):
             pass
 
 
+class FrfNode(IdentifyNode):
+    """The frequency-response experiment (frf_experiment): constant-velocity strokes with a
+    multisine force added at the DA input, in the controller's place."""
+
+    NODE_NAME = FRF_NODE
+    EXPERIMENT = 'frequency response'
+
+    @staticmethod
+    def schema():
+        return frf_schema()
+
+    @staticmethod
+    def make_core(params):
+        from xytable_control.frf_experiment import FrfCore
+        return FrfCore(frf_from_params(params))
+
+
 def main(args=None) -> int:
     """Entry point of ``ros2 run xytable_control identify_node``."""
     return run_node(IdentifyNode, args)
+
+
+def frf_main(args=None) -> int:
+    """Entry point of ``ros2 run xytable_control frf_node``."""
+    return run_node(FrfNode, args)
 
 
 if __name__ == '__main__':

@@ -74,3 +74,68 @@ def experiment_from_params(p: Mapping[str, Any]) -> ExperimentConfig:
                            int(p['da_min']), int(p['da_max']))
     cfg.validate()
     return cfg
+
+
+# ---------------------------------------------------------------- the FRF experiment
+FRF_SPECS: list[Spec] = [
+    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', SAMPLE_RATE_MIN_HZ,
+         SAMPLE_RATE_MAX_HZ),
+    Spec('axes', 'which axes to measure: x | y | both', choices=AXIS_CHOICES),
+    Spec('clock_mode', 'lockstep | realtime', choices=('lockstep', 'realtime')),
+    Spec('hold_s', 'rest between strokes [s]', 0.05, 60.0),
+    Spec('period_s', 'period of the multisine [s]', 0.1, 60.0),
+    Spec('f_min_hz', 'lowest line of the multisine [Hz]', 0.01, 1000.0),
+    Spec('f_max_hz', 'highest line of the multisine [Hz]', 0.01, 1000.0),
+    Spec('line_spacing_hz', 'spacing of the multisine lines, a multiple of 1 / period_s [Hz]',
+         0.01, 100.0),
+    Spec('flat_below_hz', 'the multisine lines below have the amplitude of this one [Hz]', 0.0,
+         1000.0),
+    Spec('settle_s', 'the start of each cruise the analysis leaves out [s]', 0.0, 60.0),
+    Spec('da_min', 'lowest DA code [counts]', -32768, -1),
+    Spec('da_max', 'highest DA code [counts]', 1, 32767),
+] + CALIBRATION_SPECS + _axis_specs('experiment', [
+    ('window_m', '[lo, hi] of the strokes [m]', -10.0, 10.0),
+    ('velocity_mps', 'cruise speed of the strokes [m/s]', 1e-3, 10.0),
+    ('accel_mps2', 'stroke acceleration [m/s^2]', 1e-3, 100.0),
+    ('excitation_rms_n', 'RMS of the multisine force [N]', 1e-3, 1e5),
+    ('strokes', 'constant-velocity strokes', 1, 1000),
+    ('kp_npm', 'position loop P [N/m]', 1e-3, 1e8),
+    ('kd_nspm', 'position loop D [N s/m]', 0.0, 1e6),
+])
+
+
+def frf_schema() -> list[Param]:
+    """Every parameter of the FRF experiment's node."""
+    from xytable_control.schemas import schema_of
+    return schema_of(FRF_SPECS, default_frf_params()) + [
+        Param('frame_id', 'xytable', 'frame_id of published headers')]
+
+
+def default_frf_params() -> dict[str, Any]:
+    """Defaults of the FRF experiment (its packaged frf.yaml)."""
+    from xytable_contract.codes import FRF_NODE
+    return load_param_file(package_config('frf.yaml'), FRF_NODE)
+
+
+def frf_from_params(p: Mapping[str, Any]):
+    """Dotted parameters -> validated FrfConfig (ValueError naming the culprit)."""
+    from xytable_control.frf_experiment import FrfAxis, FrfConfig
+    axes = []
+    for a in AXES:
+        e = f'experiment.{a}.'
+        axes.append(FrfAxis(window_m=_floats(p, e + 'window_m', 2),
+                            velocity_mps=float(p[e + 'velocity_mps']),
+                            accel_mps2=float(p[e + 'accel_mps2']),
+                            excitation_rms_n=float(p[e + 'excitation_rms_n']),
+                            strokes=int(p[e + 'strokes']), kp_npm=float(p[e + 'kp_npm']),
+                            kd_nspm=float(p[e + 'kd_nspm'])))
+    which = str(p['axes'])
+    if which not in AXIS_CHOICES:
+        raise ValueError(f'axes = {which!r}; allowed: {" | ".join(AXIS_CHOICES)}')
+    cfg = FrfConfig(1.0 / float(p['sample_rate_hz']), calibration_from_params(p), tuple(axes),
+                    AXES if which == 'both' else (which,), float(p['period_s']),
+                    float(p['f_min_hz']), float(p['f_max_hz']), float(p['line_spacing_hz']),
+                    float(p['flat_below_hz']), float(p['settle_s']), float(p['hold_s']),
+                    int(p['da_min']), int(p['da_max']))
+    cfg.validate()
+    return cfg
