@@ -37,7 +37,8 @@ xytable_frf:
         # geometry): the periodic friction's tone on a bin 4 j + 2
         velocity_mps: 0.152367
         accel_mps2: 1.0            # acceleration of the strokes [m/s^2]
-        excitation_rms_n: 15.0     # RMS of the multisine force (0.3 m/s^2 on 46.5 kg; as on y) [N]
+        excitation_rms_n: 15.0     # RMS of the multisine force (0.3 m/s^2 on 46.5 kg; more makes the
+                                   # flexible axis nonlinear, as on y) [N]
         strokes: 16                # constant-velocity strokes, alternating direction
         kp_npm: 15000.0            # position loop: a stabilising PD, stiff enough that the
         kd_nspm: 1000.0            # periodic friction moves the axis little [N/m], [N s/m]
