@@ -113,3 +113,25 @@ def test_benchmarks_and_the_realtime_study_are_their_committed_results():
         assert res['commit'] != 'unknown' and res['command'].startswith('./xytable bench')
         text = open(os.path.join(ROOT, doc), encoding='utf-8').read()
         assert text == make(res), f'{doc} is not generated from docs/bench/{results}'
+
+
+def test_the_committed_reports_are_their_results():
+    """docs/reproduction, docs/adaptation and docs/rig: each report.md is what its generator
+    makes of the results.json beside it (no hand-typed number)."""
+    import json
+    from xytable_bringup.experiments_report import report_md as rig_md
+    from xytable_bringup.reproduce_report import report_md as reproduction_md
+    from xytable_bringup.study_report import markdown as study_md
+
+    def load(folder):
+        docs = os.path.join(ROOT, 'docs', folder)
+        with open(os.path.join(docs, 'results.json'), encoding='utf-8') as fh:
+            res = json.load(fh)
+        return res, open(os.path.join(docs, 'report.md'), encoding='utf-8').read()
+    res, text = load('reproduction')
+    assert text == reproduction_md(res)
+    res, text = load('rig')
+    assert text == rig_md(res)
+    res, text = load('adaptation')
+    pngs = ['stability_map.png', 'floor_ablation.png']             # study_report.figures()
+    assert text == study_md(res['ablation'], res['adaptation'], 20, pngs), 'docs/adaptation'

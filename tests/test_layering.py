@@ -31,6 +31,10 @@ PURE = [
     'xytable_bag.typestore',
     'xytable_bringup.headless', 'xytable_bringup.headless_jit', 'xytable_bringup.scenarios',
     'xytable_bringup.sweep',
+    'xytable_contract.commander', 'xytable_hw_sim.rig_dynamics', 'xytable_hw_sim.plants',
+    'xytable_control.frf_experiment', 'xytable_control.linear_loop', 'xytable_analysis.frf',
+    'xytable_analysis.frf_report', 'xytable_bringup.cluster', 'xytable_bringup.bench_runs',
+    'xytable_bringup.experiments', 'xytable_bringup.experiments_report',
 ]
 # package -> packages whose modules it must not import
 FORBIDDEN = {

@@ -70,6 +70,20 @@ def core_costs() -> dict:
     def update():
         ctrl.update((147833, -22700), (0.8, 0.8), (0.1, -0.1), (0.5, 0.2))
     plant_us = _per_call_us(plant_step, 20000)
+    from xytable_bringup.headless import plant_for as headless_plant
+    rig = headless_plant({'plant': 'rig'}, 0.001, True, 1, (0.8, 0.8))    # every effect on
+    j = [0]
+
+    def rig_step():
+        j[0] += 1
+        rig.step(int(800 * np.sin(0.01 * j[0])), int(300 * np.cos(0.013 * j[0])))
+    rig_us = _per_call_us(rig_step, 5000)
+    rig_200 = headless_plant({'plant': 'rig'}, 0.005, True, 1, (0.8, 0.8))
+
+    def rig_step_200():
+        j[0] += 1
+        rig_200.step(int(800 * np.sin(0.05 * j[0])), int(300 * np.cos(0.065 * j[0])))
+    rig_200_us = _per_call_us(rig_step_200, 2000)
     kalman_us = _per_call_us(kalman, 20000) * 2      # both axes
     update_us = _per_call_us(update, 20000)
     r = run_headless({}, {'cycles': 2}, sample_rate_hz=1000.0)
@@ -77,7 +91,10 @@ def core_costs() -> dict:
     t0 = time.perf_counter()
     rj = run_headless({}, {'cycles': 2}, sample_rate_hz=1000.0, engine='numba')
     first_call_s = time.perf_counter() - t0        # numba: compile, or load the cache
-    return {'plant_step_us': plant_us, 'kalman_us': kalman_us, 'controller_update_us': update_us,
+    return {'plant_step_us': plant_us, 'plant_step_rig_us_1khz': rig_us,
+            'plant_step_rig_us_200hz': rig_200_us,
+            'plant_substeps_rig_1khz': rig.substeps, 'plant_substeps_rig_200hz': rig_200.substeps,
+            'kalman_us': kalman_us, 'controller_update_us': update_us,
             'adaptive_law_us': max(0.0, update_us - kalman_us),
             'headless_rtf_1khz': simulated / rj.wall_s,
             'headless_rtf_1khz_python': simulated / r.wall_s,

@@ -67,7 +67,11 @@ def markdown(res: dict) -> str:
 def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
     """Cores, headless, ping-pong, lockstep and the realtime tracking ratios."""
     return [
-        ('cores: plant step (both axes)', f('plant_step_us', '{:.1f} µs'), ''),
+        ('cores: plant step (both axes)', f('plant_step_us', '{:.1f} µs'), 'the Appendix model, exact'),
+        ('cores: plant step with every rig effect on (--plant rig), 1 kHz / 200 Hz',
+         f'{f("plant_step_rig_us_1khz", "{:.1f}")} / {f("plant_step_rig_us_200hz", "{:.1f}")} µs',
+         f'{f("plant_substeps_rig_1khz", "{:.0f}")} / {f("plant_substeps_rig_200hz", "{:.0f}")} '
+         'sub-steps a sample'),
         ('cores: Kalman correct + predict (both axes)', f('kalman_us', '{:.1f} µs'), ''),
         ('cores: controller update (Kalman + Slotine–Li + adaptation)', f('controller_update_us', '{:.1f} µs'), ''),
         ('cores: adaptive law alone', f('adaptive_law_us', '{:.1f} µs'), ''),

@@ -147,9 +147,14 @@ def cmd_replay(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    """./xytable reproduce"""
+    """./xytable reproduce [--plant rig]"""
     from xytable_bringup.reproduce import reproduce
-    out = args.out or os.path.join(_root(), 'runs', 'reproduction')
+    if args.plant not in ('appendix', 'rig'):
+        print(f'[xytable] reproduce: --plant {args.plant!r}: appendix (the simulation cases) | '
+              'rig (the experiments)', file=sys.stderr)
+        return 2
+    out = args.out or os.path.join(_root(), 'runs', 'reproduction' if args.plant == 'appendix'
+                                   else 'experiments')
     bags = os.path.join(out, 'bags')
     if os.path.exists(bags):
         if not args.overwrite:
@@ -164,6 +169,10 @@ def cmd_reproduce(args) -> int:
               file=sys.stderr)
         return 2
     try:
+        if args.plant == 'rig':
+            from xytable_bringup.experiments import experiments
+            experiments(out, seeds=args.seeds, rate=args.sample_rate, jobs=args.jobs)
+            return 0
         reproduce(out, seeds=args.seeds, rate=args.sample_rate, quick=args.quick, jobs=args.jobs,
                   compose=not args.processes)
     except RuntimeError as exc:

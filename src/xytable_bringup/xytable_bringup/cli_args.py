@@ -142,6 +142,10 @@ def add_experiments(sub, cmd: dict) -> None:
     rr.add_argument('--processes', action='store_true',
                     help='one process per node instead of the composed rig (same results, slower)')
     rr.add_argument('--overwrite', action='store_true', help='replace the bags of an earlier run in --out')
+    rr.add_argument('--plant', default='appendix',
+                    help='appendix: the paper\'s simulation cases (Figs. 3-7, default); rig: its '
+                         'experiments (Figs. 8-12) on the rig plant, with the adaptation\'s '
+                         'stability map on both plants (default out runs/experiments)')
     rr.set_defaults(func=cmd['reproduce'])
 
     b = sub.add_parser('bench', help='performance: cores, lockstep, realtime, bags')

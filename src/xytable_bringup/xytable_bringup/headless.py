@@ -70,7 +70,7 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     cfg = controller_config_from_params(cp)
     traj = trajectory_params_from_params(tp_flat)
     dt = 1.0 / sample_rate_hz
-    plant = _plant(plant_overrides, dt, ripple, seed, start_position(traj))
+    plant = plant_for(plant_overrides, dt, ripple, seed, start_position(traj))
     ctrl = XYTableController(cfg)
     n = total_samples(traj, dt)
     refs = [reference_at(traj, k * dt) for k in range(n + 1)]
@@ -82,7 +82,7 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     return _run_python(ctrl, plant, refs, n, start_position(traj))
 
 
-def _plant(plant_overrides: dict | None, dt: float, ripple: bool, seed: int, start) -> XYTablePlant:
+def plant_for(plant_overrides: dict | None, dt: float, ripple: bool, seed: int, start) -> XYTablePlant:
     """The emulator's plant with Table 2 and the overrides: ``x.mass_kg`` (the ``plant.``
     parameters without the prefix), ``da_min`` / ``da_max`` (the converter's range), and the
     real rig's effects as the emulator's ``rig.`` parameters (``rig.y.resonance_hz``, or a

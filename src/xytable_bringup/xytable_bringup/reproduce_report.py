@@ -94,6 +94,21 @@ def _convergence_sentence(res: dict) -> str:
             f'{rows[0]["y_max_mm"]:.2f} mm in cycle 1 to {final:.2f} mm in cycle {rows[-1]["cycle"]}.')
 
 
+Y_COUNT_MM = 0.0162999          # one y encoder count (Table 2's fac) [mm]
+
+
+def _truth_sentence(cases: dict) -> str:
+    """How far the emulator truth's cycle-2 y max (results.json) is from the encoder's, over
+    the cases' means, against one encoder count."""
+    diffs = [abs(e['cycle2_truth']['y_max_mm']['mean'] - e['cycle2_encoder']['y_max_mm']['mean'])
+             for e in cases.values() if 'cycle2_truth' in e]
+    if not diffs:
+        return 'no emulator truth recorded'
+    worst = max(diffs)
+    return (f'the emulator truth, in results.json, differs from it by at most {worst * 1e3:.1f} '
+            f'um in the cycle-2 y max, {worst / Y_COUNT_MM:.2f} of a y encoder count')
+
+
 def report_md(res: dict) -> str:
     """The whole report."""
     cases = res['cases']
@@ -104,8 +119,7 @@ def report_md(res: dict) -> str:
              f'{"composed in one process" if res.get("graph") == "composed" else "one process per node"}'
              f', {res["jobs"]} in parallel, {res["wall_s"]:.0f} s). Torque ripple on; errors are max and RMS of '
              'q_d(t_k) minus the encoder position over the second cycle, mean ± standard '
-             'deviation over the seeds (the emulator truth, in results.json, differs by less '
-             'than one encoder count).', '',
+             f'deviation over the seeds ({_truth_sentence(cases)}).', '',
              '## Second cycle, per case [mm]', '',
              '| case | x max | x rms | y max | y rms |', '|---|---|---|---|---|']
     for case, e in cases.items():

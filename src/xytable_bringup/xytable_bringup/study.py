@@ -13,6 +13,8 @@ import json
 import math
 import os
 
+import yaml
+
 import numpy as np
 
 from xytable_bringup.headless import run_headless
@@ -38,7 +40,14 @@ def ensure_sweep(root: str, name: str, workers: int | None, log) -> list[dict]:
     out = _sweep_dir(root, name)
     path = os.path.join(out, 'results.parquet')
     spec = _spec_path(root, name)
-    if not os.path.exists(path) or os.path.getmtime(path) < os.path.getmtime(spec):
+    inputs = [spec]
+    with open(spec, encoding='utf-8') as fh:          # a named plant's file is an input too
+        plant = (yaml.safe_load(fh) or {}).get('plant')
+    if plant:
+        from xytable_hw_sim.plants import plants_dir
+        inputs.append(os.path.join(plants_dir(), f'{plant}.yaml'))
+    if not os.path.exists(path) or any(os.path.getmtime(path) < os.path.getmtime(p)
+                                       for p in inputs):
         log(f'[xytable] study: sweep {name} into {out}')
         sweep(spec, out, workers=workers, progress=False)
     return pq.read_table(path).to_pylist()

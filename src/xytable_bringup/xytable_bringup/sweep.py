@@ -27,7 +27,8 @@ Spec keys::
         controller.adaptation.detune: {low: 0.5, high: 4, log: true}
     quick: {grid: {...}, seeds: [1], cycles: 2}   # what --quick replaces (a small subset)
 
-Keys: ``controller.<param>`` (the controller node's parameters), ``plant.<axis>.<field>``
+Keys: ``controller.<param>`` (the controller node's parameters), ``robust`` (none |
+projection | leakage | dead_zone: ROBUST_OPTIONS), ``plant.<axis>.<field>``
 (the emulator's true plant, e.g. ``plant.y.coulomb_pos_n``), ``rig.<axis>.<effect>`` and
 ``rig.delay_samples`` (the real rig's effects over the named plant), ``trajectory.<param>``,
 ``sample_rate_hz`` and ``ripple``. Each finished point is appended to ``points.jsonl`` in the
@@ -50,6 +51,13 @@ from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 METRIC_KEYS = ('y_max_mm', 'y_rms_mm', 'x_max_mm', 'x_rms_mm')
 DIVERGED_MM = 50.0          # a cycle with an error above this is a divergence
+# ``robust``: the adaptation's robust options (xytable_control.adaptation), one at a time.
+# Leakage pulls theta^ back towards its start at 0.5 /s: slow against the 3.5 s cycle, so the
+# estimates still converge; the dead zone stops adaptation while |s| < 1 mm/s, about the
+# noise of s at rest (the encoder's quantization through the Kalman prediction).
+ROBUST_OPTIONS = {'none': {}, 'projection': {'adaptation.projection': True},
+                  'leakage': {'adaptation.leakage_per_s': 0.5},
+                  'dead_zone': {'adaptation.dead_zone_mps': 0.001}}
 
 
 class SpecError(ValueError):
@@ -101,6 +109,12 @@ def load_spec(path: str, quick: bool = False) -> dict:
         _check_key(path, key)
     if not spec.get('grid') and not spec.get('random'):
         raise SpecError(f'sweep spec {path}: give a grid: and/or a random: block')
+    for where in (spec.get('grid') or {}, spec['fixed']):
+        values = where.get('robust', [])
+        for v in values if isinstance(values, list) else [values]:
+            if v not in ROBUST_OPTIONS:
+                raise SpecError(f'sweep spec {path}: robust: {v!r}; allowed: '
+                                f'{", ".join(ROBUST_OPTIONS)}')
     effects = rig or any(str(k).startswith('rig.') for k in
                          list(spec.get('grid', {})) + list(spec['fixed']))
     if effects and spec['engine'] == 'numba':
@@ -112,7 +126,7 @@ def load_spec(path: str, quick: bool = False) -> dict:
 
 def _check_key(path: str, key: str) -> None:
     head = key.split('.', 1)[0]
-    if key in ('sample_rate_hz', 'ripple') or head in ('controller', 'trajectory'):
+    if key in ('sample_rate_hz', 'ripple', 'robust') or head in ('controller', 'trajectory'):
         return
     parts = key.split('.')
     if head in ('plant', 'rig') and len(parts) == 3 and parts[1] in ('x', 'y'):
@@ -174,6 +188,10 @@ def run_point(spec: dict, point: dict) -> dict:
             ripple = bool(value)
         elif head == 'controller':
             ctl[rest] = value
+        elif key == 'robust':
+            if value not in ROBUST_OPTIONS:
+                raise ValueError(f'robust = {value!r}; allowed: {", ".join(ROBUST_OPTIONS)}')
+            ctl.update(ROBUST_OPTIONS[value])
         elif head == 'trajectory':
             traj[rest] = value
         elif head == 'plant':
@@ -189,6 +207,11 @@ def run_point(spec: dict, point: dict) -> dict:
         row.update(error=str(exc), diverged=True, wall_s=time.perf_counter() - t0)
         return row
     cycles = r.cycle_stats(truth=True)
+    encoder = r.cycle_stats(truth=False)       # what the rig measures (on the rig plant: the
+    if encoder:                                # motor side; the truth is the carriage)
+        row['last_encoder_y_max_mm'] = encoder[-1]['y_max_mm']
+        row['cycle2_encoder_y_max_mm'] = next(
+            (c['y_max_mm'] for c in encoder if c['cycle'] == 2), encoder[-1]['y_max_mm'])
     finite = bool(all(math.isfinite(c['y_max_mm']) and math.isfinite(c['x_max_mm'])
                       for c in cycles)) and not bool((r.da != r.da).any())
     last = cycles[-1] if cycles else {}

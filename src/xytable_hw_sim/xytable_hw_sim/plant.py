@@ -297,6 +297,11 @@ class XYTablePlant:
                 round_half_away((zy - py.encoder_offset_m) / py.encoder_scale_m_per_count))
 
     @property
+    def substeps(self) -> int:
+        """Sub-steps a sample (the rig's effects; 1: the Appendix's exact integration)."""
+        return max(a.n_sub for a in self._rig) if self._rig is not None else 1
+
+    @property
     def position_m(self) -> tuple[float, float]:
         """True positions (x, y) of the table (on the rig: the carriage) [m]."""
         if self._rig is not None:

@@ -3,18 +3,22 @@
 # chosen so that the paper's experimental statements hold on it (docs/rig/experiments.md
 # checks each one with computed verdicts). The reasoning, per value:
 #
-# - Flexible transmission, 12 Hz, damping ratio 0.1, half the inertia on the motor side.
+# - Flexible transmission, 12 Hz, damping ratio 0.1, 0.47 of the inertia on the motor side.
 #   Paper: "the first unmodeled resonant mode for x and y direction is quite close" to the
 #   8 Hz bandwidth; "increasing the feedback gains ... readily caused unacceptable input
 #   signals, eventually leading to repeated instances of saturation". The belts are tied to
 #   the slides by "pre-loaded springs [that] are not very stiff". 12 Hz is 1.5x the
 #   bandwidth. Lightly damped springs and belts give 0.1. The motor side (rotor, belt wheel,
-#   for x the 60/13 transmission, the belt) takes 0.45 of theta.
+#   for x the 60/13 transmission, the belt) takes about half of theta.
 #   Chosen with the project's own controller (its Kalman prediction and PD), by trying values
 #   in headless runs: with these the paper's gains are stable and twice omega_c saturates the
-#   converter repeatedly (docs/rig/experiments.md computes both). With 0.5 on the motor side
-#   fast adaptation stayed stable; with 0.4 even the converged adaptive loop was not. The encoder is on the motor
-#   shaft, as on the rig (Section 2.1: "code-wheels are mounted on the motor shafts").
+#   converter repeatedly (docs/rig/report.md computes both). The motor share decides how much
+#   the adapted inertia's velocity feedback (theta^ Lambda, on top of K_v) costs at the
+#   resonance: with 0.5 fast adaptation stayed stable; with 0.45 an adaptation of the
+#   Coulomb model alone (Fig. 9) oscillated at any T_a that converges within a few cycles;
+#   with 0.4 even the converged adaptive loop did not. 0.47 lies between. The encoder is on
+#   the motor shaft, as on the rig (Section 2.1: "code-wheels are mounted on the motor
+#   shafts").
 # - Friction where the paper puts it. The periodic part comes from "the shaft and bearings"
 #   of the motor: motor side. The Coulomb and viscous friction of the slides: half on the
 #   carriage, beyond the spring. This alone makes the adapted model structurally incomplete,
@@ -39,7 +43,7 @@
 rig.delay_samples: 0
 rig.x.resonance_hz: 12.0
 rig.x.resonance_damping: 0.1
-rig.x.motor_mass_fraction: 0.45
+rig.x.motor_mass_fraction: 0.47
 rig.x.encoder_side: motor
 rig.x.carriage_friction_share: 0.5
 rig.x.backlash_m: 0.0002
@@ -51,7 +55,7 @@ rig.x.current_loop_hz: 300.0
 rig.x.current_loop_order: 1
 rig.y.resonance_hz: 12.0
 rig.y.resonance_damping: 0.1
-rig.y.motor_mass_fraction: 0.45
+rig.y.motor_mass_fraction: 0.47
 rig.y.encoder_side: motor
 rig.y.carriage_friction_share: 0.5
 rig.y.backlash_m: 0.0002
