@@ -68,6 +68,7 @@ class RecorderNode(Node):
         self._sim_time = p['log_time'] == 'clock'
         self._clock_ns = 0                 # lockstep: the newest sample clock received
         self._last_progress = -1
+        self._progress_at = 0.0            # when progress was last published (monotonic)
         # The data subscriptions are taken in batches (module docstring): no executor spins
         # this node, the poll timer empties its queues.
         self._tap = Node('xytable_recorder_tap', context=self.context,
@@ -176,6 +177,7 @@ class RecorderNode(Node):
         if newest > self._last_progress:
             self._last_progress = newest
             self._progress_pub.publish(UInt64(data=newest))
+            self._progress_at = time.monotonic()
 
     def _on_timer(self) -> None:
         now = time.monotonic()
@@ -187,6 +189,12 @@ class RecorderNode(Node):
                 for t, n in self._expect.items() if t in self._subs)
             if self._ready and self._expect:
                 self._progress_pub.publish(UInt64(data=0))
+        if self._last_progress >= 0 and now - self._progress_at > PROGRESS_REPEAT_S:
+            # the same progress again: a lost report would hold a lockstep run (the hardware
+            # waits for it, and sends nothing this recorder could report on) until the
+            # transport repaired it at its next heartbeat, seconds later
+            self._progress_pub.publish(UInt64(data=self._last_progress))
+            self._progress_at = now
         if now - self._last_flush >= self._flush_period:
             self._flush()
             self._last_flush = now
@@ -261,6 +269,7 @@ class RecorderNode(Node):
 
 
 FINAL_WAIT_S = 10.0     # how long the recorder waits for the hardware's last sample [s]
+PROGRESS_REPEAT_S = 0.1  # an unchanged progress report is sent again this often [s]
 
 
 # An unsupervised graph (ros2 run): a hardware whose table/encoder publisher has been gone

@@ -85,7 +85,12 @@ class ControllerNode(Node):
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.01, self._on_watch, clock=wall)
-        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        # /diagnostics once a second: of the sample clock in lockstep (the same reports, in
+        # number and content, however fast the run goes), of the wall in realtime
+        self._diag_every = max(1, int(round(1.0 / self._cfg.sample_period_s)))
+        self._lockstep = params['clock_mode'] == 'lockstep'
+        if not self._lockstep:
+            self.create_timer(1.0, self._publish_diagnostics, clock=wall)
         self.get_logger().info(describe_controller(self._cfg, params['clock_mode']))
 
     def _connect(self, clock_mode: str) -> None:
@@ -275,6 +280,8 @@ class ControllerNode(Node):
         self._state_pub.publish(self._state_packer.pack(
             k, t_ns, self._core.mode_code, status, self._cfg.direction_dependent, out, ref_now,
             self._core.theta))
+        if self._lockstep and k and k % self._diag_every == 0:
+            self._publish_diagnostics()
 
     def _safety_tripped(self, k: int, msg: EncoderSample, counts, ref_now) -> bool:
         """Following error and soft travel limits (safety.py): on a trip, zero current once,
@@ -348,6 +355,8 @@ class ControllerNode(Node):
                 'direction_dependent': self._cfg.direction_dependent,
                 'last_sample': self._gate.last})
             log_info(self, f'adapted parameters saved to {self._save_file}')
+        if self._done_at is not None:
+            return          # the final report went out with the hardware's FINISHED sample
         try:
             self._publish_diagnostics()
         except Exception:  # noqa: BLE001 - context may already be shut down

@@ -28,6 +28,10 @@ from xytable_hw_sim.status import hardware_status, timing_stats
 
 STATUS_OK, STATUS_FAULT, STATUS_FINISHED = 0, 1, 2      # xytable_contract.codes.ENCODER_*
 HANDSHAKE_REPEAT_S = 0.2     # lockstep: sample 0 is repeated this often until answered [s]
+# lockstep: a later sample is sent again when its setpoint has not come this long: a message
+# lost on the way (either way) is otherwise repaired only at the writer's next heartbeat,
+# seconds later, while the whole run waits [s]
+RESEND_S = 0.5
 
 
 class Emulator:
@@ -42,7 +46,8 @@ class Emulator:
     def __init__(self, *, plant: XYTablePlant, travel, amp: AmplifierStage, mode: str, dt: float,
                  gate: RunGate, lockstep_timeout_s: float, linger_s: float,
                  now: Callable[[], float], wall_ns: Callable[[], int], publish: Callable[[], None],
-                 diagnostics: Callable[[], None], log: Callable[[str, str], None]) -> None:
+                 diagnostics: Callable[[], None], log: Callable[[str, str], None],
+                 resend: Callable[[], None] | None = None) -> None:
         self.plant, self.travel, self.amp, self.mode, self.dt = plant, travel, amp, mode, dt
         self.period_ns = int(round(1e9 * dt))
         self.gate = gate
@@ -50,6 +55,7 @@ class Emulator:
         self.linger_s = linger_s
         self._now, self._wall_ns = now, wall_ns
         self._publish, self._diagnostics, self._log = publish, diagnostics, log
+        self._resend = resend or publish      # the encoder sample alone, again
         self.clock = SampleClock(dt)          # realtime sampling and the coast-down
         self.tick_times = array('d')          # time of each real-time sampling callback [s]
         self.latencies = array('d')           # t_k (realtime) or publication (lockstep) of
@@ -143,9 +149,12 @@ class Emulator:
             self._log('error', f'{self.amp.fault_reason}; zero current, fault latched')
 
     def finish(self, why: str) -> None:
-        """Zero current, the FINISHED sample, the final report; exit after the linger."""
+        """Zero current, the FINISHED sample (twice: a best-effort subscriber that loses one
+        still learns the end; both go before the recorder's last progress report, so every
+        bag has both), the final report; exit after the linger."""
         self.finished = True
         self.amp.applied = (0, 0)
+        self._emit()
         self._emit()
         self._diagnostics()
         self._log('info', f'finished after {self.k} samples ({why})')
@@ -259,7 +268,6 @@ class Emulator:
                 if verdict == 'exit-lagging':
                     self._log('error', f'recorder reported sample {self.gate.recorded} of '
                               f'{self.k} at the end; stopping anyway (its bag may lack the tail)')
-                self._emit()         # a second FINISHED sample for late subscribers
                 self.done = True
             return None
         if not self.started:
@@ -273,8 +281,12 @@ class Emulator:
 
     def _poll_lockstep(self, now: float) -> None:
         """Lockstep: the sample-0 handshake, a silent recorder, the controller's watchdog."""
-        if self.k == 0 and now - self._last_send > HANDSHAKE_REPEAT_S:
-            self._emit()             # handshake: repeat sample 0 until the controller answers
+        silent = now - self._last_send
+        if silent > (HANDSHAKE_REPEAT_S if self.k == 0 else RESEND_S):
+            # handshake: sample 0 again until the controller answers; later, a sample whose
+            # setpoint is overdue (a message lost in transport): only the encoder sample
+            self._resend()
+            self._last_send = now
         if self.gate.holding:
             if self.gate.recorder_given_up(now):
                 self._log('error', f'recorder silent for {self.gate.recorder_timeout_s} s at '

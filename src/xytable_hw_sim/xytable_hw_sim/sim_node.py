@@ -70,7 +70,11 @@ class XYTableSimNode(Node):
         self._declare_and_build()
         self._connect()
         self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
-        self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
+        # /diagnostics every diagnostics_period_s: of the sample clock in lockstep (the same
+        # reports, in number and content, however fast the run goes), of the wall in realtime
+        self._diag_every = max(1, int(round(self._diag_period / self._dt)))
+        if self._mode != 'lockstep':
+            self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
         warm_up()
         self.get_logger().info(
             f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
@@ -119,7 +123,8 @@ class XYTableSimNode(Node):
             plant=plant, travel=travel, amp=AmplifierStage(timeout_samples=timeout),
             mode=self._mode, dt=self._dt, gate=gate, lockstep_timeout_s=p['lockstep_timeout_s'],
             linger_s=p['finish_linger_s'], now=time.monotonic, wall_ns=time.time_ns,
-            publish=self._publish_sample, diagnostics=self._publish_diagnostics, log=self._log)
+            publish=self._publish_sample, diagnostics=self._publish_diagnostics, log=self._log,
+            resend=self._resend_sample)
         if obstacle(p) is not None:
             self.core.set_obstacle(*obstacle(p))
 
@@ -159,6 +164,15 @@ class XYTableSimNode(Node):
             self._clock_pub.publish(conversions.clock_msg(t_ns))
         # record-only stream: packed to CDR directly (conversions.TruthPacker)
         self._truth_pub.publish(self._truth_packer.pack(core.plant, core.last_step, k, t_ns))
+        if core.mode == 'lockstep' and k and k % self._diag_every == 0 and not core.finished:
+            self._publish_diagnostics()
+
+    def _resend_sample(self) -> None:
+        """Lockstep: the current encoder sample again (the controller answers a repeat with
+        the setpoint it sent; clock and truth are not repeated)."""
+        core = self.core
+        self._enc_pub.publish(self._encoder_packer.pack(core.plant, core.k, core.t_ns(core.k),
+                                                        core.period_ns, core.status()))
 
     def _publish_diagnostics(self) -> None:
         level, message, values = self.core.diagnostic_values(STATS_WINDOW)
