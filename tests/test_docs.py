@@ -110,7 +110,9 @@ def test_benchmarks_and_the_realtime_study_are_their_committed_results():
                                (os.path.join('docs', 'realtime_study.md'), 'realtime_study.json',
                                 study_document)):
         res = json.load(open(os.path.join(ROOT, 'docs', 'bench', results), encoding='utf-8'))
-        assert res['commit'] != 'unknown' and res['command'].startswith('./xytable bench')
+        # one invocation on one named commit, measured from a clean tree
+        assert res['commit'] != 'unknown' and '+changes' not in res['commit'], res['commit']
+        assert res['command'].startswith('./xytable bench') and '--quick' not in res['command']
         text = open(os.path.join(ROOT, doc), encoding='utf-8').read()
         assert text == make(res), f'{doc} is not generated from docs/bench/{results}'
 

@@ -44,6 +44,7 @@ from xytable_control.settings import (controller_config_from_params, describe_co
 
 
 JOIN_WARN_S = 5.0        # without a reference: how often to say why it is not sampling [s]
+HW_LOST_REPORT_S = 0.5   # with the hardware silent: how often to report it [s]
 
 
 class ControllerNode(Node):
@@ -79,6 +80,7 @@ class ControllerNode(Node):
         self._done_at = None
         self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
+        self._hw_lost_report = 0.0
         self.counts = {k: 0 for k in ('non_finite', 'saturated')}
         self._join_warn_at = time.monotonic() + JOIN_WARN_S
         self._connect(params['clock_mode'])
@@ -329,8 +331,13 @@ class ControllerNode(Node):
             self._act(msg)
         if self._last_rx is not None and not self._hw_lost and now - self._last_rx > self._hw_timeout:
             self._hw_lost = True
+            self._hw_lost_report = 0.0
             self.get_logger().error(f'no encoder sample for {self._hw_timeout} s after sample '
                                     f'{self._gate.last}: hardware gone? Not commanding.')
+        if self._hw_lost and now >= self._hw_lost_report:
+            # Repeated while the hardware stays silent: one report is easily missed by a
+            # monitor (or a recorder) that joins or drops it, and no sample clock paces it.
+            self._hw_lost_report = now + HW_LOST_REPORT_S
             self._publish_diagnostics()
 
     def _publish_diagnostics(self) -> None:
