@@ -83,10 +83,10 @@ def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
         ('raw rclpy ping-pong (two processes)', f('pingpong_steps_per_s', '{:.0f} steps/s'),
          f'p50 {f("pingpong_rtt_p50_us", "{:.0f}")} µs, p99 {f("pingpong_rtt_p99_us", "{:.0f}")} µs'),
         ('lockstep graph 200 Hz (recorder included)', f('lockstep_samples_per_s_200hz', '{:.0f} samples/s'),
-         f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.2f}")} '
+         f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.3f}")} '
          f'({target(res, "lockstep_ratio_200hz")})'),
         ('lockstep graph 1 kHz (recorder included)', f('lockstep_samples_per_s_1khz', '{:.0f} samples/s'),
-         f'RTF {f("lockstep_rtf_1khz", "{:.2f}")}, ratio {f("lockstep_ratio_1khz", "{:.2f}")} '
+         f'RTF {f("lockstep_rtf_1khz", "{:.2f}")}, ratio {f("lockstep_ratio_1khz", "{:.3f}")} '
          f'({target(res, "lockstep_ratio_1khz")})'),
         ('lockstep composed rig 200 Hz (one process, recorder included)',
          f('lockstep_samples_per_s_200hz_composed', '{:.0f} samples/s'),
@@ -298,7 +298,7 @@ def benchmarks_document(res: dict) -> str:
         f'{(res.get("realtime_cpu_percent_1khz") or {}).get("emulator", float("nan")):.0f} % '
         'of a core.', '',
         f'**Lockstep.** The four-process graph ran {g("lockstep_samples_per_s_200hz", "{:.0f}")} '
-        f'samples/s at 200 Hz, {g("lockstep_ratio_200hz", "{:.2f}")} of the raw two-process '
+        f'samples/s at 200 Hz, {g("lockstep_ratio_200hz", "{:.3f}")} of the raw two-process '
         f'ping-pong ({g("pingpong_steps_per_s", "{:.0f}")} steps/s): each sample is one round '
         f'trip between two processes. Composed in one process (`--compose`) it ran '
         f'{g("lockstep_samples_per_s_200hz_composed", "{:.0f}")} samples/s at 200 Hz and '
