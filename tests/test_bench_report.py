@@ -70,3 +70,19 @@ def test_the_study_says_met_or_not_met_per_case_and_names_a_failed_pair():
     assert '| full-adaptive, 200 Hz, emulator | 1.00, failed | n/a | ≤ 1.25: not measured' in doc
     assert '| pd, 200 Hz, emulator | 1.30 | 1.30 | ≤ 1.1: not met |' in doc
     assert '0 of 2 cases meet their target. 1 run pair(s) did not complete:' in doc
+
+
+def test_results_json_is_strict_and_an_unmeasured_latency_reads_n_a():
+    import json
+    study = {'machine': 'm', 'date': 'd', 'command': 'c', 'commit': 'abc', 'cycles': 4,
+             'rows': [{'scenario': 'full-adaptive', 'rate_hz': 200.0, 'hardware': 'driver',
+                       'seed': s, 'ratio': 1.0, 'encoder_stream': None, 'late_fraction': 0.0,
+                       'missing_fraction': 0.0, 'latency_p99_ms': float('nan'),
+                       'steal_fraction': 0.0, 'timing': {}} for s in (1, 2)]}
+    from xytable_bringup import bench_report
+    safe = bench_report.json_safe(study)
+    text = json.dumps(safe, allow_nan=False)
+    assert 'NaN' not in text and safe['rows'][0]['latency_p99_ms'] is None
+    for s in (study, json.loads(text)):
+        row = bench_report.study_markdown(s).splitlines()[-1]
+        assert '| n/a |' in row and 'nan' not in row

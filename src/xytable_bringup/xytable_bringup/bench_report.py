@@ -7,6 +7,18 @@ import math
 
 from xytable_bringup.bench_runs import error_line
 
+def json_safe(obj):
+    """The results with every non-finite number (a figure that could not be measured, such as
+    the driver path's latency) as None: strict JSON, which has no NaN."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
 # (result key, comparison, bound, what the target is): BENCHMARKS.md's targets
 TARGETS = {
     'headless_rtf_1khz': ('>=', 100.0, '≥ 100×'),
@@ -337,12 +349,14 @@ def study_markdown(study: dict) -> str:
         worst = max(done) if len(done) == len(rs) else None
         late = max((r.get('late_fraction', 0.0) for r in rs), default=0.0)
         miss = max((r.get('missing_fraction', 0.0) for r in rs), default=0.0)
-        lat = max((r.get('latency_p99_ms', float('nan')) for r in rs), default=float('nan'))
+        lats = [r['latency_p99_ms'] for r in rs
+                if r.get('latency_p99_ms') is not None and math.isfinite(r['latency_p99_ms'])]
+        lat = f'{max(lats):.2f} ms' if lats else 'n/a'
         steal = ', '.join(f'{100 * r["steal_fraction"]:.1f} %' if 'steal_fraction' in r
                           else 'not measured' for r in rs)
         lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | '
                      f'{"n/a" if worst is None else f"{worst:.2f}"} | {_study_target(k, worst, late)} | '
-                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat:.2f} ms | '
+                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat} | '
                      f'{_peaks(rs, k[1])} | {steal} |')
     return '\n'.join(lines)
 

@@ -207,7 +207,7 @@ def cmd_bench(args) -> int:
                      else bench_report.benchmarks_document(res))
         print(f'[xytable] bench: wrote {args.document}', file=sys.stderr)
     if args.json:
-        print(json.dumps(res, indent=2))
+        print(json.dumps(bench_report.json_safe(res), indent=2, allow_nan=False))
     else:
         print(bench_report.study_markdown(res) if study else bench_report.markdown(res))
     bad = [r for r in res.get('runs', []) if r['status'] != 'ok']
