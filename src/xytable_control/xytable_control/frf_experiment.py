@@ -30,7 +30,7 @@ import math
 from xytable_contract.codes import (IDENTIFY_PHASE_CRUISE as PHASE_CRUISE, IDENTIFY_PHASE_HOLD
                                     as PHASE_HOLD, IDENTIFY_PHASE_MOVE as PHASE_MOVE)
 from xytable_control.controller_config import AxisCalibration
-from xytable_control.identification import IdentOutput, Profile
+from xytable_control.identification import IdentOutput, PlanFeedback, Profile, profile_s
 
 AXES = ('x', 'y')
 
@@ -136,12 +136,6 @@ class Stroke:
     velocity_mps: float = 0.0
 
 
-def _move_s(distance: float, v: float, a: float) -> float:
-    if distance <= v * v / a:
-        return 2.0 * math.sqrt(distance / a)
-    return distance / v + v / a
-
-
 def plan(cfg: FrfConfig) -> list[Stroke]:
     """The experiment as segments of fixed length."""
     dt = cfg.sample_period_s
@@ -154,12 +148,12 @@ def plan(cfg: FrfConfig) -> list[Stroke]:
         lo, hi = ax.window_m
         span = hi - lo
         fast = 2.0 * ax.velocity_mps
-        out.append(Stroke(i, 'move', n(_move_s(span, fast, ax.accel_mps2)) + hold, lo, fast))
+        out.append(Stroke(i, 'move', n(profile_s(span, fast, ax.accel_mps2)) + hold, lo, fast))
         for s in range(ax.strokes):
             target = hi if s % 2 == 0 else lo
-            out.append(Stroke(i, 'stroke', n(_move_s(span, ax.velocity_mps, ax.accel_mps2))
+            out.append(Stroke(i, 'stroke', n(profile_s(span, ax.velocity_mps, ax.accel_mps2))
                               + hold, target, ax.velocity_mps))
-        out.append(Stroke(i, 'move', n(_move_s(span, fast, ax.accel_mps2)) + hold,
+        out.append(Stroke(i, 'move', n(profile_s(span, fast, ax.accel_mps2)) + hold,
                           0.5 * (lo + hi), fast))
     return out
 
@@ -200,7 +194,7 @@ def excitation(cfg: FrfConfig) -> tuple[list[list[float]], list[tuple[int, int, 
 
 
 @dataclass
-class FrfCore:
+class FrfCore(PlanFeedback):
     """Runs the plan: ``update(k, counts)`` for encoder sample k returns the setpoint for k+1."""
 
     cfg: FrfConfig
@@ -208,32 +202,8 @@ class FrfCore:
 
     def __post_init__(self) -> None:
         self.cfg.validate()
-        self.segments = plan(self.cfg)
-        self._starts, k = [], 0
-        for seg in self.segments:
-            self._starts.append(k)
-            k += seg.samples
-        self.total = k
+        self._start_plan(plan(self.cfg))
         self._force, _cruises = excitation(self.cfg)
-        self._index = -1
-        self._hold = [None, None]
-        self._profile: Profile | None = None
-        self._last_q = [None, None]
-        self._v = [0.0, 0.0]
-
-    def position(self, axis: int, counts: int) -> float:
-        cal = self.cfg.calibration[axis]
-        return cal.encoder_offset_m + cal.encoder_scale_m_per_count * counts
-
-    def _velocity(self, axis: int, q: float, gap: int) -> float:
-        """Backward difference, low-passed (10 ms), for the PD loop's damping."""
-        last = self._last_q[axis]
-        self._last_q[axis] = q
-        if last is None:
-            return 0.0
-        dt = self.cfg.sample_period_s * max(gap, 1)
-        self._v[axis] += min(1.0, dt / 0.01) * ((q - last) / dt - self._v[axis])
-        return self._v[axis]
 
     def _enter(self, i: int, q: tuple[float, float]) -> None:
         self._index = i

@@ -96,7 +96,7 @@ class Segment:
     force_n: float = 0.0           # force: signed force
 
 
-def _profile_s(distance: float, v: float, a: float) -> float:
+def profile_s(distance: float, v: float, a: float) -> float:
     """Duration of a trapezoidal (or triangular) move."""
     if distance <= v * v / a:
         return 2.0 * math.sqrt(distance / a)
@@ -115,18 +115,18 @@ def plan(cfg: ExperimentConfig) -> list[Segment]:
         lo, hi = ax.window_m
         span = hi - lo
         slow = min(ax.velocity_levels_mps)
-        out.append(Segment(i, 'move', n(_profile_s(span, slow * 2, ax.accel_mps2)) + hold, lo,
+        out.append(Segment(i, 'move', n(profile_s(span, slow * 2, ax.accel_mps2)) + hold, lo,
                            slow * 2))
         out.append(Segment(i, 'hold', hold))
         for _ in range(ax.repeats):
             for v in ax.velocity_levels_mps:
                 for target in (hi, lo):
-                    out.append(Segment(i, 'move', n(_profile_s(span, v, ax.accel_mps2)) + hold,
+                    out.append(Segment(i, 'move', n(profile_s(span, v, ax.accel_mps2)) + hold,
                                        target, v))
         for f in ax.force_levels_n:
             for target, sign in ((hi, 1.0), (lo, -1.0)):
                 out.append(Segment(i, 'force', n(ax.force_slot_s), target, force_n=sign * f))
-        out.append(Segment(i, 'move', n(_profile_s(span, slow * 2, ax.accel_mps2)) + hold,
+        out.append(Segment(i, 'move', n(profile_s(span, slow * 2, ax.accel_mps2)) + hold,
                            0.5 * (lo + hi), slow * 2))
     return out
 
@@ -158,7 +158,7 @@ class Profile:
         dist = abs(d)
         self._vp = min(self.v, math.sqrt(dist * self.a))  # peak speed (triangular if < v)
         self._ta = self._vp / self.a
-        self._T = _profile_s(dist, self.v, self.a) if dist > 0 else 0.0
+        self._T = profile_s(dist, self.v, self.a) if dist > 0 else 0.0
 
     def at(self, t: float) -> tuple[float, float, bool]:
         """Reference position, velocity and whether this is the cruise part, t after k0."""
@@ -194,38 +194,29 @@ class IdentOutput:
     done: bool
 
 
-@dataclass
-class IdentificationCore:
-    """Runs the plan: ``update(k, counts)`` for encoder sample k returns the setpoint for k+1."""
+class PlanFeedback:
+    """What an experiment core on a plan of segments shares: where each segment starts, the
+    axis position from encoder counts, and the filtered velocity of its PD loop."""
 
     cfg: ExperimentConfig
-    segments: list[Segment] = field(init=False)
-    _starts: list[int] = field(init=False)
+    segments: list
 
-    def __post_init__(self) -> None:
-        self.cfg.validate()
-        self.segments = plan(self.cfg)
+    def _start_plan(self, segments: list) -> None:
+        self.segments = segments
         self._starts, k = [], 0
-        for seg in self.segments:
+        for seg in segments:
             self._starts.append(k)
             k += seg.samples
         self.total = k
         self._index = -1
         self._hold = [None, None]          # position each axis holds [m]
         self._profile: Profile | None = None
-        self._braking = False
         self._last_q = [None, None]
         self._v = [0.0, 0.0]
 
     def position(self, axis: int, counts: int) -> float:
         cal = self.cfg.calibration[axis]
         return cal.encoder_offset_m + cal.encoder_scale_m_per_count * counts
-
-    def _segment_at(self, k: int) -> int:
-        i = max(self._index, 0)
-        while i + 1 < len(self.segments) and k >= self._starts[i + 1]:
-            i += 1
-        return i
 
     def _velocity(self, axis: int, q: float, gap: int) -> float:
         """Backward difference over the samples since the last one, low-passed (10 ms)."""
@@ -238,6 +229,25 @@ class IdentificationCore:
         alpha = min(1.0, dt / 0.01)
         self._v[axis] += alpha * (raw - self._v[axis])
         return self._v[axis]
+
+
+@dataclass
+class IdentificationCore(PlanFeedback):
+    """Runs the plan: ``update(k, counts)`` for encoder sample k returns the setpoint for k+1."""
+
+    cfg: ExperimentConfig
+    segments: list[Segment] = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.cfg.validate()
+        self._start_plan(plan(self.cfg))
+        self._braking = False
+
+    def _segment_at(self, k: int) -> int:
+        i = max(self._index, 0)
+        while i + 1 < len(self.segments) and k >= self._starts[i + 1]:
+            i += 1
+        return i
 
     def _enter(self, i: int, k: int, q: tuple[float, float]) -> None:
         self._index = i
