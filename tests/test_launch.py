@@ -14,17 +14,20 @@ pytest.importorskip('launch_ros')
 
 
 @pytest.mark.skipif(shutil.which('ros2') is None, reason='no ros2 command')
-@pytest.mark.parametrize('compose', ['false', 'true'])
-def test_launch_file_runs_the_same_experiment_and_ends(ros_env, tmp_path, compose):
+@pytest.mark.parametrize('compose,plant', [('false', 'appendix'), ('true', 'appendix'),
+                                           ('false', 'rig')])
+def test_launch_file_runs_the_same_experiment_and_ends(ros_env, tmp_path, compose, plant):
     from xytable_analysis.bag_io import load_run
     bag = str(tmp_path / f'launch_{compose}')
     proc = subprocess.run(['ros2', 'launch', 'xytable_bringup', 'rig.launch.py', 'cycles:=1',
-                           'seed:=5', f'compose:={compose}', f'bag:={bag}'], env=ros_env,
-                          capture_output=True, text=True, timeout=180)
+                           'seed:=5', f'compose:={compose}', f'plant:={plant}', f'bag:={bag}'],
+                          env=ros_env, capture_output=True, text=True, timeout=180)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     ref = str(tmp_path / 'ref')
-    xytable(['run', '--cycles', '1', '--seed', '5', '--bag', ref], ros_env, check=True)
+    xytable(['run', '--cycles', '1', '--seed', '5', '--plant', plant, '--bag', ref], ros_env,
+            check=True)
     a, b = load_run(bag), load_run(ref)
     np.testing.assert_array_equal(a.encoder_counts, b.encoder_counts)
     np.testing.assert_array_equal(a.parameters, b.parameters)
     assert a.info['scenario'] == 'full-unknown-adaptive'
+    assert a.info['plant'] == plant
