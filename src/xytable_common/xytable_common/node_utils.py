@@ -35,8 +35,13 @@ def declare(node: Node, name: str, default: Any, description: str,
 
 
 def declare_param(node: Node, param: Param) -> Any:
-    """Declare one parameter of a schema (:class:`xytable_contract.params.Param`)."""
-    desc = ParameterDescriptor(description=param.description)
+    """Declare one parameter of a schema (:class:`xytable_contract.params.Param`).
+
+    Every parameter is fixed for a run: its descriptor is ``read_only``, so a set after
+    start-up (``ros2 param set``, the parameter services) is refused by ROS itself, with
+    "Trying to set a read-only parameter", instead of being answered as successful and not
+    applied. Overrides at start-up (``--ros-args -p``, parameter files, launch) are taken."""
+    desc = ParameterDescriptor(description=param.description, read_only=True)
     default, low, high = param.default, param.low, param.high
     if low is not None and high is not None and not isinstance(default, bool):
         if isinstance(default, int):
