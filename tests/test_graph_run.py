@@ -53,13 +53,39 @@ def test_composed_rig_is_bit_identical_to_the_process_graph(reference_runs):
     np.testing.assert_array_equal(a.parameters, c.parameters)
     np.testing.assert_array_equal(a.da_command, c.da_command)
     np.testing.assert_array_equal(a.truth_position, c.truth_position)
-    for topic in ('/table/encoder', '/table/setpoint', '/controller/state', '/table/truth'):
+    for topic in ('/controller/state', '/table/truth'):
         assert a.topics[topic] == c.topics[topic], topic
+    # every published message in each bag; the same count in both, but for the repeats a
+    # stall of 0.5 s or more causes (the hardware's encoder repeats, answered by the
+    # controller with the setpoint it sent), which each run counts
+    for run in (a, c):
+        _assert_every_message_recorded(run)
+    for topic, repeats in (('/table/encoder', _hw_resent), ('/table/setpoint', _ctrl_resent)):
+        assert a.topics[topic] - repeats(a) == c.topics[topic] - repeats(c), topic
 
     def table(out):
         return out[out.index('tracking error (encoder)'):out.index('bag:')]
     assert table(reference_runs['adaptive_stdout']) == table(reference_runs['adaptive_composed_stdout'])
     assert 'rig.log' in os.listdir(os.path.join(reference_runs['adaptive_composed'], 'xytable'))
+
+
+def _hw_resent(run) -> int:
+    return int(run.diagnostics['xytable_hw_sim: amplifiers']['resent'])
+
+
+def _ctrl_resent(run) -> int:
+    return int(run.diagnostics['xytable_controller']['setpoints_resent'])
+
+
+def _assert_every_message_recorded(run) -> None:
+    """A finished lockstep run's bag holds every message its hardware and controller sent:
+    samples 0..n and the second FINISHED sample, plus the hardware's repeats; a setpoint for
+    every sample before n, plus the controller's answers to repeats (each the same message)."""
+    n = int(run.diagnostics['xytable_hw_sim: amplifiers']['sample'])
+    assert run.topics['/table/encoder'] == n + 2 + _hw_resent(run)
+    assert run.topics['/table/setpoint'] == n + _ctrl_resent(run)
+    np.testing.assert_array_equal(run.encoder_sample, np.arange(n + 1))
+    np.testing.assert_array_equal(run.state_sample, np.arange(n))
 
 
 def test_every_bag_has_the_hardware_final_diagnostics(reference_runs):
@@ -220,7 +246,8 @@ def test_no_message_lost_at_1khz(ros_env, tmp_path):
     np.testing.assert_array_equal(run.encoder_sample, np.arange(n + 1))
     np.testing.assert_array_equal(run.truth_sample, np.arange(n + 1))
     np.testing.assert_array_equal(run.state_sample, np.arange(n))
-    assert run.topics['/table/setpoint'] == n and run.topics['/clock'] >= n + 1
+    _assert_every_message_recorded(run)
+    assert run.topics['/clock'] >= n + 1
     total = int(run.info['total_samples'])
     np.testing.assert_array_equal(run.ref_sample, np.arange(total))   # every reference chunk
     assert run.topics['/diagnostics'] >= 3

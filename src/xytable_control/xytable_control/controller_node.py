@@ -81,7 +81,7 @@ class ControllerNode(Node):
         self._last_stamp = conversions.stamp(0)
         self._hw_lost = False
         self._hw_lost_report = 0.0
-        self.counts = {k: 0 for k in ('non_finite', 'saturated')}
+        self.counts = {k: 0 for k in ('non_finite', 'saturated', 'setpoints_resent')}
         self._join_warn_at = time.monotonic() + JOIN_WARN_S
         self._connect(params['clock_mode'])
         from rclpy.clock import Clock as RclClock, ClockType
@@ -239,6 +239,7 @@ class ControllerNode(Node):
         if d.action == 'resend':
             if self._last_setpoint is not None:
                 self._sp_pub.publish(self._last_setpoint)
+                self.counts['setpoints_resent'] += 1   # a second message of one sample
             return
         if d.action == 'ignore':
             if self._warn_ignored():

@@ -58,6 +58,29 @@ def test_lockstep_handshake_then_one_step_per_answered_setpoint():
     assert emu.k == 5 and len(emu.latencies) == 5
 
 
+def test_an_overdue_setpoint_repeats_the_sample_and_counts_it():
+    """Lockstep: sample 0 is repeated every 0.2 s until answered, a later sample after 0.5 s
+    without its setpoint; each repeat is counted (diagnostics ``resent``), so a bag's message
+    count can be checked against what was sent."""
+    from xytable_hw_sim.emulator import HANDSHAKE_REPEAT_S, RESEND_S
+    emu, clock, out, _logs, _ = _emulator(lockstep_timeout_s=5.0)
+    _started(emu, clock)
+    clock.t += HANDSHAKE_REPEAT_S + 0.01
+    emu.poll(True)
+    assert [k for k, *_ in out] == [0, 0] and emu.resent == 1
+    for k in (1, 2):
+        emu.setpoint(k, 0, 0, clock.t)
+    clock.t += RESEND_S - 0.05                        # not yet overdue
+    emu.poll(True)
+    assert emu.resent == 1 and [k for k, *_ in out] == [0, 0, 1, 2]
+    clock.t += 0.1                                    # overdue: sample 2 again
+    emu.poll(True)
+    assert emu.resent == 2 and [k for k, *_ in out] == [0, 0, 1, 2, 2]
+    emu.setpoint(3, 0, 0, clock.t)
+    assert emu.k == 3 and emu.diagnostic_values(None)[2]['resent'] == 2
+    assert not emu.amp.fault
+
+
 def test_a_recorder_behind_holds_the_run_and_its_progress_releases_it():
     emu, clock, out, logs, _ = _emulator(lag_limit=2)
     emu.progress(0)

@@ -72,6 +72,7 @@ class Emulator:
         self._answered = False                # lockstep: the setpoint of k + 1 is in
         self._wait_since = now()
         self._last_send = 0.0
+        self.resent = 0                       # lockstep: encoder samples sent again (repeats)
 
     # ------------------------------------------------------------------------ state
     @property
@@ -95,6 +96,7 @@ class Emulator:
             mode=self.mode, dt=self.dt, started=self.started, finished=self.finished)
         values.update(timing_stats(self.tick_times, self.clock, self.latencies, self.dt,
                                    None if self.finished else window))
+        values['resent'] = self.resent
         return level, message, values
 
     # ---------------------------------------------------------------------- sampling
@@ -286,6 +288,7 @@ class Emulator:
             # handshake: sample 0 again until the controller answers; later, a sample whose
             # setpoint is overdue (a message lost in transport): only the encoder sample
             self._resend()
+            self.resent += 1
             self._last_send = now
         if self.gate.holding:
             if self.gate.recorder_given_up(now):
