@@ -2,6 +2,7 @@
 reaches the hardware through the contract (table/run_end, said by the controller from the
 reference), not from a supervisor's max_samples."""
 import os
+import signal
 import subprocess
 import time
 
@@ -46,7 +47,14 @@ def test_nodes_with_their_packaged_configs_end_by_themselves(ros_env, tmp_path):
               ['--params-file', _config('xytable_hw_sim', 'hw_sim.yaml'),
                '-p', 'required_subscribers:=2'])
         for label in ('emulator', 'controller', 'trajectory', 'recorder'):
-            assert procs[label].wait(timeout=120) == 0, (tmp_path / f'{label}.log').read_text()[-3000:]
+            try:
+                code = procs[label].wait(timeout=120)
+            except subprocess.TimeoutExpired:
+                # every thread's stack to its log (the nodes' faulthandler on SIGUSR1), then fail
+                procs[label].send_signal(signal.SIGUSR1)
+                time.sleep(1.0)
+                code = 'still running after 120 s; its threads: see the log'
+            assert code == 0, (label, code, (tmp_path / f'{label}.log').read_text()[-6000:])
     finally:
         for p in procs.values():
             if p.poll() is None:

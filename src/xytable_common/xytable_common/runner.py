@@ -153,7 +153,7 @@ class _Process:
         for n in reversed(self.nodes):
             if n in self.live or len(self.nodes) == 1:
                 self.codes.setdefault(self.names.get(id(n), '?'), int(getattr(n, 'exit_code', 0)))
-                _stop_node(n)
+                _stop_node(n, teardown=True)
         if rclpy.ok():
             rclpy.shutdown()
 
@@ -168,9 +168,17 @@ class _Process:
 # A node's last messages are delivered before it is destroyed, for at most this long [s].
 DELIVERY_WAIT_S = 2.0
 
+# The process's teardown (destroy the nodes, shut rclpy down, exit) comes after every node's
+# work is done and delivered. A process still alive this long after the teardown began gets
+# every thread's stack in its log. The stacks come from faulthandler's own thread, which
+# needs neither the GIL nor the main thread. A hang here is in native code (rclpy, the DDS)
+# that Python cannot interrupt; only its stack says where. [s]
+TEARDOWN_REPORT_S = 10.0
 
-def _stop_node(node: Node) -> None:
-    """safe_stop(), then the node's publishers delivered (bounded), then destroyed."""
+
+def _stop_node(node: Node, teardown: bool = False) -> None:
+    """safe_stop(), then the node's publishers delivered (bounded), then destroyed.
+    ``teardown``: the process ends after this; from here on a hang reports its stacks."""
     stop = getattr(node, 'safe_stop', None)
     if stop is not None:
         try:
@@ -183,6 +191,11 @@ def _stop_node(node: Node) -> None:
         print(f'[WARN] {node.get_name()}: {", ".join(undelivered)} not acknowledged by every '
               f'reliable subscriber within {DELIVERY_WAIT_S:g} s; destroyed anyway',
               file=sys.stderr, flush=True)
+    if teardown:
+        try:
+            faulthandler.dump_traceback_later(TEARDOWN_REPORT_S, repeat=False, file=sys.stderr)
+        except (OSError, ValueError, AttributeError):   # a stderr without a file descriptor
+            pass
     node.destroy_node()
 
 
