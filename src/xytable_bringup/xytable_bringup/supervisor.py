@@ -221,7 +221,7 @@ def _hardware_ended(graph: Graph, monitor: _Monitor, prep: PreparedRun, emu) -> 
     graph.wait_all(['recorder'], timeout_s=60.0)    # it ends once its backlog is written
     graph.stop(order=['board', 'controller', 'injector', 'trajectory', 'recorder'], grace_s=15.0)
     bad = [n for n in graph.nodes if n.returncode not in (0, None)]
-    hung = _hung_at_exit(graph, bad)
+    hung = _hung_at_exit(graph, bad, prep.bag)
     logs = ', '.join(os.path.join(prep.bag, 'xytable', f'{n.label}.log') for n in hung)
     if [n for n in bad if n not in hung]:
         return EXIT_FAULT, '; '.join(f'{n.label}: {n.describe_exit()}' for n in bad)
@@ -233,16 +233,33 @@ def _hardware_ended(graph: Graph, monitor: _Monitor, prep: PreparedRun, emu) -> 
     return 0, ''
 
 
-def _hung_at_exit(graph: Graph, bad: list) -> list:
-    """The nodes that did their part of a completed run and then hung on the way out:
-    killed by the final stop (they ignored SIGINT and SIGTERM), neither the hardware nor the
-    recorder, with the recorder itself ended cleanly (the bag is closed). Seen twice in
-    fresh-clone suites: the trajectory, blocked in a call that never returned to Python
-    (its CPU time did not grow); its stack (SIGUSR1, faulthandler) goes to its log."""
+def _hung_at_exit(graph: Graph, bad: list, bag: str) -> list:
+    """The nodes that did their part of a completed run and then hung on the way out: killed
+    by the final stop (they ignored SIGINT and SIGTERM). Their stack is in their log
+    (SIGUSR1, faulthandler). The run is complete when the bag is closed:
+    - the controller, the trajectory or the injector, with the recorder ended cleanly;
+    - the recorder itself once its progress file says its bag is closed (written after the
+      summary and metadata.yaml), so that nothing it recorded was lost.
+    The hardware never counts: its end is the run's."""
     rec = graph.get('recorder')
-    if rec is None or rec.returncode != 0:
+    if rec is None:
         return []
-    return [n for n in bad if n.killed and n.label in ('controller', 'trajectory', 'injector')]
+    closed = rec.returncode == 0 or (rec in bad and rec.killed and recorder_closed(bag))
+    if not closed:
+        return []
+    return [n for n in bad if n.killed and n.label in ('controller', 'trajectory', 'injector',
+                                                       'recorder')]
+
+
+def recorder_closed(bag: str) -> bool:
+    """The recorder's progress file says the bag was closed (summary and metadata written)."""
+    import yaml
+    from xytable_contract.codes import RECORDER_PROGRESS_FILE
+    try:
+        with open(os.path.join(bag, RECORDER_PROGRESS_FILE), encoding='utf-8') as fh:
+            return bool((yaml.safe_load(fh) or {}).get('closed'))
+    except (OSError, yaml.YAMLError, AttributeError):
+        return False
 
 
 def _node_died(graph: Graph, monitor: _Monitor, prep: PreparedRun, label: str,
