@@ -243,10 +243,8 @@ def test_no_message_lost_at_1khz(ros_env, tmp_path):
     run = load_run(bag)
     n = int(run.diagnostics['xytable_hw_sim: amplifiers']['sample'])
     assert n > 6000
-    np.testing.assert_array_equal(run.encoder_sample, np.arange(n + 1))
+    _assert_every_message_recorded(run)           # encoder 0..n, state 0..n-1, repeats counted
     np.testing.assert_array_equal(run.truth_sample, np.arange(n + 1))
-    np.testing.assert_array_equal(run.state_sample, np.arange(n))
-    _assert_every_message_recorded(run)
     assert run.topics['/clock'] >= n + 1
     total = int(run.info['total_samples'])
     np.testing.assert_array_equal(run.ref_sample, np.arange(total))   # every reference chunk

@@ -117,6 +117,16 @@ def _rewrite(tmp, folder, schemas, channels, messages, store, mcap_path) -> dict
     return per_topic
 
 
+def recorder_progress(folder) -> dict | None:
+    """The recorder's progress file (RECORDER_PROGRESS_FILE: ``closed``, ``messages`` per
+    topic, ``log_time_ns``) as a dict; None when it is missing or unreadable."""
+    try:
+        doc = yaml.safe_load((Path(folder) / RECORDER_PROGRESS_FILE).read_text(encoding='utf-8'))
+    except (OSError, yaml.YAMLError):
+        return None
+    return doc if isinstance(doc, dict) else None
+
+
 def written(folder: Path) -> tuple[dict, str]:
     """What the recorder wrote, by its own account: ({topic: messages}, where from). From the
     bag's metadata.yaml when the recorder closed it (exact), else from its progress file (what
@@ -129,14 +139,13 @@ def written(folder: Path) -> tuple[dict, str]:
                      for t in info['topics_with_message_count']}, 'metadata.yaml (exact)')
         except (KeyError, TypeError, ValueError, yaml.YAMLError):
             pass
-    progress = folder / RECORDER_PROGRESS_FILE
-    if progress.exists():
+    doc = recorder_progress(folder)
+    if doc is not None:
         try:
-            doc = yaml.safe_load(progress.read_text(encoding='utf-8')) or {}
             return ({str(k): int(v) for k, v in (doc.get('messages') or {}).items()},
                     f'{RECORDER_PROGRESS_FILE} (on disk at the recorder\'s last flush, '
                     f'{"at its close" if doc.get("closed") else "before it stopped"}: at least)')
-        except (TypeError, ValueError, yaml.YAMLError):
+        except (AttributeError, TypeError, ValueError):
             pass
     return {}, 'neither metadata.yaml nor the recorder\'s progress file: unknown'
 

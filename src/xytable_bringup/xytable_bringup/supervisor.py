@@ -253,13 +253,8 @@ def _hung_at_exit(graph: Graph, bad: list, bag: str) -> list:
 
 def recorder_closed(bag: str) -> bool:
     """The recorder's progress file says the bag was closed (summary and metadata written)."""
-    import yaml
-    from xytable_contract.codes import RECORDER_PROGRESS_FILE
-    try:
-        with open(os.path.join(bag, RECORDER_PROGRESS_FILE), encoding='utf-8') as fh:
-            return bool((yaml.safe_load(fh) or {}).get('closed'))
-    except (OSError, yaml.YAMLError, AttributeError):
-        return False
+    from xytable_bag.repair import recorder_progress
+    return bool((recorder_progress(bag) or {}).get('closed'))
 
 
 def _node_died(graph: Graph, monitor: _Monitor, prep: PreparedRun, label: str,
