@@ -12,7 +12,12 @@ import pytest
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from helpers.cli import xytable  # noqa: E402
 
-_DOMAINS = itertools.count(int(os.environ.get('XYTABLE_TEST_DOMAIN_BASE', '60')))
+# The domains of one suite: a block of 100 (0-99 by default; XYTABLE_TEST_DOMAIN_BASE=150 puts
+# a second suite on the same host in 100-199, where it meets none of the first's), starting at
+# the base and wrapping within the block; the shared runs take the one before the base.
+_BASE = int(os.environ.get('XYTABLE_TEST_DOMAIN_BASE', '60'))
+_BLOCK = 100 * (_BASE // 100)
+_DOMAINS = itertools.count(_BASE)
 
 
 @pytest.fixture
@@ -21,7 +26,7 @@ def ros_env():
 
     Fast DDS shared memory left by killed processes is cleaned afterwards.
     """
-    domain = next(_DOMAINS) % 100
+    domain = _BLOCK + next(_DOMAINS) % 100
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                PYTHONUNBUFFERED='1', RCUTILS_COLORIZED_OUTPUT='0')
     yield env
@@ -34,7 +39,8 @@ def reference_runs(tmp_path_factory):
     """Two-cycle lockstep runs shared by several tests: PD, adaptive full from 0 %, and a repeat
     of the latter with the same seed."""
     base = tmp_path_factory.mktemp('runs')
-    env = dict(os.environ, ROS_DOMAIN_ID='59', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(_BLOCK + (_BASE - 1) % 100),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     runs = {}
     for name, scenario, extra in (('pd', 'pd', []), ('adaptive', 'full-unknown-adaptive', []),
                                   ('adaptive_again', 'full-unknown-adaptive', []),

@@ -38,9 +38,10 @@ def test_every_recorded_topic_is_in_the_topic_tables():
     readme = open(os.path.join(ROOT, 'README.md'), encoding='utf-8').read()
     contract = open(os.path.join(ROOT, 'docs', 'hardware_contract.md'), encoding='utf-8').read()
     for topic in RIG_TOPIC_TYPES:
-        name = topic.lstrip('/') if topic.count('/') > 1 else topic
+        name = topic if topic in ('/clock', '/diagnostics') else topic.lstrip('/')
         assert f'`{name}`' in readme, topic
-        if topic not in ('/trajectory/reference', '/controller/state'):   # not the hardware's
+        if topic not in ('/trajectory/reference', '/controller/state',
+                         '/parameter_changes'):          # not the hardware's
             assert f'`{name}`' in contract, topic
 
 

@@ -1,7 +1,9 @@
 """A parameter set while a node runs, through the parameter services that ``ros2 param set``
-calls: every xytable parameter is fixed for a run, so ROS refuses the set (read-only) and the
-value stays what the node started with. (Before, ``ros2 param set`` answered "successful" and
-nothing changed.)"""
+calls: a parameter fixed for a run is refused by ROS (read-only) and the value stays what the
+node started with (before, ``ros2 param set`` answered "successful" and nothing changed); a
+tunable one is checked with its schema and taken (tests/test_live_control.py: applied at a
+sample boundary and recorded)."""
+import contextlib
 import os
 import subprocess
 import time
@@ -29,17 +31,17 @@ def _call(node, executor, srv_type, name, request, timeout=30.0):
     return future.result()
 
 
-@pytest.mark.parametrize('node_name,package,exe,config,param,value', [
-    ('xytable_controller', 'xytable_control', 'controller_node', 'controller.yaml',
-     'omega_c_rad_s', 30.0),
-    ('xytable_hw_sim', 'xytable_hw_sim', 'sim_node', 'hw_sim.yaml', 'sample_rate_hz', 1000.0),
-])
-def test_a_set_while_running_is_refused_as_read_only(ros_env, tmp_path, node_name, package, exe,
-                                                     config, param, value):
+def _double(name, value):
+    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                     double_value=value))
+
+
+@contextlib.contextmanager
+def _running(ros_env, tmp_path, package, exe, config):
+    """The node alone (it waits for the rest of the graph, alive) and a probe node."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     log = open(tmp_path / 'node.log', 'w+', encoding='utf-8')
-    # the node alone: it waits for the rest of the graph (no reference, no controller), alive
     proc = subprocess.Popen([executable(package, exe), '--ros-args', '--params-file',
                              _config(package, config)], env=ros_env, stdout=log,
                             stderr=subprocess.STDOUT)
@@ -48,26 +50,7 @@ def test_a_set_while_running_is_refused_as_read_only(ros_env, tmp_path, node_nam
         node = rclpy.create_node('param_probe')
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        get = GetParameters.Request(names=[param])
-        before = _call(node, executor, GetParameters, f'/{node_name}/get_parameters', get)
-        assert len(before.values) == 1 and before.values[0].type == ParameterType.PARAMETER_DOUBLE
-        start_value = before.values[0].double_value
-        assert start_value != value
-
-        desc = _call(node, executor, DescribeParameters, f'/{node_name}/describe_parameters',
-                     DescribeParameters.Request(names=[param]))
-        assert desc.descriptors[0].read_only, desc.descriptors[0]
-
-        new = Parameter(name=param, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                         double_value=value))
-        answer = _call(node, executor, SetParameters, f'/{node_name}/set_parameters',
-                       SetParameters.Request(parameters=[new]))
-        assert len(answer.results) == 1
-        assert not answer.results[0].successful
-        assert 'read-only' in answer.results[0].reason, answer.results[0].reason
-
-        after = _call(node, executor, GetParameters, f'/{node_name}/get_parameters', get)
-        assert after.values[0].double_value == start_value
+        yield lambda *args: _call(node, executor, *args)
         assert proc.poll() is None, (tmp_path / 'node.log').read_text()[-2000:]
         node.destroy_node()
     finally:
@@ -79,3 +62,48 @@ def test_a_set_while_running_is_refused_as_read_only(ros_env, tmp_path, node_nam
             proc.kill()
             proc.wait()
         log.close()
+
+
+@pytest.mark.parametrize('node_name,package,exe,config,param,value', [
+    ('xytable_controller', 'xytable_control', 'controller_node', 'controller.yaml',
+     'initial_fraction', 0.5),
+    ('xytable_hw_sim', 'xytable_hw_sim', 'sim_node', 'hw_sim.yaml', 'sample_rate_hz', 1000.0),
+])
+def test_a_set_while_running_is_refused_as_read_only(ros_env, tmp_path, node_name, package, exe,
+                                                     config, param, value):
+    with _running(ros_env, tmp_path, package, exe, config) as call:
+        get = GetParameters.Request(names=[param])
+        before = call(GetParameters, f'/{node_name}/get_parameters', get)
+        assert len(before.values) == 1 and before.values[0].type == ParameterType.PARAMETER_DOUBLE
+        start_value = before.values[0].double_value
+        assert start_value != value
+        desc = call(DescribeParameters, f'/{node_name}/describe_parameters',
+                    DescribeParameters.Request(names=[param]))
+        assert desc.descriptors[0].read_only, desc.descriptors[0]
+        answer = call(SetParameters, f'/{node_name}/set_parameters',
+                      SetParameters.Request(parameters=[_double(param, value)]))
+        assert len(answer.results) == 1
+        assert not answer.results[0].successful
+        assert 'read-only' in answer.results[0].reason, answer.results[0].reason
+        after = call(GetParameters, f'/{node_name}/get_parameters', get)
+        assert after.values[0].double_value == start_value
+
+
+def test_a_tunable_set_is_checked_with_its_schema_and_taken(ros_env, tmp_path):
+    name = '/xytable_controller'
+    with _running(ros_env, tmp_path, 'xytable_control', 'controller_node',
+                  'controller.yaml') as call:
+        desc = call(DescribeParameters, f'{name}/describe_parameters',
+                    DescribeParameters.Request(names=['omega_c_rad_s', 'beta_c']))
+        assert not any(d.read_only for d in desc.descriptors)
+
+        def set_(param, value):
+            return call(SetParameters, f'{name}/set_parameters',
+                        SetParameters.Request(parameters=[_double(param, value)])).results[0]
+        bad = set_('beta_c', 50.0)                 # beyond the schema's [0.05, 5.0]
+        assert not bad.successful and 'beta_c' in bad.reason, bad.reason
+        ok = set_('omega_c_rad_s', 40.0)
+        assert ok.successful, ok.reason
+        got = call(GetParameters, f'{name}/get_parameters',
+                   GetParameters.Request(names=['omega_c_rad_s', 'beta_c']))
+        assert [v.double_value for v in got.values] == [40.0, 0.7]

@@ -12,6 +12,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ReferenceChunk.msg"
   "msg/ControllerState.msg"
   "msg/PlantTruth.msg"
+  "msg/ParameterChange.msg"
+  "srv/Step.srv"
   DEPENDENCIES std_msgs
 )
 

@@ -22,6 +22,7 @@ ENCODER = _t.absolute(_t.ENCODER_TOPIC)
 REFERENCE = _t.absolute(_t.REFERENCE_TOPIC)
 DIAGNOSTICS = _t.DIAGNOSTICS_TOPIC
 SETPOINT = _t.absolute(_t.SETPOINT_TOPIC)
+PARAMETER_CHANGES = _t.absolute(_t.PARAMETER_CHANGES_TOPIC)
 
 
 class BagError(Exception):
@@ -58,6 +59,8 @@ class RunData:
     ref_cycle: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     sample_period_s: float = 0.0
     diagnostics: dict = field(default_factory=dict)   # status name -> last key/values
+    # tunable parameters set during the run: {sample, time_s, node, name, value, previous}
+    parameter_changes: list = field(default_factory=list)
 
 
 def _bag_paths(path: str) -> tuple[Path, Path | None]:
@@ -139,7 +142,8 @@ def _read(bag, run: RunData) -> tuple[dict, list]:
         run.topics = {c.topic: c.msgcount for c in reader.connections}
         types = {c.topic: c.msgtype for c in reader.connections}
         wanted = [c for c in reader.connections
-                  if c.topic in (STATE, TRUTH, ENCODER, REFERENCE, DIAGNOSTICS)]
+                  if c.topic in (STATE, TRUTH, ENCODER, REFERENCE, DIAGNOSTICS,
+                                 PARAMETER_CHANGES)]
         for conn, _t, raw in reader.messages(connections=wanted):
             topic = conn.topic
             if topic in raws:
@@ -148,6 +152,11 @@ def _read(bag, run: RunData) -> tuple[dict, list]:
             msg = reader.deserialize(raw, conn.msgtype)
             if topic == REFERENCE:
                 ref += [(s.sample, s.position, s.phase, s.cycle) for s in msg.samples]
+            elif topic == PARAMETER_CHANGES:
+                run.parameter_changes.append({
+                    'sample': int(msg.sample), 'node': msg.node, 'name': msg.name,
+                    'value': msg.value, 'previous': msg.previous,
+                    'time_s': msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec})
             else:
                 for status in msg.status:
                     run.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}

@@ -138,7 +138,20 @@ def summary(run: RunData) -> dict:
                                                *TIMING_KEYS['controller'])
                        if k in ctl},
         'topics': run.topics,
+        'parameter_changes': parameter_changes(run),
     }
+    return out
+
+
+def parameter_changes(run: RunData) -> list[dict]:
+    """The parameter changes made during the run, in sample order, each with the cycle and
+    phase of the sample it took effect at (None where the controller recorded no state)."""
+    out = []
+    for ch in sorted(run.parameter_changes, key=lambda c: c['sample']):
+        i = np.searchsorted(run.state_sample, ch['sample'])
+        found = i < len(run.state_sample) and run.state_sample[i] == ch['sample']
+        out.append(dict(ch, cycle=int(run.cycle[i]) if found else None,
+                        phase=int(run.phase[i]) if found else None))
     return out
 
 

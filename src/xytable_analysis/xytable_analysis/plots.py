@@ -33,6 +33,7 @@ def plot_cycle_error(run: RunData, out_png: str, cycle: int = 2) -> str:
             ax.plot(tt, err[tsel, i] * 1e3, lw=0.8, alpha=0.8, label='true (emulator)')
         ax.set_ylabel(f'{name} error [mm]')
         ax.grid(True, lw=0.3)
+    _mark_changes(axes, run, run.state_sample[sel][0], run.state_sample[sel][-1])
     axes[0].legend(loc='upper right', fontsize=8)
     axes[-1].set_xlabel(f'time in cycle {cycle} [s]')
     fig.suptitle(f'{_label(run)}: tracking error, cycle {cycle}')
@@ -40,6 +41,20 @@ def plot_cycle_error(run: RunData, out_png: str, cycle: int = 2) -> str:
     fig.savefig(out_png, dpi=110)
     plt.close(fig)
     return out_png
+
+
+def _mark_changes(axes, run: RunData, first: int, last: int) -> None:
+    """A dashed line at each parameter change within samples [first, last], on a time axis
+    starting at ``first``, labelled with the parameter's new value."""
+    dt = run.sample_period_s or 1.0
+    for ch in run.parameter_changes:
+        if first <= ch['sample'] <= last:
+            t = (ch['sample'] - first) * dt
+            for ax in axes:
+                ax.axvline(t, color='k', ls='--', lw=0.8)
+            axes[0].annotate(f'{ch["name"]} = {ch["value"]}', (t, 1.0),
+                             xycoords=('data', 'axes fraction'), fontsize=7,
+                             xytext=(2, -10), textcoords='offset points')
 
 
 def plot_parameters(run: RunData, out_png: str) -> str:
@@ -65,6 +80,7 @@ def plot_parameters(run: RunData, out_png: str) -> str:
     ax.grid(True, lw=0.3)
     for ax in axes[-1]:
         ax.set_xlabel('time [s]')
+    _mark_changes(list(axes.flat), run, run.state_sample[0], run.state_sample[-1])
     fig.suptitle(f'{_label(run)}: parameter estimates (SI units)')
     fig.tight_layout()
     fig.savefig(out_png, dpi=100)

@@ -33,6 +33,17 @@ def cycle_table(rows: list[dict], title: str = '') -> str:
     return '\n'.join(out)
 
 
+def change_table(changes: list[dict]) -> str:
+    """The parameters set during the run, with the sample each took effect at."""
+    out = ['parameters set during the run (ros2 param set):',
+           f'{"sample":>8} {"time [s]":>9} {"cycle":>5}  node / parameter: before -> after']
+    for c in changes:
+        cycle = '-' if c.get('cycle') is None else c['cycle']
+        out.append(f'{c["sample"]:>8} {c["time_s"]:9.3f} {cycle:>5}  {c["node"]} '
+                   f'{c["name"]}: {c["previous"]} -> {c["value"]}')
+    return '\n'.join(out)
+
+
 def comparison_table(summaries: list[dict], cycle: int = 2) -> str:
     """Several bags side by side: one row per bag, the given cycle."""
     head = f'{"bag":<32} {"scenario":<22} {"x max":>7} {"x rms":>7} {"y max":>7} {"y rms":>7}  cycle {cycle} [mm]'
@@ -86,6 +97,8 @@ def analyze(paths: list[str], as_json: bool = False, plot_dir: str | None = None
             lines.append('hardware: ' + ', '.join(f'{k} {v}' for k, v in s['hardware'].items() if v not in (None, '')))
         if s['controller']:
             lines.append('controller: ' + ', '.join(f'{k} {v}' for k, v in s['controller'].items()))
+        if s.get('parameter_changes'):
+            lines.append(change_table(s['parameter_changes']))
         if s['final_parameters']:
             fp = s['final_parameters']
             lines.append('final estimates: ' + ', '.join(f'{k} {fp[k]:.3g}' for k in list(fp)[:6]) + ', ...')

@@ -10,8 +10,8 @@ from std_msgs.msg import UInt64
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError
 from xytable_contract.topics import absolute
-from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample, PlantTruth,
-                              ReferenceChunk)
+from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
+                              ParameterChange, PlantTruth, ReferenceChunk)
 
 MSG_CLASSES = {
     'rosgraph_msgs/msg/Clock': Clock, 'diagnostic_msgs/msg/DiagnosticArray': DiagnosticArray,
@@ -19,6 +19,7 @@ MSG_CLASSES = {
     'xytable_msgs/msg/AmplifierSetpoint': AmplifierSetpoint,
     'xytable_msgs/msg/PlantTruth': PlantTruth, 'xytable_msgs/msg/ReferenceChunk': ReferenceChunk,
     'xytable_msgs/msg/ControllerState': ControllerState, 'std_msgs/msg/UInt64': UInt64,
+    'xytable_msgs/msg/ParameterChange': ParameterChange,
 }
 _ZERO = QosTime(0, 0)
 
@@ -40,6 +41,8 @@ def topic_qos(topic: str):
         return contract.CLOCK_QOS
     if topic == absolute(contract.RUN_END_TOPIC):
         return contract.RUN_END_QOS
+    if topic == absolute(contract.PARAMETER_CHANGES_TOPIC):
+        return contract.PARAMETER_CHANGES_QOS
     return contract.STREAM_QOS
 
 

@@ -5,6 +5,10 @@
 is remapped to publish on ``table/setpoint_raw`` (``./xytable run --inject ...`` does both).
 Each setpoint is held for delay_s + U(0, jitter_s) (wall clock) or dropped with the given
 probability. Counts are on /diagnostics.
+
+``delay_s``, ``jitter_s`` and ``drop_probability`` are tunable during a run (``ros2 param
+set``): a change applies from the next setpoint relayed and is recorded with its sample on
+``parameter_changes`` (xytable_common.live_params).
 """
 from __future__ import annotations
 
@@ -16,8 +20,17 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from xytable_common import contract
-from xytable_common.node_utils import declare, diagnostic_status, run_node
+from xytable_common.live_params import LiveParameters
+from xytable_common.node_utils import declare, declare_schema, diagnostic_status, run_node
+from xytable_contract.params import Param
 from xytable_msgs.msg import AmplifierSetpoint
+
+
+INJECTOR_TUNABLES = [
+    Param('delay_s', 0.0, 'added latency [s]', 0.0, 10.0, tunable=True),
+    Param('jitter_s', 0.0, 'uniform extra latency up to [s]', 0.0, 10.0, tunable=True),
+    Param('drop_probability', 0.0, 'probability to drop a setpoint', 0.0, 1.0, tunable=True),
+]
 
 
 class FaultInjectorNode(Node):
@@ -26,9 +39,9 @@ class FaultInjectorNode(Node):
     def __init__(self) -> None:
         super().__init__('xytable_fault_injector')
         self.done = False
-        self._delay = declare(self, 'delay_s', 0.0, 'added latency [s]', 0.0, 10.0)
-        self._jitter = declare(self, 'jitter_s', 0.0, 'uniform extra latency up to [s]', 0.0, 10.0)
-        self._drop = declare(self, 'drop_probability', 0.0, 'probability to drop a setpoint', 0.0, 1.0)
+        p = declare_schema(self, INJECTOR_TUNABLES)
+        self._delay, self._jitter, self._drop = p['delay_s'], p['jitter_s'], p['drop_probability']
+        self._live = LiveParameters(self, INJECTOR_TUNABLES, p, lambda _changes: None)
         self._rng = random.Random(declare(self, 'seed', 0, 'injection seed', 0, 2**31 - 1))
         self._queue: list = []
         self._n = 0
@@ -44,6 +57,13 @@ class FaultInjectorNode(Node):
         self.create_timer(1.0, self._report, clock=wall)
 
     def _on_sp(self, msg: AmplifierSetpoint) -> None:
+        if self._live.pending:          # a sample boundary: the settings for this setpoint on
+            changes = self._live.take()
+            self._delay = changes.get('delay_s', self._delay)
+            self._jitter = changes.get('jitter_s', self._jitter)
+            self._drop = changes.get('drop_probability', self._drop)
+            stamp = msg.header.stamp
+            self._live.applied(changes, msg.sample, stamp.sec * 1_000_000_000 + stamp.nanosec)
         if self._rng.random() < self._drop:
             self.counts['dropped'] += 1
             return

@@ -189,9 +189,10 @@ class _Progress:
         """No new sample for stall_timeout_s (only once the hardware's diagnostics are heard:
         a monitor that has not yet discovered the emulator must not take that for a stall).
         A finished hardware waits (bounded, <= 10 s) for the recorder to report its last
-        sample before it exits: that is its end, not a stall."""
+        sample before it exits: that is its end, not a stall. A paused lockstep hardware
+        (~/pause, ~/step) holds its sample clock: a pause is not a stall."""
         now, sample = time.monotonic(), hw.get('sample')
-        if sample != self.last_sample:
+        if sample != self.last_sample or hw.get('paused') == 'True':
             self.last_sample, self.last_progress = sample, now
             return False
         grace = FINISH_WAIT_S if hw.get('_message') == 'finished' else 0.0

@@ -6,9 +6,9 @@ Names are relative so that a namespace (``__ns:=/rig2``) moves a whole rig; /clo
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from xytable_contract.topics import (  # noqa: F401 - the names, re-exported beside the QoS
-    CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC,
-    REFERENCE_DONE, REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC,
-    TRUTH_TOPIC)
+    CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
+    PARAMETER_CHANGES_TOPIC, PAUSED_TOPIC, RECORDER_PROGRESS_TOPIC, REFERENCE_DONE,
+    REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC, TRUTH_TOPIC)
 
 # Per-sample streams: reliable and deep. A reader starved of CPU can drop samples at the
 # transport; the writer repairs them from its history only if they are still in it when the
@@ -25,6 +25,10 @@ REFERENCE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
 RUN_END_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# Parameter changes during a run: few, each kept for a recorder or a tool that joins later.
+PARAMETER_CHANGES_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                                   reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)

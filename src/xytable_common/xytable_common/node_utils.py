@@ -37,11 +37,12 @@ def declare(node: Node, name: str, default: Any, description: str,
 def declare_param(node: Node, param: Param) -> Any:
     """Declare one parameter of a schema (:class:`xytable_contract.params.Param`).
 
-    Every parameter is fixed for a run: its descriptor is ``read_only``, so a set after
-    start-up (``ros2 param set``, the parameter services) is refused by ROS itself, with
-    "Trying to set a read-only parameter", instead of being answered as successful and not
-    applied. Overrides at start-up (``--ros-args -p``, parameter files, launch) are taken."""
-    desc = ParameterDescriptor(description=param.description, read_only=True)
+    A parameter fixed for a run (not ``tunable``) is ``read_only``: a set after start-up
+    (``ros2 param set``, the parameter services) is refused by ROS itself, with "Trying to set
+    a read-only parameter", instead of being answered as successful and not applied. A tunable
+    one is settable; the node checks, applies and records a set (:mod:`live_params`).
+    Overrides at start-up (``--ros-args -p``, parameter files, launch) are taken for both."""
+    desc = ParameterDescriptor(description=param.description, read_only=not param.tunable)
     default, low, high = param.default, param.low, param.high
     if low is not None and high is not None and not isinstance(default, bool):
         if isinstance(default, int):

@@ -29,6 +29,8 @@ class Param:
     low: float | None = None
     high: float | None = None
     choices: tuple | None = None
+    # settable while the node runs (node_utils.LiveParameters); else read-only after start-up
+    tunable: bool = False
 
     def allowed(self) -> str:
         """The allowed values, as the error messages say them."""

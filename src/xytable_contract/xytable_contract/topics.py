@@ -12,6 +12,13 @@ RECORDER_PROGRESS_TOPIC = 'recorder/progress'  # std_msgs/UInt64: last encoder s
 # (zero current, a FINISHED sample) when its sample index reaches it, as with its own
 # max_samples; the controller learns it from the reference (ReferenceChunk.total_samples).
 RUN_END_TOPIC = 'table/run_end'
+# xytable_msgs/ParameterChange, any node with tunable parameters: a change made during the run
+# and the sample it took effect at (recorded)
+PARAMETER_CHANGES_TOPIC = 'parameter_changes'
+# std_msgs/Bool, lockstep hardware -> the graph (transient local): the sample clock is held
+# (~/pause, ~/step) and a silent hardware is not a lost one. Not recorded: a paused run's bag
+# is the bag of the run never paused.
+PAUSED_TOPIC = 'table/paused'
 
 
 def run_length(max_samples: int, run_end: int | None) -> int:
@@ -48,4 +55,5 @@ RIG_TOPIC_TYPES = {
     absolute(RUN_END_TOPIC): 'std_msgs/msg/UInt64',
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
     DIAGNOSTICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
+    absolute(PARAMETER_CHANGES_TOPIC): 'xytable_msgs/msg/ParameterChange',
 }

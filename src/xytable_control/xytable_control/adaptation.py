@@ -96,17 +96,20 @@ def axis_indices(axis: int) -> list[int]:
         [friction_index(axis, False) + j for j in range(4)]
 
 
+def covariance_scales(cfg: ControllerConfig) -> list[float]:
+    """Per axis: the covariance gain's scale K_v / (T_a detune) (follows a retune)."""
+    return [cfg.kv(axis) / (cfg.convergence_time_s * cfg.detune) for axis in (0, 1)]
+
+
 def covariance_start(cfg: ControllerConfig, gains: list[float]) -> tuple[list, list, list]:
     """Per axis: (the scale K_v / (T_a detune), P at the start (9 x 9, diagonal, from the
     rule's gains: P_ii = gamma_i / scale, 0 for the parameters not adapted and, with one set
     for both directions, for the - set), its diagonal)."""
-    scales, starts, diagonals = [], [], []
-    for axis in (0, 1):
-        scale = cfg.kv(axis) / (cfg.convergence_time_s * cfg.detune)
+    scales, starts, diagonals = covariance_scales(cfg), [], []
+    for axis, scale in enumerate(scales):
         diag = [gains[i] / scale for i in axis_indices(axis)]
         if not cfg.direction_dependent:     # one set: the + slots carry it (the - is a copy)
             diag[5:] = [0.0] * 4
-        scales.append(scale)
         starts.append([[d if i == j else 0.0 for j, _ in enumerate(diag)]
                        for i, d in enumerate(diag)])
         diagonals.append(diag)

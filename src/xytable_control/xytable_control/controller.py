@@ -30,8 +30,8 @@ import math
 from typing import Sequence
 
 from xytable_control.adaptation import (adaptation_gains, axis_indices,  # noqa: F401
-                                        covariance_start, covariance_step, initial_estimate,
-                                        NONZERO, parameter_bounds)
+                                        covariance_scales, covariance_start, covariance_step,
+                                        initial_estimate, NONZERO, parameter_bounds)
 from xytable_control.friction_model import class_mask, friction_index, friction_regressor
 from xytable_control.kalman import (constant_acceleration_model, constant_velocity_model,
                                     SteadyStateKalman)
@@ -97,6 +97,22 @@ class XYTableController:
             self._cov_scale, self.covariance, self._cov_p0 = covariance_start(cfg, self.gains)
             self._cov_forget = cfg.sample_period_s / cfg.covariance_memory_s
             self._cov_idx = (axis_indices(0), axis_indices(1))    # built once, not per sample
+
+    def retune(self, cfg: ControllerConfig) -> None:
+        """Take a configuration that differs from the current one in tunable settings only
+        (settings.retuned: gains, adaptation gain and T_a, the robust options), between two
+        samples: what derives from them (Lambda, K_v, Gamma^-1, the projection bounds, the
+        covariance gain's scale) follows; the estimates, the filters, the covariance and the
+        force being applied stay."""
+        self.adapt_deferred()
+        cfg.validate()
+        self.cfg = cfg
+        self.gains = adaptation_gains(cfg)
+        self.bounds = parameter_bounds(cfg)
+        self._lambda = cfg.lambda_per_s
+        self._kv = (cfg.kv(0), cfg.kv(1))
+        if self._covariance:
+            self._cov_scale = covariance_scales(cfg)
 
     def counts_to_position(self, axis: int, counts: int) -> float:
         """Encoder counts -> position [m] with the controller's calibration."""

@@ -25,8 +25,9 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from std_msgs.msg import UInt64
+from std_msgs.msg import Bool, UInt64
 from xytable_common import contract
+from xytable_common.live_params import LiveParameters
 from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
                                        log_info, run_node, Throttle)
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
@@ -40,7 +41,7 @@ from xytable_control.input_gate import (ArrivalTiming, controller_status, Encode
 from xytable_control.reference_buffer import ReferenceBuffer
 from xytable_control.schemas import controller_schema
 from xytable_control.settings import (controller_config_from_params, describe_controller,
-                                      safety_from_params, save_parameter_vector)
+                                      retuned, safety_from_params, save_parameter_vector)
 
 
 JOIN_WARN_S = 5.0        # without a reference: how often to say why it is not sampling [s]
@@ -54,7 +55,8 @@ class ControllerNode(Node):
         super().__init__('xytable_controller')
         self.done = False
         self.exit_code = 0
-        params = declare_schema(self, controller_schema())
+        schema = controller_schema()
+        params = declare_schema(self, schema)
         self._frame = params['frame_id']
         self._hw_timeout = params['hardware_timeout_s']
         try:
@@ -63,6 +65,9 @@ class ControllerNode(Node):
             self._safety = safety_from_params(params)
         except (ValueError, OSError) as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
+        # the gains, adaptation, robust options and safety limits: settable during the run
+        self._live = LiveParameters(self, schema, params,
+                                    lambda changes: retuned(self._cfg, self._safety, changes))
         self._save_file = params['save_parameters_file']
         self._ref_wait = params['reference_wait_s']
         self._period_ns = int(round(self._cfg.sample_period_s * 1e9))
@@ -120,6 +125,10 @@ class ControllerNode(Node):
                                 lambda raw, _info: self._on_reference(raw),
                                 contract.REFERENCE_QOS, raw=True)
         self._encoder_qos, self._realtime = encoder_qos, clock_mode == 'realtime'
+        # a lockstep hardware paused (~/pause, ~/step) is silent, not lost
+        self._hw_paused = False
+        self.create_subscription(Bool, contract.PAUSED_TOPIC, self._on_paused,
+                                 contract.RUN_END_QOS)
         self._encoder_sub = None       # _join(): once the first reference chunk is in
 
     def _join(self) -> None:
@@ -246,6 +255,8 @@ class ControllerNode(Node):
                 self.get_logger().warn(f'encoder {d.reason}: ignored')
             return
         self._last_stamp = msg.header.stamp
+        if self._live.pending:             # a sample boundary: retune before computing it
+            self._retune(k, msg.header.stamp)
         ref_now = self._refs.take(k)
         counts = (msg.x_counts, msg.y_counts)
         if self._safety_tripped(k, msg, counts, ref_now):
@@ -271,6 +282,17 @@ class ControllerNode(Node):
         else:
             da = out.da
         self._publish_output(msg.header.stamp, k, da, status, out, ref_now)
+
+    def _retune(self, k: int, stamp) -> None:
+        """Apply the tunable parameters set since the last sample, from sample ``k`` on."""
+        changes = self._live.take()
+        try:
+            self._cfg, self._safety = retuned(self._cfg, self._safety, changes)
+        except ValueError as exc:          # checked when set: not expected
+            self.get_logger().error(f'parameter change {changes} not applied: {exc}')
+            return
+        self._core.retune(self._cfg)
+        self._live.applied(changes, k, stamp.sec * 1_000_000_000 + stamp.nanosec)
 
     def _publish_output(self, stamp, k: int, da, status: int, out, ref_now) -> None:
         """The setpoint first (what the hardware waits for), then the record-only state."""
@@ -308,8 +330,16 @@ class ControllerNode(Node):
         self._publish_diagnostics()
         return True
 
+    def _on_paused(self, msg: Bool) -> None:
+        if bool(msg.data) != self._hw_paused:
+            self._hw_paused = bool(msg.data)
+            self.get_logger().info('the hardware holds the sample clock (paused)'
+                                   if self._hw_paused else 'the hardware resumed')
+
     def _on_watch(self) -> None:
         now = time.monotonic()
+        if self._hw_paused and self._last_rx is not None:
+            self._last_rx = now            # the pause is nobody's silence
         if self._encoder_sub is None:
             if now > self._join_warn_at:
                 self._join_warn_at = now + JOIN_WARN_S

@@ -13,7 +13,7 @@ controller is restarted, as a drive's fault holds until it is reset.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 
 @dataclass
@@ -34,6 +34,14 @@ class MotionSafety:
             if not self.travel_min_m[axis] < self.travel_max_m[axis]:
                 raise ValueError(f'safety travel limits of {name}: min {self.travel_min_m[axis]} '
                                  f'm must be below max {self.travel_max_m[axis]} m')
+
+    def retuned(self, **limits) -> 'MotionSafety':
+        """The same safety with new limits (``following_error_m``, ``travel_min_m``,
+        ``travel_max_m``: [x, y] each), checked; a trip already latched stays latched."""
+        for name, value in limits.items():
+            if len(value) != 2:
+                raise ValueError(f'safety.{name} = {list(value)!r} needs 2 values [x, y] (m)')
+        return replace(self, **{n: tuple(float(v) for v in value) for n, value in limits.items()})
 
     def check(self, sample: int, measured_m, desired_m=None) -> str:
         """The trip reason ('' while none): latched at the first violation."""

@@ -23,7 +23,7 @@ CONTROLLER_NODE_PARAMS: list[Param] = [
 
 def schema_of(specs: list[Spec], defaults: Mapping[str, Any]) -> list[Param]:
     """A node's typed schema: its specs with the packaged defaults (which fix the types)."""
-    return [Param(s.name, defaults[s.name], s.description, s.low, s.high, s.choices)
+    return [Param(s.name, defaults[s.name], s.description, s.low, s.high, s.choices, s.tunable)
             for s in specs]
 
 

@@ -7,7 +7,7 @@ become dotted names (``nominal.x.mass_kg``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 import os
 from typing import Any, Mapping
@@ -34,6 +34,7 @@ class Spec:
     low: float | None = None
     high: float | None = None
     choices: tuple[str, ...] | None = None
+    tunable: bool = False       # settable during a run, applied at a sample boundary
 
 
 def _axis_specs(prefix: str, fields: list[tuple[str, str, float, float]]) -> list[Spec]:
@@ -57,8 +58,9 @@ CONTROLLER_SPECS: list[Spec] = [
     Spec('initial_fraction', 'initial estimate as a fraction of the nominal model [-]', 0.0, 2.0),
     Spec('initial_parameters_file', 'YAML with 18 initial parameters ("" = none)'),
     Spec('save_parameters_file', 'write the adapted parameters here at shutdown ("" = none)'),
-    Spec('omega_c_rad_s', 'error dynamics bandwidth omega_c [rad/s]', 0.1, 1000.0),
-    Spec('beta_c', 'error dynamics damping beta_c [-]', 0.05, 5.0),
+    Spec('omega_c_rad_s', 'error dynamics bandwidth omega_c [rad/s]', 0.1, 1000.0,
+         tunable=True),
+    Spec('beta_c', 'error dynamics damping beta_c [-]', 0.05, 5.0, tunable=True),
     Spec('da_min', 'lowest DA code [counts]', -32768, -1),
     Spec('da_max', 'highest DA code [counts]', 1, 32767),
     Spec('reference_wait_s', 'lockstep: wait for a missing reference (wall) [s]', 0.0, 60.0),
@@ -66,8 +68,9 @@ CONTROLLER_SPECS: list[Spec] = [
          'encoder sample wins)', choices=('lockstep', 'realtime')),
     Spec('max_bridged_samples', 'encoder samples that may be missing in a row and are bridged by '
          'the Kalman prediction; a longer gap holds zero output for that sample [samples]', 0, 1000),
-    Spec('adaptation.convergence_time_s', 'tuning rule convergence time T_a [s]', 0.01, 1e4),
-    Spec('adaptation.detune', 'divides all adaptation gains [-]', 1e-3, 1e6),
+    Spec('adaptation.convergence_time_s', 'tuning rule convergence time T_a [s]', 0.01, 1e4,
+         tunable=True),
+    Spec('adaptation.detune', 'divides all adaptation gains [-]', 1e-3, 1e6, tunable=True),
     Spec('adaptation.design_velocity_rms_mps', 'RMS speed of the design task [m/s]', 1e-4, 10.0),
     Spec('adaptation.design_accel_rms_mps2', 'RMS acceleration of the design task [m/s^2]', 1e-4, 100.0),
     Spec('adaptation.gains', '18 comma-separated Gamma^-1 entries ("" = tuning rule)'),
@@ -75,11 +78,16 @@ CONTROLLER_SPECS: list[Spec] = [
          'rule with the running regressor covariance)', choices=ADAPTATION_GAINS),
     Spec('adaptation.covariance_memory_s', 'covariance gain: memory of the regressor '
          'covariance [s]', 0.01, 1e4),
-    Spec('adaptation.freeze_on_saturation', 'no adaptation while the command saturates'),
-    Spec('adaptation.projection', 'project estimates into +-projection_factor*|nominal|'),
-    Spec('adaptation.projection_factor', 'projection bound factor [-]', 1.0, 100.0),
-    Spec('adaptation.dead_zone_mps', 'adaptation dead zone on |s| [m/s]', 0.0, 1.0),
-    Spec('adaptation.leakage_per_s', 'sigma-modification leakage [1/s]', 0.0, 100.0),
+    Spec('adaptation.freeze_on_saturation', 'no adaptation while the command saturates',
+         tunable=True),
+    Spec('adaptation.projection', 'project estimates into +-projection_factor*|nominal|',
+         tunable=True),
+    Spec('adaptation.projection_factor', 'projection bound factor [-]', 1.0, 100.0,
+         tunable=True),
+    Spec('adaptation.dead_zone_mps', 'adaptation dead zone on |s| [m/s]', 0.0, 1.0,
+         tunable=True),
+    Spec('adaptation.leakage_per_s', 'sigma-modification leakage [1/s]', 0.0, 100.0,
+         tunable=True),
     Spec('kalman.model', 'ca | cv', choices=('ca', 'cv')),
     Spec('kalman.process_noise', 'ca: jerk std [m/s^3]; cv: acceleration std [m/s^2]', 1e-6, 1e7),
     Spec('kalman.mass_source', 'inertia of the prediction: nominal | adapted (the adapted '
@@ -90,9 +98,11 @@ CONTROLLER_SPECS: list[Spec] = [
          'velocity) | reference (sign of the reference velocity over the applied interval)',
          choices=FRICTION_SWITCHES),
     Spec('safety.following_error_m', '[x, y] following-error trip |q_d - q| (0: off) [m]',
-         0.0, 1.0),
-    Spec('safety.travel_min_m', '[x, y] soft travel limit, lower: trip below it [m]', -1.0, 3.0),
-    Spec('safety.travel_max_m', '[x, y] soft travel limit, upper: trip above it [m]', -1.0, 3.0),
+         0.0, 1.0, tunable=True),
+    Spec('safety.travel_min_m', '[x, y] soft travel limit, lower: trip below it [m]', -1.0,
+         3.0, tunable=True),
+    Spec('safety.travel_max_m', '[x, y] soft travel limit, upper: trip above it [m]', -1.0,
+         3.0, tunable=True),
 ] + CALIBRATION_SPECS + _axis_specs('nominal', [
     ('mass_kg', 'nominal inertia [kg]', 1e-3, 1e4),
     ('coulomb_pos_n', 'nominal a_c+ [N]', 0.0, 1e4),
@@ -260,6 +270,34 @@ def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
     )
     cfg.validate()
     return cfg
+
+
+# The tunable parameters of the controller (CONTROLLER_SPECS, tunable=True) that are fields of
+# ControllerConfig, and their fields; the other tunables are the safety limits (safety.*).
+TUNABLE_CONFIG_FIELDS = {
+    'omega_c_rad_s': 'omega_c_rad_s', 'beta_c': 'beta_c',
+    'adaptation.convergence_time_s': 'convergence_time_s', 'adaptation.detune': 'detune',
+    'adaptation.freeze_on_saturation': 'freeze_on_saturation',
+    'adaptation.projection': 'projection', 'adaptation.projection_factor': 'projection_factor',
+    'adaptation.dead_zone_mps': 'dead_zone_mps', 'adaptation.leakage_per_s': 'leakage_per_s',
+}
+SAFETY_PREFIX = 'safety.'
+
+
+def retuned(cfg: ControllerConfig, safety, changes: Mapping[str, Any]):
+    """(config, safety) with tunable parameter changes (dotted names) applied, validated as at
+    start-up (ValueError naming the culprit); the arguments are not changed."""
+    fields, limits = {}, {}
+    for name, value in changes.items():
+        if name in TUNABLE_CONFIG_FIELDS:
+            fields[TUNABLE_CONFIG_FIELDS[name]] = value
+        elif name.startswith(SAFETY_PREFIX):
+            limits[name[len(SAFETY_PREFIX):]] = value
+        else:
+            raise ValueError(f'parameter {name!r} is fixed for a run (not tunable)')
+    new_cfg = replace(cfg, **fields)
+    new_cfg.validate()
+    return new_cfg, (safety.retuned(**limits) if limits else safety)
 
 
 def safety_from_params(p: Mapping[str, Any]):

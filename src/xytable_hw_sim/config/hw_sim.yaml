@@ -18,6 +18,7 @@ xytable_hw_sim:
     da_min: -2048                 # lowest DA code [counts] (12-bit converter)
     da_max: 2047                  # highest DA code [counts]
     diagnostics_period_s: 1.0     # /diagnostics period (wall clock) [s]
+    start_paused: false           # lockstep: hold the clock at sample 0 until ~/step or ~/resume
     fault:                        # fault injection (off): an obstacle that blocks one axis
       obstacle_axis: ""           # "" none | x | y
       obstacle_position_m: 1.0    # where it is on that axis [m]

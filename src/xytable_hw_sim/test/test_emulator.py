@@ -186,3 +186,59 @@ def test_the_emulators_own_stall_does_not_trip_the_watchdog_but_a_dead_controlle
         clock.t = t0 + k * TS + 1e-4
         emu.tick()
     assert emu.amp.fault and 'no valid setpoint' in emu.amp.fault_reason
+
+
+def _answer(emu, clock, until, x_da=100):
+    """The controller's part: answer every sample the emulator sends, up to ``until``."""
+    while emu.k < until and not emu.finished:
+        k = emu.k
+        emu.setpoint(k + 1, x_da + k, -x_da, clock.t)
+        if emu.k == k:               # held (paused): the answer waits in the emulator
+            return
+
+
+def test_pause_holds_the_clock_step_lets_n_through_and_nothing_times_out():
+    """Lockstep pause/step/resume (~/pause, ~/step, ~/resume): paused, the answered setpoint
+    is held, no sample is repeated and the watchdog does not trip however long the pause;
+    step(n) lets exactly n samples through; the plant's trajectory equals an unpaused run's."""
+    emu, clock, out, logs, _ = _emulator(lockstep_timeout_s=1.0)
+    ref, rclock, rout, _rl, _ = _emulator(lockstep_timeout_s=1.0)
+    _started(emu, clock)
+    _started(ref, rclock)
+    _answer(emu, clock, 10)
+    assert emu.pause() == (True, 'paused at sample 10')
+    emu.setpoint(11, 110, -100, clock.t)              # answered, and held
+    assert emu.k == 10
+    for _ in range(50):                               # 5 s: beyond the 1 s watchdog
+        clock.t += 0.1
+        emu.poll(True)
+    assert emu.k == 10 and not emu.amp.fault and emu.resent == 0
+    assert emu.step(0)[0] is False
+    assert emu.step(3) == (True, 'stepping to sample 13', 13)
+    assert emu.k == 11                                # the held answer went through
+    _answer(emu, clock, 20)
+    assert emu.k == 13 and emu.paused                 # then it holds again
+    clock.t += 3.0
+    emu.poll(True)
+    assert not emu.amp.fault and emu.resent == 0
+    assert emu.resume() == (True, 'resumed at sample 13')
+    assert emu.resume()[0] is False
+    assert emu.k == 14                                # the held answer went through
+    _answer(emu, clock, 30)
+    _answer(ref, rclock, 30)
+    assert emu.k == ref.k == 30
+    assert emu.plant.position_m == ref.plant.position_m   # bit for bit: the run never paused
+    assert ('info', 'paused at sample 10') in logs
+
+
+def test_pause_is_refused_in_realtime_and_after_a_watchdog_trip():
+    emu, clock, *_ = _emulator(mode='realtime')
+    done, why = emu.pause()
+    assert not done and 'lockstep only' in why
+    emu, clock, *_ = _emulator(lockstep_timeout_s=0.5)
+    _started(emu, clock)
+    emu.setpoint(1, 0, 0, clock.t)
+    clock.t += 1.0
+    emu.poll(True)                                    # the controller went silent
+    assert emu.amp.fault and emu.free_running
+    assert emu.pause()[0] is False and emu.step(1)[0] is False

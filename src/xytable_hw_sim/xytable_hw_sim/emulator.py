@@ -14,6 +14,12 @@ realtime
     Every instant t_k = t_0 + k Ts of the wall-clock sample clock produces sample k, in order;
     instants the host missed are integrated with the setpoints latched for them and published
     late (overruns). A setpoint is latched at instant k only if it arrived by t_k.
+
+Pause and step (lockstep only): paused, the emulator holds the answered setpoint instead of
+stepping, so the sample clock stops and every node waits on it; nothing repeats and the
+watchdog does not count the pause. ``step(n)`` lets n more samples through, then it holds
+again; ``resume()`` goes on. The plant sees the same setpoints in the same order, so the run
+is the run never paused.
 """
 from __future__ import annotations
 
@@ -73,6 +79,8 @@ class Emulator:
         self._wait_since = now()
         self._last_send = 0.0
         self.resent = 0                       # lockstep: encoder samples sent again (repeats)
+        self.paused = False                   # lockstep: the sample clock held (pause/step)
+        self._steps = 0                       # paused: samples still to let through (step)
 
     # ------------------------------------------------------------------------ state
     @property
@@ -220,13 +228,64 @@ class Emulator:
         return verdict
 
     def _try_advance(self) -> None:
-        """Lockstep: step once the controller answered and the recorder keeps up."""
-        if not self._answered or self.finished:
+        """Lockstep: step once the controller answered, the recorder keeps up and the run is
+        not paused (or a step lets the sample through)."""
+        if not self._answered or self.finished or (self.paused and self._steps <= 0):
             return
         if self.gate.recorder_holds(self.k, self._now()):
             return
         self._answered = False
+        if self.paused:
+            self._steps -= 1
         self._advance()
+
+    # ---------------------------------------------------------------------- pause/step
+    def _pausable(self) -> str:
+        """Why the sample clock cannot be held now ('' if it can)."""
+        if self.mode != 'lockstep':
+            return ('pause works in lockstep only: a realtime run follows the wall clock, '
+                    'as the rig does')
+        if self.free_running:
+            return 'the watchdog tripped: the emulator runs free on the wall clock'
+        if self.finished:
+            return 'the run is finished'
+        return ''
+
+    def pause(self) -> tuple[bool, str]:
+        """Hold the sample clock after the current sample: (done, what happened)."""
+        why = self._pausable()
+        if why:
+            return False, why
+        self.paused, self._steps = True, 0
+        self._log('info', f'paused at sample {self.k}')
+        return True, f'paused at sample {self.k}'
+
+    def resume(self) -> tuple[bool, str]:
+        """Let the sample clock go on (the wait while paused counts for nothing)."""
+        if not self.paused:
+            return False, 'not paused'
+        self.paused, self._steps = False, 0
+        said = f'resumed at sample {self.k}'
+        self._log('info', said)
+        self._restart_waits()          # an answer held by the pause goes through now
+        return True, said
+
+    def step(self, samples: int) -> tuple[bool, str, int]:
+        """Paused: let ``samples`` more samples through, then hold again: (done, what
+        happened, the sample it will hold at)."""
+        why = self._pausable() or ('' if self.paused else 'not paused (~/pause first)')
+        if why or samples < 1:
+            return False, why or f'samples = {samples}: must be at least 1', self.k
+        self._steps += int(samples)
+        target = self.k + self._steps
+        self._restart_waits()
+        return True, f'stepping to sample {target}', target
+
+    def _restart_waits(self) -> None:
+        """The repeat and watchdog timers start again now: a pause is nobody's silence."""
+        now = self._now()
+        self._wait_since = self._last_send = now
+        self._try_advance()
 
     def progress(self, written: int) -> None:
         """The recorder reported the last sample it wrote."""
@@ -283,6 +342,11 @@ class Emulator:
 
     def _poll_lockstep(self, now: float) -> None:
         """Lockstep: the sample-0 handshake, a silent recorder, the controller's watchdog."""
+        if self.paused and self._steps <= 0 and (self._answered or self.k > 0):
+            # held: nothing is overdue (sample 0 is still repeated until answered, so that a
+            # run started paused has its handshake)
+            self._wait_since = self._last_send = now
+            return
         silent = now - self._last_send
         if silent > (HANDSHAKE_REPEAT_S if self.k == 0 else RESEND_S):
             # handshake: sample 0 again until the controller answers; later, a sample whose

@@ -45,6 +45,8 @@ EMULATOR_PARAMS: list[Param] = [
     Param('da_min', -2048, 'lowest DA code [counts]', -32768, -1),
     Param('da_max', 2047, 'highest DA code [counts]', 1, 32767),
     Param('table2_file', '', 'Table 2 YAML in paper units ("" = packaged)'),
+    Param('start_paused', False, 'lockstep: hold the sample clock at sample 0 until ~/step or '
+          '~/resume'),
 ]
 
 # Fault injection: what the safety limits exist for (off by default).

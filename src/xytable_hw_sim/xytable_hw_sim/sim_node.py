@@ -21,6 +21,12 @@ realtime
     latched for them and published late, and counted as overruns with their lateness. A
     setpoint counts as arrived at its DDS reception time, so the latch of instant k takes only
     setpoints received by t_k (late ones are applied at the next instant and counted).
+
+Pause and step (lockstep): services ``~/pause`` and ``~/resume`` (std_srvs/Trigger) and
+``~/step`` (xytable_msgs/Step, N samples) hold and release the sample clock (emulator.py);
+``start_paused`` holds it from sample 0. The state is on ``table/paused`` (std_msgs/Bool,
+transient local), so the controller and ``./xytable run`` do not take the pause for a lost
+hardware, and in the /diagnostics key ``paused``.
 """
 from __future__ import annotations
 
@@ -29,7 +35,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from std_msgs.msg import UInt64
+from std_msgs.msg import Bool, UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
@@ -41,6 +47,7 @@ from xytable_common.node_utils import (ConfigError, declare_schema, HotPath, dia
                                        parse_subscriber_waits, EXIT_RUNTIME_FAULT, run_node,
                                        Throttle)
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
+from xytable_msgs.srv import Step
 from rosgraph_msgs.msg import Clock
 
 from xytable_hw_sim import conversions
@@ -127,6 +134,10 @@ class XYTableSimNode(Node):
             resend=self._resend_sample)
         if obstacle(p) is not None:
             self.core.set_obstacle(*obstacle(p))
+        if p['start_paused']:
+            done, why = self.core.pause()
+            if not done:
+                raise ConfigError(f'{self.get_name()}: parameter start_paused: {why}')
 
     def _connect(self) -> None:
         """Publishers, the sample path's subscriptions and deadline, the rearm service."""
@@ -152,6 +163,26 @@ class XYTableSimNode(Node):
                                 contract.RUN_END_QOS)
         self.hot_path.set_deadline(core.next_instant, core.tick)
         self.create_service(Trigger, '~/rearm', rearm_service(self, self.guard, self.core.rearm))
+        self._paused_pub = self.create_publisher(Bool, contract.PAUSED_TOPIC,
+                                                 contract.RUN_END_QOS)
+        self._paused_pub.publish(Bool(data=core.paused))
+        self.create_service(Trigger, '~/pause', lambda _req, res: self._clock_service(
+            res, *core.pause()))
+        self.create_service(Trigger, '~/resume', lambda _req, res: self._clock_service(
+            res, *core.resume()))
+        self.create_service(Step, '~/step', self._on_step)
+
+    def _clock_service(self, res, success: bool, message: str):
+        """A pause/resume/step answered: the new state out at once (table/paused, a report)."""
+        res.success, res.message = success, message
+        if success:
+            self._paused_pub.publish(Bool(data=self.core.paused))
+            self._publish_diagnostics()
+        return res
+
+    def _on_step(self, req, res):
+        success, message, res.sample = self.core.step(int(req.samples))
+        return self._clock_service(res, success, message)
 
     # ------------------------------------------------------------------------ publishing
     def _publish_sample(self) -> None:
@@ -179,6 +210,7 @@ class XYTableSimNode(Node):
         values['cpu_s'] = f'{time.process_time():.3f}'
         values['commander'] = str(self.guard.commander or self.guard.commander_node or '')
         values['intrusions'] = self.guard.intrusions
+        values['paused'] = self.core.paused
         values['intruders'] = ', '.join(f'{n} (gid {g})' for g, n in self.guard.intruders.items())
         arr = DiagnosticArray()
         arr.header.stamp = conversions.stamp(self.core.t_ns(self.core.k))   # the sample clock
