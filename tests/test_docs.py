@@ -40,8 +40,9 @@ def test_every_recorded_topic_is_in_the_topic_tables():
     for topic in RIG_TOPIC_TYPES:
         name = topic if topic in ('/clock', '/diagnostics') else topic.lstrip('/')
         assert f'`{name}`' in readme, topic
-        if topic not in ('/trajectory/reference', '/controller/state',
-                         '/parameter_changes'):          # not the hardware's
+        if topic not in ('/trajectory/reference', '/controller/state', '/parameter_changes',
+                         '/joint_states', '/table/position', '/trajectory/reference_point',
+                         '/trajectory/path'):          # not the hardware's
             assert f'`{name}`' in contract, topic
 
 

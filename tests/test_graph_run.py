@@ -216,9 +216,13 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(ros_env, tmp_path):
     proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '20',
                              '--bag', bag], cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
+    from xytable_bag.repair import recorder_progress
     deadline = time.monotonic() + 60
-    mcap = os.path.join(bag, 'interrupted.mcap')
-    while time.monotonic() < deadline and not (os.path.exists(mcap) and os.path.getsize(mcap) > 100_000):
+
+    def encoder_written() -> int:       # by the recorder's progress file, at its last flush
+        doc = recorder_progress(bag) or {}
+        return int((doc.get('messages') or {}).get('/table/encoder', 0))
+    while time.monotonic() < deadline and encoder_written() < 200:
         time.sleep(0.05)
     children = subprocess.run(['pgrep', '-P', str(proc.pid)], capture_output=True,
                               text=True).stdout.split()

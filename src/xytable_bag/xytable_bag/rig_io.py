@@ -4,8 +4,11 @@ offered_qos_profiles), and the recorder's readiness entries."""
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from nav_msgs.msg import Path
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt64
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError
@@ -20,6 +23,8 @@ MSG_CLASSES = {
     'xytable_msgs/msg/PlantTruth': PlantTruth, 'xytable_msgs/msg/ReferenceChunk': ReferenceChunk,
     'xytable_msgs/msg/ControllerState': ControllerState, 'std_msgs/msg/UInt64': UInt64,
     'xytable_msgs/msg/ParameterChange': ParameterChange,
+    'sensor_msgs/msg/JointState': JointState, 'geometry_msgs/msg/PointStamped': PointStamped,
+    'nav_msgs/msg/Path': Path,
 }
 _ZERO = QosTime(0, 0)
 
@@ -39,7 +44,7 @@ def topic_qos(topic: str):
         return contract.DIAGNOSTICS_QOS
     if topic == contract.CLOCK_TOPIC:
         return contract.CLOCK_QOS
-    if topic == absolute(contract.RUN_END_TOPIC):
+    if topic in (absolute(contract.RUN_END_TOPIC), absolute(contract.PATH_TOPIC)):
         return contract.RUN_END_QOS
     if topic == absolute(contract.PARAMETER_CHANGES_TOPIC):
         return contract.PARAMETER_CHANGES_QOS

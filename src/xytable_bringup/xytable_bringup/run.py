@@ -144,7 +144,7 @@ def _run_defaults(spec: RunSpec, overrides: dict) -> dict[str, dict]:
     linger = 0.1 if spec.compose else 0.5
     if spec.compose:
         sim['finish_linger_s'] = linger
-    rec = recorder_params(spec, RUN_TOPICS, linger)
+    rec = recorder_params(spec, CONTROL_TOPICS, linger)
     return {SIM_NODE: sim, CONTROLLER_NODE: ctl, TRAJECTORY_NODE: trj, RECORDER_NODE: rec}
 
 
@@ -171,6 +171,8 @@ def _apply_sets(spec: RunSpec, params: dict[str, dict], sets: dict[str, dict]):
 # The topics a run's publishers put on the rig (relative names; the recorder waits for them).
 RUN_TOPICS = (T.CLOCK_TOPIC, T.ENCODER_TOPIC, T.SETPOINT_TOPIC, T.TRUTH_TOPIC, T.REFERENCE_TOPIC,
               T.CONTROLLER_STATE_TOPIC)
+# ... and the standard ones of the controller and the trajectory (not an experiment node's)
+CONTROL_TOPICS = RUN_TOPICS + T.STANDARD_TOPICS
 
 
 def check_spec(spec: RunSpec) -> None:

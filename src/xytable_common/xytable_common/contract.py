@@ -6,9 +6,10 @@ Names are relative so that a namespace (``__ns:=/rig2``) moves a whole rig; /clo
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from xytable_contract.topics import (  # noqa: F401 - the names, re-exported beside the QoS
-    CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
-    PARAMETER_CHANGES_TOPIC, PAUSED_TOPIC, RECORDER_PROGRESS_TOPIC, REFERENCE_DONE,
-    REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC, TRUTH_TOPIC)
+    CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC, JOINT_STATES_TOPIC,
+    PARAMETER_CHANGES_TOPIC, PATH_TOPIC, PAUSED_TOPIC, POSITION_TOPIC, RECORDER_PROGRESS_TOPIC,
+    REFERENCE_DONE, REFERENCE_POINT_TOPIC, REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC,
+    RUN_END_TOPIC, SETPOINT_TOPIC, STANDARD_TOPICS, TRUTH_TOPIC)
 
 # Per-sample streams: reliable and deep. A reader starved of CPU can drop samples at the
 # transport; the writer repairs them from its history only if they are still in it when the

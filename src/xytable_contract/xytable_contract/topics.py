@@ -19,6 +19,15 @@ PARAMETER_CHANGES_TOPIC = 'parameter_changes'
 # (~/pause, ~/step) and a silent hardware is not a lost one. Not recorded: a paused run's bag
 # is the bag of the run never paused.
 PAUSED_TOPIC = 'table/paused'
+# Standard messages beside the contract's, for tools that do not know xytable_msgs (Foxglove,
+# PlotJuggler, RViz), decimated (the controller's standard_rate_hz), SI:
+JOINT_STATES_TOPIC = 'joint_states'        # sensor_msgs/JointState, axes x and y: measured
+#                                            position [m], estimated velocity [m/s], applied
+#                                            force [N]
+POSITION_TOPIC = 'table/position'          # geometry_msgs/PointStamped, measured position [m]
+REFERENCE_POINT_TOPIC = 'trajectory/reference_point'   # geometry_msgs/PointStamped [m]
+PATH_TOPIC = 'trajectory/path'             # nav_msgs/Path, the whole reference, once per run
+STANDARD_TOPICS = (JOINT_STATES_TOPIC, POSITION_TOPIC, REFERENCE_POINT_TOPIC, PATH_TOPIC)
 
 
 def run_length(max_samples: int, run_end: int | None) -> int:
@@ -56,4 +65,8 @@ RIG_TOPIC_TYPES = {
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock',
     DIAGNOSTICS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray',
     absolute(PARAMETER_CHANGES_TOPIC): 'xytable_msgs/msg/ParameterChange',
+    absolute(JOINT_STATES_TOPIC): 'sensor_msgs/msg/JointState',
+    absolute(POSITION_TOPIC): 'geometry_msgs/msg/PointStamped',
+    absolute(REFERENCE_POINT_TOPIC): 'geometry_msgs/msg/PointStamped',
+    absolute(PATH_TOPIC): 'nav_msgs/msg/Path',
 }

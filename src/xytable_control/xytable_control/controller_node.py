@@ -40,6 +40,7 @@ from xytable_control.input_gate import (ArrivalTiming, controller_status, Encode
                                         InputGate)
 from xytable_control.reference_buffer import ReferenceBuffer
 from xytable_control.schemas import controller_schema
+from xytable_control.standard_topics import decimation, StandardTopics
 from xytable_control.settings import (controller_config_from_params, describe_controller,
                                       retuned, safety_from_params, save_parameter_vector)
 
@@ -74,6 +75,9 @@ class ControllerNode(Node):
         self._state_packer = conversions.ControllerStatePacker(self._frame,
                                                                self._cfg.friction_model)
         self._setpoint_packer = conversions.SetpointPacker(self._frame)
+        self._standard = StandardTopics(
+            self, self._frame, decimation(params['sample_rate_hz'], params['standard_rate_hz']),
+            tuple(c.da_gain_counts_per_n for c in self._cfg.calibration))
         self._gate = InputGate(self._period_ns, int(params['max_bridged_samples']))
         self._arrivals = ArrivalTiming()
         self._refs = ReferenceBuffer(
@@ -305,6 +309,9 @@ class ControllerNode(Node):
         self._state_pub.publish(self._state_packer.pack(
             k, t_ns, self._core.mode_code, status, self._cfg.direction_dependent, out, ref_now,
             self._core.theta))
+        if self._standard.due(k):
+            self._standard.publish(t_ns, out.position_measured_m, out.velocity_estimate_mps, da,
+                                   None if ref_now is None else ref_now[0])
         if self._lockstep and k and k % self._diag_every == 0:
             self._publish_diagnostics()
 

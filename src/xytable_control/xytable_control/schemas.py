@@ -18,6 +18,9 @@ CONTROLLER_NODE_PARAMS: list[Param] = [
           0.05, 600.0),
     Param('hardware_timeout_s', 1.0, 'no encoder sample for this long (wall) -> report [s]',
           0.01, 600.0),
+    Param('standard_rate_hz', 50.0, 'rate of the standard topics joint_states, table/position '
+          'and trajectory/reference_point: every round(sample_rate_hz / this)-th sample (0: '
+          'off) [Hz]', 0.0, 2000.0),
 ]
 
 
@@ -32,6 +35,14 @@ def controller_schema() -> list[Param]:
     return schema_of(CONTROLLER_SPECS, default_controller_params()) + CONTROLLER_NODE_PARAMS
 
 
+# The trajectory node's own parameters (beside the task's TRAJECTORY_SPECS).
+TRAJECTORY_NODE_PARAMS: list[Param] = [
+    Param('frame_id', 'xytable', 'frame_id of the reference path (trajectory/path)'),
+    Param('path_poses_max', 2000, 'trajectory/path: at most this many poses of the reference '
+          '(every n-th sample) [-]', 2, 1_000_000),
+]
+
+
 def trajectory_schema() -> list[Param]:
     """Every parameter of the trajectory node."""
-    return schema_of(TRAJECTORY_SPECS, default_trajectory_params())
+    return schema_of(TRAJECTORY_SPECS, default_trajectory_params()) + TRAJECTORY_NODE_PARAMS

@@ -7,6 +7,10 @@ samples for its reference horizon). The controller therefore holds the reference
 it computes without a request/reply per sample, in lockstep and in real time, and this node
 does no work per sample. A request of REFERENCE_DONE ends the node.
 
+``trajectory/path`` (nav_msgs/Path, TRANSIENT_LOCAL) is the whole reference once, at start,
+for tools that know only the standard types: every n-th sample's position (at most
+``path_poses_max`` poses), each stamped with its time from sample 0.
+
 Every request callback takes all the requests queued behind it and acts on the newest:
 composed with the other nodes in one process (``rig_container``) the executor serves this
 node only between samples (about 100 times a second), one request per wake-up; they fell
@@ -20,6 +24,8 @@ import time
 from rclpy.node import Node
 from xytable_common import contract
 from xytable_common.node_utils import ConfigError, declare_schema, run_node
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import ReferenceChunk
 
@@ -54,9 +60,27 @@ class TrajectoryNode(Node):
         self._req_sub = self.create_subscription(UInt64, contract.REFERENCE_REQUEST_TOPIC,
                                                  self._on_request, contract.STREAM_QOS)
         self._publish_until(self._lookahead)
+        self._path_pub = self.create_publisher(Path, contract.PATH_TOPIC, contract.RUN_END_QOS)
+        self._path_pub.publish(self._path(p['frame_id'], int(p['path_poses_max'])))
         self.get_logger().info(
             f'{self._traj.cycles} cycles of {self._traj.cycle_s:g} s, {self._total} samples at '
             f'{1.0 / self._dt:g} Hz ({self._traj.duration_s:.2f} s with run-in and hold)')
+
+    def _path(self, frame: str, poses_max: int) -> Path:
+        """The reference's positions, every n-th sample, as a nav_msgs/Path."""
+        path = Path()
+        path.header.frame_id = frame
+        every = max(1, -(-self._total // poses_max))
+        for k in list(range(0, self._total, every))[:poses_max]:
+            pose = PoseStamped()
+            pose.header.frame_id = frame
+            pose.header.stamp.sec, pose.header.stamp.nanosec = divmod(k * self._period_ns,
+                                                                      1_000_000_000)
+            pose.pose.position.x, pose.pose.position.y = reference_at(self._traj,
+                                                                      k * self._dt).position
+            pose.pose.orientation.w = 1.0
+            path.poses.append(pose)
+        return path
 
     def _publish_until(self, horizon: int) -> None:
         while self._next < min(horizon, self._total):
