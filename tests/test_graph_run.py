@@ -12,6 +12,7 @@ import pytest
 import yaml
 from helpers.procs import children
 from helpers.cli import ROOT, xytable
+from helpers.runs import assert_same_streams
 
 
 def _cycles(bag, env):
@@ -47,12 +48,7 @@ def test_composed_rig_is_bit_identical_to_the_process_graph(reference_runs):
     from xytable_analysis.bag_io import load_run
     a = load_run(reference_runs['adaptive'])
     c = load_run(reference_runs['adaptive_composed'])
-    np.testing.assert_array_equal(a.encoder_sample, c.encoder_sample)
-    np.testing.assert_array_equal(a.encoder_counts, c.encoder_counts)
-    np.testing.assert_array_equal(a.state_sample, c.state_sample)
-    np.testing.assert_array_equal(a.parameters, c.parameters)
-    np.testing.assert_array_equal(a.da_command, c.da_command)
-    np.testing.assert_array_equal(a.truth_position, c.truth_position)
+    assert_same_streams(a, c)
     for topic in ('/controller/state', '/table/truth'):
         assert a.topics[topic] == c.topics[topic], topic
     # every published message in each bag; the same count in both, but for the repeats a

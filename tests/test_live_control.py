@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 from helpers.cli import ROOT
+from helpers.runs import assert_same_streams
 
 RUN = ['run', '--scenario', 'full-unknown-adaptive', '--cycles', '2', '--seed', '5']
 HELD_S = 1.5      # a pause longer than the controller's hardware_timeout_s (1 s)
@@ -126,12 +127,7 @@ def test_a_paused_stepped_and_resumed_run_is_the_run_never_paused(reference_runs
         probe.close()
     out = _finish(proc)
     base, run = load_run(reference_runs['adaptive']), load_run(bag)
-    np.testing.assert_array_equal(base.encoder_sample, run.encoder_sample)
-    np.testing.assert_array_equal(base.encoder_counts, run.encoder_counts)
-    np.testing.assert_array_equal(base.truth_position, run.truth_position)
-    np.testing.assert_array_equal(base.state_sample, run.state_sample)
-    np.testing.assert_array_equal(base.parameters, run.parameters)
-    np.testing.assert_array_equal(base.da_command, run.da_command)
+    assert_same_streams(base, run)
     assert _setpoints(reference_runs['adaptive']) == _setpoints(bag)
     # nothing timed out: no watchdog, no lost hardware, no stall
     log = open(os.path.join(bag, 'xytable', 'controller.log'), encoding='utf-8').read()
