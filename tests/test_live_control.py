@@ -5,11 +5,11 @@ the same scenario and seed (conftest.reference_runs)."""
 import os
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 from helpers.cli import ROOT
+from helpers.probe import Probe
 from helpers.runs import assert_same_streams
 
 RUN = ['run', '--scenario', 'full-unknown-adaptive', '--cycles', '2', '--seed', '5']
@@ -27,65 +27,6 @@ def _setpoints(bag: str) -> dict[int, tuple[int, int]]:
             m = reader.deserialize(raw, conn.msgtype)
             assert out.setdefault(m.sample, (m.x_da, m.y_da)) == (m.x_da, m.y_da)
     return out
-
-
-class _Probe:
-    """An rclpy node of the test's own: the services of the run, and the controller's state."""
-
-    def __init__(self, env):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from xytable_common import contract
-        from xytable_msgs.msg import ControllerState
-        rclpy.init(domain_id=int(env['ROS_DOMAIN_ID']))
-        self.node = rclpy.create_node('live_probe')
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.newest = -1
-        self.node.create_subscription(ControllerState, contract.CONTROLLER_STATE_TOPIC,
-                                      self._on_state, contract.STREAM_QOS)
-
-    def _on_state(self, msg) -> None:
-        self.newest = max(self.newest, int(msg.sample))
-
-    def call(self, srv_type, name, request, timeout=60.0):
-        client = self.node.create_client(srv_type, name)
-        deadline = time.monotonic() + timeout
-        while not client.wait_for_service(timeout_sec=0.1):
-            self.executor.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline, f'no service {name}'
-        future = client.call_async(request)
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
-        assert future.done(), f'{name}: no answer within {timeout} s'
-        return future.result()
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def wait_state(self, sample: int, timeout=60.0) -> None:
-        deadline = time.monotonic() + timeout
-        while self.newest < sample:
-            self.executor.spin_once(timeout_sec=0.05)
-            assert time.monotonic() < deadline, f'controller state {self.newest}, not {sample}'
-
-    def step(self, samples: int):
-        from xytable_msgs.srv import Step
-        res = self.call(Step, '/xytable_hw_sim/step', Step.Request(samples=samples))
-        assert res.success, res.message
-        return res
-
-    def trigger(self, name: str):
-        from std_srvs.srv import Trigger
-        res = self.call(Trigger, f'/xytable_hw_sim/{name}', Trigger.Request())
-        assert res.success, res.message
-        return res
-
-    def close(self) -> None:
-        import rclpy
-        self.node.destroy_node()
-        rclpy.shutdown()
 
 
 def _start(env, bag):
@@ -112,9 +53,11 @@ def test_a_paused_stepped_and_resumed_run_is_the_run_never_paused(reference_runs
     from xytable_analysis.bag_io import load_run
     bag = str(tmp_path / 'paused')
     proc = _start(ros_env, bag)
-    probe = _Probe(ros_env)
+    probe = Probe(ros_env)
     try:
-        _held_at(probe, 0)                      # start_paused: sample 0, then it holds
+        probe.wait_matched()
+        probe.spin_for(HELD_S)                  # start_paused: held at sample 0
+        assert probe.newest <= 0
         assert probe.step(300).sample == 300
         _held_at(probe, 300)                    # exactly 300 more, then it holds again
         probe.trigger('resume')
@@ -144,7 +87,7 @@ def test_omega_c_set_during_the_run_changes_the_tracking_from_its_recorded_sampl
     from xytable_analysis.bag_io import load_run
     bag = str(tmp_path / 'retuned')
     proc = _start(ros_env, bag)
-    probe = _Probe(ros_env)
+    probe = Probe(ros_env)
 
     def set_omega(value):
         p = Parameter(name='omega_c_rad_s', value=ParameterValue(
@@ -152,6 +95,7 @@ def test_omega_c_set_during_the_run_changes_the_tracking_from_its_recorded_sampl
         return probe.call(SetParameters, '/xytable_controller/set_parameters',
                           SetParameters.Request(parameters=[p])).results[0]
     try:
+        probe.wait_matched()
         probe.step(300)
         probe.wait_state(300)
         refused = set_omega(-5.0)               # the schema's own check, ROS's answer

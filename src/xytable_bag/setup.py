@@ -23,7 +23,8 @@ setup(
     entry_points={
         'console_scripts': [
             'recorder_node = xytable_bag.recorder_node:main',
-            'replay_node = xytable_bag.replay_node:main'
+            'replay_node = xytable_bag.replay_node:main',
+            'live_node = xytable_bag.live_node:main',
         ],
     },
 )

@@ -22,3 +22,14 @@ RECORDER_PARAMS: list[Param] = [
     Param('log_time', 'arrival', 'log time of each message: arrival (DDS reception, system '
           'clock) | clock (the newest /clock sample time received)', choices=('arrival', 'clock')),
 ]
+
+LIVE_NODE = 'xytable_live'
+
+# The live view (live_node): a Foxglove WebSocket server of the rig's topics.
+LIVE_PARAMS: list[Param] = [
+    Param('host', '127.0.0.1', 'address to serve on (127.0.0.1: this host only; 0.0.0.0: every '
+          'interface, see docs/security.md)'),
+    Param('port', 8765, 'TCP port of the Foxglove WebSocket server', 1, 65535),
+    Param('topics', list(RIG_TOPIC_TYPES), 'topics to serve'),
+    Param('linger_s', 1.0, 'after the hardware finished, serve this long (wall) [s]', 0.0, 600.0),
+]

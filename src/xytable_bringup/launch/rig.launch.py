@@ -11,6 +11,7 @@ the run's length on ``table/run_end``. Arguments::
     compose:=false|true     (true: every node in one process, rig_container)
     rt_priority:=50  cpu_latency_us:=0   (realtime: the sample loop's scheduling, as ./xytable run)
     set:="controller.mode=pd;hw_sim.ripple_enabled=false"
+    live:=8765              (a live view: Foxglove WebSocket server on that port; 0: none)
 
 Every node exits by itself at the end of the run (the recorder last, once it closed the bag),
 and launch ends with them. Ctrl-C stops them; the hardware goes to zero current.
@@ -41,6 +42,7 @@ ARGS = {
     'cpu_latency_us': ('0', 'realtime: CPU wake-up latency bound held while they run [us] '
                        '(-1: leave idling to the OS)'),
     'set': ('', 'NODE.PARAM=VALUE overrides, separated by ";"'),
+    'live': ('0', 'Foxglove WebSocket port of a live view of the run (0: none)'),
 }
 
 
@@ -66,13 +68,16 @@ def _nodes(context):
     hw_pkg, hw_exe = (('xytable_hw_sim', 'sim_node') if hardware == 'emulator'
                       else ('xytable_driver', 'driver_node'))
     port = [{'port': arg['port']}] if hardware == 'driver' else []
+    live = ([Node(package='xytable_bag', executable='live_node', output='screen',
+                  parameters=[{'port': int(arg['live'])}])] if int(arg['live']) else [])
     if spec.compose:
-        return [Node(package='xytable_bringup', executable='rig_container', output='screen',
-                     additional_env=realtime_env(spec, 'rig'),
-                     arguments=['--nodes', f'recorder,trajectory,controller,{hardware}'],
-                     parameters=[files[RECORDER_NODE], files[TRAJECTORY_NODE],
-                                 files[CONTROLLER_NODE], files[SIM_NODE], *port])]
-    return [
+        return live + [
+            Node(package='xytable_bringup', executable='rig_container', output='screen',
+                 additional_env=realtime_env(spec, 'rig'),
+                 arguments=['--nodes', f'recorder,trajectory,controller,{hardware}'],
+                 parameters=[files[RECORDER_NODE], files[TRAJECTORY_NODE],
+                             files[CONTROLLER_NODE], files[SIM_NODE], *port])]
+    return live + [
         Node(package='xytable_bag', executable='recorder_node', output='screen',
              parameters=[files[RECORDER_NODE]]),
         Node(package='xytable_control', executable='trajectory_node', output='screen',

@@ -39,7 +39,7 @@ def cmd_run(args) -> int:
                    board_args=(args.board_args or '').split(),
                    stall_timeout_s=args.stall_timeout, rt_priority=args.rt_priority,
                    cpu_latency_us=args.cpu_latency_us, compose=args.compose, nominal=args.nominal,
-                   plant=args.plant)
+                   plant=args.plant, live_port=args.live)
     try:
         prep = prepare(spec)
     except RunError as exc:

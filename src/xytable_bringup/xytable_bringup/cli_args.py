@@ -45,6 +45,10 @@ def add_run(sub, cmd: dict) -> None:
     r.add_argument('--compose', action='store_true',
                    help='all nodes in one process on one executor (rig_container); the same '
                         'topics and bags, faster')
+    r.add_argument('--live', nargs='?', type=int, const=8765, default=0, metavar='PORT',
+                   help='serve the run live over the Foxglove WebSocket protocol on '
+                        'ws://127.0.0.1:PORT (default 8765): Foxglove or Lichtblick, layout '
+                        'docs/foxglove/xytable_layout.json')
     r.add_argument('--stall-timeout', type=float, default=10.0,
                    help='stop the run when the hardware makes no progress this long [s]')
     r.add_argument('--inject', metavar='delay=S,jitter=S,drop=P',

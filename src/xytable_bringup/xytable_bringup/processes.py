@@ -52,6 +52,10 @@ class Launch:
         return dict(self.env, **realtime_env(self.spec, label))
 
     def start(self) -> None:
+        if self.spec.live_port:        # first: it is a subscriber the run does not wait for
+            self.graph.add(NodeProcess('live', 'xytable_bag', 'live_node',
+                                       ['-p', f'port:={self.spec.live_port}'],
+                                       os.path.join(self.work, 'live.log'), self.env))
         if self.spec.compose:
             _start_composed(self.graph, self.spec, self.prep, self.files, self.work,
                             self.node_env('rig'))
@@ -66,7 +70,7 @@ class Launch:
         graph = self.graph
         await_recorder(graph)
         graph.stop(order=['rig'], grace_s=30.0, kill_rest=False)
-        graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory'],
+        graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory', 'live'],
                    kill_rest=False)
         graph.stop(order=['recorder'], grace_s=30.0)
         if any(n.returncode is not None and n.returncode < 0 for n in graph.nodes):

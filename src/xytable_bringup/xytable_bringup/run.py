@@ -75,6 +75,8 @@ class RunSpec:
     experiment: str = 'track'                    # track (trajectory + controller) | identify | frf
     plant: str = 'appendix'                      # a named plant (xytable_hw_sim/config/plants):
     #                                              appendix (the paper's model) | rig | ...
+    live_port: int = 0                           # --live: the live view's Foxglove WebSocket
+    #                                              port (0: no live view)
 
 
 def repo_root() -> str:
@@ -186,6 +188,8 @@ def check_spec(spec: RunSpec) -> None:
     if not SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
         raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
                        f'{SAMPLE_RATE_MAX_HZ:g} Hz', EXIT_CONFIG)
+    if not 0 <= spec.live_port <= 65535:
+        raise RunError(f'--live {spec.live_port}: allowed 1 .. 65535 (a TCP port)', EXIT_CONFIG)
     if not 0 <= spec.rt_priority <= 99:
         raise RunError(f'--rt-priority {spec.rt_priority}: allowed 0 (off) .. 99', EXIT_CONFIG)
     if not -1 <= spec.cpu_latency_us <= 1_000_000:

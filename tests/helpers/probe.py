@@ -1,0 +1,70 @@
+"""A test's own rclpy node beside a run: the run's services, and the controller's state."""
+import time
+
+
+class Probe:
+    """An rclpy node of the test's own: the services of the run, and the controller's state."""
+
+    def __init__(self, env):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from xytable_common import contract
+        from xytable_msgs.msg import ControllerState
+        rclpy.init(domain_id=int(env['ROS_DOMAIN_ID']))
+        self.node = rclpy.create_node('live_probe')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.newest = -1
+        self._state = self.node.create_subscription(
+            ControllerState, contract.CONTROLLER_STATE_TOPIC, self._on_state, contract.STREAM_QOS)
+
+    def wait_matched(self, timeout=60.0) -> None:
+        """Until the controller's state publisher is matched: its messages from then on reach
+        this probe (one published before, e.g. sample 0's, may not have)."""
+        deadline = time.monotonic() + timeout
+        while self._state.get_publisher_count() < 1:
+            self.executor.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, 'no controller/state publisher matched'
+        self.spin_for(0.5)
+
+    def _on_state(self, msg) -> None:
+        self.newest = max(self.newest, int(msg.sample))
+
+    def call(self, srv_type, name, request, timeout=60.0):
+        client = self.node.create_client(srv_type, name)
+        deadline = time.monotonic() + timeout
+        while not client.wait_for_service(timeout_sec=0.1):
+            self.executor.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, f'no service {name}'
+        future = client.call_async(request)
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
+        assert future.done(), f'{name}: no answer within {timeout} s'
+        return future.result()
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def wait_state(self, sample: int, timeout=60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while self.newest < sample:
+            self.executor.spin_once(timeout_sec=0.05)
+            assert time.monotonic() < deadline, f'controller state {self.newest}, not {sample}'
+
+    def step(self, samples: int):
+        from xytable_msgs.srv import Step
+        res = self.call(Step, '/xytable_hw_sim/step', Step.Request(samples=samples))
+        assert res.success, res.message
+        return res
+
+    def trigger(self, name: str):
+        from std_srvs.srv import Trigger
+        res = self.call(Trigger, f'/xytable_hw_sim/{name}', Trigger.Request())
+        assert res.success, res.message
+        return res
+
+    def close(self) -> None:
+        import rclpy
+        self.node.destroy_node()
+        rclpy.shutdown()
