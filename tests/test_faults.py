@@ -9,6 +9,7 @@ import time
 import numpy as np
 import pytest
 from helpers.cli import ROOT, xytable
+from helpers.runs import encoder_samples_written
 
 
 def _start_run(args, env):
@@ -16,12 +17,12 @@ def _start_run(args, env):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _kill_child(run: subprocess.Popen, exe: str, bag: str, min_bytes=150_000, timeout=60):
-    """SIGKILL the run's node process `exe` once the bag has grown past min_bytes."""
+def _kill_child(run: subprocess.Popen, exe: str, bag: str, min_samples=170, timeout=60):
+    """SIGKILL the run's node process `exe` once the recorder has written min_samples encoder
+    samples."""
     deadline = time.monotonic() + timeout
-    mcap = os.path.join(bag, os.path.basename(bag) + '.mcap')
     while time.monotonic() < deadline and run.poll() is None:
-        if os.path.exists(mcap) and os.path.getsize(mcap) > min_bytes:
+        if encoder_samples_written(bag) >= min_samples:
             children = subprocess.run(['pgrep', '-P', str(run.pid)], capture_output=True,
                                       text=True).stdout.split()
             for pid in children:

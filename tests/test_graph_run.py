@@ -12,7 +12,7 @@ import pytest
 import yaml
 from helpers.procs import children
 from helpers.cli import ROOT, xytable
-from helpers.runs import assert_same_streams
+from helpers.runs import assert_same_streams, encoder_samples_written
 
 
 def _cycles(bag, env):
@@ -212,13 +212,8 @@ def test_ctrl_c_stops_everything_and_closes_the_bag(ros_env, tmp_path):
     proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '20',
                              '--bag', bag], cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
-    from xytable_bag.repair import recorder_progress
     deadline = time.monotonic() + 60
-
-    def encoder_written() -> int:       # by the recorder's progress file, at its last flush
-        doc = recorder_progress(bag) or {}
-        return int((doc.get('messages') or {}).get('/table/encoder', 0))
-    while time.monotonic() < deadline and encoder_written() < 200:
+    while time.monotonic() < deadline and encoder_samples_written(bag) < 200:
         time.sleep(0.05)
     children = subprocess.run(['pgrep', '-P', str(proc.pid)], capture_output=True,
                               text=True).stdout.split()

@@ -8,6 +8,7 @@ import time
 
 from helpers.cli import ROOT, xytable
 from helpers.procs import children
+from helpers.runs import encoder_samples_written
 
 
 def _summary(bag, env):
@@ -66,12 +67,11 @@ def _stall_while_running(run, exe: bytes, bag: str, stall_s: float, every_s: flo
     the start of sampling (the bag has grown), then let the run end; the number of stalls.
     The window ends before the run does: a node stopped during its shutdown once left the
     run waiting for over a minute after it had finished (seen once in 25 runs)."""
-    mcap = os.path.join(bag, os.path.basename(bag) + '.mcap')
     pid, stalls, started = None, 0, None
     while run.poll() is None:
         if pid is None:
             pid = next((p for p, cmd in children(run).items() if exe in cmd), None)
-        if started is None and os.path.exists(mcap) and os.path.getsize(mcap) > 100_000:
+        if started is None and encoder_samples_written(bag) >= 120:   # ~0.6 s in
             started = time.monotonic()
         if pid is not None and started is not None and time.monotonic() - started < window_s:
             try:

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from helpers.procs import children
 from helpers.cli import ROOT, xytable
+from helpers.runs import encoder_samples_written
 
 
 def _start_run(args, env):
@@ -33,9 +34,9 @@ def _kill_when(run, exe, ready, timeout=60):
     return False
 
 
-def _mcap_over(bag, size):
-    mcap = os.path.join(bag, os.path.basename(bag) + '.mcap')
-    return lambda: os.path.exists(mcap) and os.path.getsize(mcap) > size
+def _written(bag, samples):
+    """Ready once the recorder has written this many encoder samples."""
+    return lambda: encoder_samples_written(bag) >= samples
 
 
 def _started(run, exe, since=0.4):
@@ -76,8 +77,8 @@ def test_any_node_killed_in_any_phase_leaves_a_closed_complete_bag(label, exe, e
         extra = extra + COAST
     bag = str(tmp_path / f'{label}_{phase}')
     run = _start_run(['--cycles', '3', '--bag', bag, *extra], ros_env)
-    ready = {'start': _started(run, exe), 'run': _mcap_over(bag, 150_000),
-             'coast': _mcap_over(bag, 1_200_000)}[phase]   # well after the trip (~sample 370)
+    ready = {'start': _started(run, exe), 'run': _written(bag, 170),
+             'coast': _written(bag, 1350)}[phase]   # well after the trip (~sample 370)
     assert _kill_when(run, exe, ready), f'{exe} not seen in phase {phase}'
     out, _ = run.communicate(timeout=120)
     assert run.returncode == 3, out
@@ -266,7 +267,7 @@ def test_a_node_that_hangs_after_a_complete_run_is_killed_and_named(ros_env, tmp
     stopped = None
     deadline = time.monotonic() + 60
     while run.poll() is None and stopped is None and time.monotonic() < deadline:
-        if _mcap_over(bag, 100_000)():
+        if _written(bag, 110)():
             stopped = next((p for p, c in _children(run).items() if b'trajectory_node' in c), None)
             if stopped is not None:
                 os.kill(stopped, signal.SIGSTOP)

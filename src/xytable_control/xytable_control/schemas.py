@@ -38,7 +38,7 @@ def controller_schema() -> list[Param]:
 # The trajectory node's own parameters (beside the task's TRAJECTORY_SPECS).
 TRAJECTORY_NODE_PARAMS: list[Param] = [
     Param('frame_id', 'xytable', 'frame_id of the reference path (trajectory/path)'),
-    Param('path_poses_max', 2000, 'trajectory/path: at most this many poses of the reference '
+    Param('path_poses_max', 1000, 'trajectory/path: at most this many poses of the reference '
           '(every n-th sample) [-]', 2, 1_000_000),
 ]
 
