@@ -83,7 +83,10 @@ def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_rearm
     threading.Thread(target=_lines, args=(run, out), daemon=True).start()
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     try:
-        assert _wait_for(out, '] sample ', 60), ''.join(out)     # sampling has started
+        # sampling has started (the progress line says 'running'; before, it says 'waiting for
+        # the graph', which a start slowed by DDS discovery prints for seconds: a rogue that
+        # came then was refused at the arming, and the run never armed beside it)
+        assert _wait_for(out, ', running, ', 60), ''.join(out)
         time.sleep(1.5)
         node = rclpy.create_node('xytable_rogue')
         pub = node.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC,
@@ -93,6 +96,10 @@ def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_rearm
             pub.publish(AmplifierSetpoint(sample=msg.sample + 2, x_da=0, y_da=ROGUE_DA))
         sub = node.create_subscription(EncoderSample, contract.ENCODER_TOPIC, answer,
                                        contract.REALTIME_ENCODER_QOS)
+        deadline = time.monotonic() + 30.0      # the hardware's setpoint subscription matched
+        while pub.get_subscription_count() < 1:
+            rclpy.spin_once(node, timeout_sec=0.01)
+            assert time.monotonic() < deadline, 'the rogue never matched the hardware'
         end = time.monotonic() + 1.5
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.01)
