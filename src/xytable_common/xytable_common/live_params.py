@@ -26,13 +26,7 @@ from xytable_contract.params import Param
 from xytable_msgs.msg import ParameterChange
 
 from xytable_common import contract
-
-
-def _plain(value: Any) -> Any:
-    """A parameter value as Python (arrays as lists)."""
-    if hasattr(value, '__len__') and not isinstance(value, (str, list)):
-        return list(value)
-    return value
+from xytable_common.node_utils import plain_value
 
 
 def _text(value: Any) -> str:
@@ -72,7 +66,7 @@ class LiveParameters:
             if spec is None:        # rclpy's own (use_sim_time); the fixed ones are read-only
                 continue
             try:
-                changes[p.name] = spec.check(self._node.get_name(), _plain(p.value))
+                changes[p.name] = spec.check(self._node.get_name(), plain_value(p.value))
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         if not changes:

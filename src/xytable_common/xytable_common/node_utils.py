@@ -55,12 +55,17 @@ def declare_param(node: Node, param: Param) -> Any:
     except Exception as exc:  # noqa: BLE001 - rclpy raises several types for a bad override
         raise ConfigError(f'{node.get_name()}: parameter {param.name!r} rejected ({_short(exc)}); '
                           f'allowed: {param.allowed()}; {param.description}') from None
-    if hasattr(value, '__len__') and not isinstance(value, (str, list)):
-        value = list(value)          # array parameters come as tuples or array.array
     try:
-        return param.check(node.get_name(), value)
+        return param.check(node.get_name(), plain_value(value))
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+
+
+def plain_value(value: Any) -> Any:
+    """A parameter value as Python: array parameters come as tuples or array.array."""
+    if hasattr(value, '__len__') and not isinstance(value, (str, list)):
+        return list(value)
+    return value
 
 
 def declare_schema(node: Node, schema: Sequence[Param]) -> dict[str, Any]:
