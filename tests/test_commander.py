@@ -1,6 +1,7 @@
 """One commander: a second setpoint publisher during a realtime run latches a fault that names
-it, the table stops, none of its setpoints is applied, and only the commander handshake
-re-arms the hardware (xytable_contract.commander)."""
+it, the table stops, none of its setpoints is applied, and the fault's reset (the managed
+hardware's deactivate -> activate) arms only through the commander handshake
+(xytable_contract.commander)."""
 import os
 import re
 import subprocess
@@ -55,21 +56,24 @@ def _truth(bag):
     return a[:, 0].astype(int), a[:, 1:3], a[:, 3:5], a[:, 5:7].astype(int)
 
 
-def _call_rearm(node, timeout=10.0):
-    from std_srvs.srv import Trigger
+def _lifecycle(node, transition, timeout=10.0) -> bool:
+    """A lifecycle transition of the hardware (as ``ros2 lifecycle set`` asks it)."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
     import rclpy
-    cli = node.create_client(Trigger, '/xytable_hw_sim/rearm')
+    cli = node.create_client(ChangeState, '/xytable_hw_sim/change_state')
     assert cli.wait_for_service(timeout_sec=timeout)
-    fut = cli.call_async(Trigger.Request())
+    fut = cli.call_async(ChangeState.Request(transition=Transition(label=transition)))
     deadline = time.monotonic() + timeout
     while not fut.done() and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
     node.destroy_client(cli)
-    return fut.result()
+    assert fut.done(), f'{transition}: no answer within {timeout} s'
+    return bool(fut.result().success)
 
 
 @pytest.mark.parametrize('hardware', ['emulator', 'driver'])
-def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_rearms(
+def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_reactivates(
         ros_env, tmp_path, hardware):
     import rclpy
     from xytable_common import contract
@@ -103,21 +107,22 @@ def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_rearm
         end = time.monotonic() + 1.5
         while time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.01)
-        refused = _call_rearm(node)          # the rogue is still on the topic
+        deactivated = _lifecycle(node, 'deactivate')
+        refused = not _lifecycle(node, 'activate')    # the rogue is still on the topic
         node.destroy_subscription(sub)
         node.destroy_publisher(pub)
         time.sleep(1.0)                      # the graph forgets it
-        accepted = _call_rearm(node)
+        accepted = _lifecycle(node, 'activate')
         node.destroy_node()
     finally:
         rclpy.shutdown()
     run.wait(timeout=120)
     text = ''.join(out)
     assert run.returncode == 3, text
-    assert not refused.success and '/xytable_rogue' in refused.message, refused.message
-    assert accepted.success and 'for the commander /xytable_controller' in accepted.message, \
-        accepted.message
+    assert deactivated and refused and accepted
     log = open(os.path.join(bag, 'xytable', 'emulator.log'), encoding='utf-8').read()
+    assert re.search(r'activate refused: .*/xytable_rogue', log), log[-3000:]
+    assert re.search(r'activate: .* for the commander /xytable_controller', log), log[-3000:]
     # named at once, or once the graph knows its node's name (an endpoint can come first)
     assert re.search(r'intruder on table/setpoint( identified)?: /xytable_rogue', log), log[-3000:]
 

@@ -49,7 +49,7 @@ def test_every_recorded_topic_is_in_the_topic_tables():
 def test_the_contract_lists_the_shared_hardware_parameters():
     from xytable_contract.params import HARDWARE_PARAMS
     text = open(os.path.join(ROOT, 'docs', 'hardware_contract.md'), encoding='utf-8').read()
-    para = text[text.index('- Parameters shared by both'):text.index('- Service `~/rearm`')]
+    para = text[text.index('- Parameters shared by both'):text.index('- A managed (lifecycle) node')]
     assert re.findall(r'`([a-z_]+)`', para.split('):', 1)[1].split('.', 1)[0]) == \
         [p.name for p in HARDWARE_PARAMS]
 

@@ -128,15 +128,16 @@ def test_both_hardware_implementations_report_the_contracts_status_keys():
     from xytable_driver.board_session import BoardSession
     from xytable_hw_sim.amplifier import AmplifierStage
     from xytable_hw_sim.plant import RigParams, XYTablePlant
-    from xytable_hw_sim.sample_clock import SampleClock
-    from xytable_hw_sim.status import hardware_status
+    from xytable_hw_sim.emulator import Emulator
     from xytable_hw_sim.table2 import table2_axes
     plant = XYTablePlant(RigParams(*table2_axes(), 0.005), 1, (0.8, 0.8))
-    _, _, emulator = hardware_status(AmplifierStage(timeout_samples=4), SampleClock(0.005), plant,
-                                     sample=0, max_samples=0, mode='realtime', dt=0.005,
-                                     started=True, finished=False)
     gate = RunGate(max_samples=0, lag_limit=0, recorder_timeout_s=1.0, start_timeout_s=1.0,
                    created_s=0.0)
+    _, _, emulator = Emulator(
+        plant=plant, travel=(0.3, 1.3, 0.3, 1.3), amp=AmplifierStage(timeout_samples=4),
+        mode='realtime', dt=0.005, gate=gate, lockstep_timeout_s=1.0, linger_s=0.5,
+        now=lambda: 0.0, wall_ns=lambda: 0, publish=lambda: None, diagnostics=lambda: None,
+        log=lambda *_: None).diagnostic_values(None)
     _, _, driver = BoardSession(gate=gate, board_timeout_s=1.0, now=0.0).status(
         wire.FrameParser(), 'realtime', 'pty')
     for values in (emulator, driver):

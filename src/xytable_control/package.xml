@@ -9,6 +9,7 @@
 
   <exec_depend>xytable_contract</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>xytable_common</exec_depend>
   <exec_depend>xytable_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -64,6 +64,19 @@ class Probe:
         assert res.success, res.message
         return res
 
+    def lifecycle(self, transition: str, node: str = '/xytable_hw_sim') -> bool:
+        """A lifecycle transition by its label (configure, activate, deactivate, cleanup,
+        shutdown), as ``ros2 lifecycle set`` asks it: whether it succeeded."""
+        from lifecycle_msgs.msg import Transition
+        from lifecycle_msgs.srv import ChangeState
+        req = ChangeState.Request(transition=Transition(label=transition))
+        return bool(self.call(ChangeState, f'{node}/change_state', req).success)
+
+    def lifecycle_state(self, node: str = '/xytable_hw_sim') -> str:
+        """The node's lifecycle state, as ``ros2 lifecycle get`` asks it."""
+        from lifecycle_msgs.srv import GetState
+        return self.call(GetState, f'{node}/get_state', GetState.Request()).current_state.label
+
     def close(self) -> None:
         import rclpy
         self.node.destroy_node()

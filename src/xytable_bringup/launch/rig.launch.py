@@ -12,15 +12,24 @@ the run's length on ``table/run_end``. Arguments::
     rt_priority:=50  cpu_latency_us:=0   (realtime: the sample loop's scheduling, as ./xytable run)
     set:="controller.mode=pd;hw_sim.ripple_enabled=false"
     live:=8765              (a live view: Foxglove WebSocket server on that port; 0: none)
+    autostart:=true|false   (the hardware is a LifecycleNode: true, launch configures and
+                             activates it through its transition events; false, it stays
+                             unconfigured for ros2 lifecycle set)
 
 Every node exits by itself at the end of the run (the recorder last, once it closed the bag),
-and launch ends with them. Ctrl-C stops them; the hardware goes to zero current.
+and launch ends with them. Ctrl-C stops them; the hardware goes to zero current. Composed
+(compose:=true), the hardware in the container configures and activates itself (autostart).
 """
 import tempfile
 
+import lifecycle_msgs.msg
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch_ros.actions import Node
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.event_handlers import OnProcessStart
+from launch.events import matches_action
+from launch_ros.actions import LifecycleNode, Node
+from launch_ros.event_handlers import OnStateTransition
+from launch_ros.events.lifecycle import ChangeState
 from xytable_bringup.scenarios import default_scenario, load_scenarios
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
@@ -43,7 +52,36 @@ ARGS = {
                        '(-1: leave idling to the OS)'),
     'set': ('', 'NODE.PARAM=VALUE overrides, separated by ";"'),
     'live': ('0', 'Foxglove WebSocket port of a live view of the run (0: none)'),
+    'autostart': ('true', 'true: launch configures and activates the hardware (a LifecycleNode) '
+                  'through its transition events; false: it waits unconfigured for '
+                  'ros2 lifecycle set /xytable_hw_sim configure'),
 }
+
+
+def _managed_hardware(package: str, executable: str, env: dict, parameters: list,
+                      drive: bool) -> list:
+    """The hardware as a LifecycleNode (autostart false), configured once its process is up
+    and activated once configure has brought it to inactive, both through ChangeState events
+    (a later deactivate is the user's: nothing re-activates it)."""
+    from xytable_contract.codes import HARDWARE_NODE
+    hw = LifecycleNode(package=package, executable=executable, name=HARDWARE_NODE, namespace='',
+                       output='screen', additional_env=env,
+                       parameters=[*parameters, {'autostart': False}])
+    if not drive:
+        return [hw]
+
+    def transition(transition_id):
+        return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(hw),
+                                           transition_id=transition_id))
+    return [
+        RegisterEventHandler(OnProcessStart(
+            target_action=hw,
+            on_start=[transition(lifecycle_msgs.msg.Transition.TRANSITION_CONFIGURE)])),
+        RegisterEventHandler(OnStateTransition(
+            target_lifecycle_node=hw, start_state='configuring', goal_state='inactive',
+            entities=[transition(lifecycle_msgs.msg.Transition.TRANSITION_ACTIVATE)])),
+        hw,
+    ]
 
 
 def _nodes(context):
@@ -84,8 +122,9 @@ def _nodes(context):
              parameters=[files[TRAJECTORY_NODE]]),
         Node(package='xytable_control', executable='controller_node', output='screen',
              additional_env=realtime_env(spec, 'controller'), parameters=[files[CONTROLLER_NODE]]),
-        Node(package=hw_pkg, executable=hw_exe, output='screen',
-             additional_env=realtime_env(spec, 'emulator'), parameters=[files[SIM_NODE], *port]),
+        *_managed_hardware(hw_pkg, hw_exe, realtime_env(spec, 'emulator'),
+                           [files[SIM_NODE], *port],
+                           arg['autostart'].lower() in ('true', '1', 'yes')),
     ]
 
 

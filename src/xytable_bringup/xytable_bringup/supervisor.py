@@ -190,9 +190,11 @@ class _Progress:
         a monitor that has not yet discovered the emulator must not take that for a stall).
         A finished hardware waits (bounded, <= 10 s) for the recorder to report its last
         sample before it exits: that is its end, not a stall. A paused lockstep hardware
-        (~/pause, ~/step) holds its sample clock: a pause is not a stall."""
+        (~/pause, ~/step) holds its sample clock, and an inactive one (lifecycle deactivate)
+        samples nothing: neither is a stall."""
         now, sample = time.monotonic(), hw.get('sample')
-        if sample != self.last_sample or hw.get('paused') == 'True':
+        if (sample != self.last_sample or hw.get('paused') == 'True'
+                or hw.get('lifecycle') == 'inactive'):
             self.last_sample, self.last_progress = sample, now
             return False
         grace = FINISH_WAIT_S if hw.get('_message') == 'finished' else 0.0

@@ -102,6 +102,11 @@ class HotPath:
         self._deadlines = [d for d in self._deadlines if d[0] is not node]
         self._wait_set = None
 
+    def clear(self) -> None:
+        """Forget this HotPath's node: its subscriptions and deadline (a managed node's
+        cleanup; the node destroys the subscriptions)."""
+        self._serving().drop(self._node)
+
     def _next_deadlines(self) -> tuple[float | None, float, float | None]:
         """The nearest deadline with its margin, and the nearest that wakes the loop (one
         with a callback), in one pass."""

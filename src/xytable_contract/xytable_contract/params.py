@@ -134,4 +134,7 @@ HARDWARE_PARAMS: list[Param] = [
           '[samples]', 0, 1_000_000),
     Param('recorder_timeout_s', 30.0, 'lockstep: give up waiting for a silent recorder after '
           'this long (wall) [s]', 0.1, 3600.0),
+    Param('autostart', True, 'managed (lifecycle) node: configure and activate itself at '
+          'start-up (false: it waits unconfigured for a lifecycle manager, ros2 lifecycle set '
+          'or the launch file)'),
 ]

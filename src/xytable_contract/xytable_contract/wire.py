@@ -12,8 +12,10 @@ Host -> board:
 ===========  =====  ==========================================================================
 SETPOINT     0x10   u32 sample, i16 x_da, i16 y_da: DA setpoints applied from instant `sample`
 ARM          0x11   u32 sample_period_us, u8 mode (0 realtime, 1 lockstep), u16 watchdog_samples:
-                    start sampling at sample 0, or clear a latched fault while running
-STOP         0x12   (empty): zero current, stop sampling
+                    start sampling at sample 0 (the first ARM of a boot), resume after a
+                    STOP at the next sample with a latched fault cleared, or clear a
+                    latched fault while running
+STOP         0x12   (empty): zero current, stop sampling (the sample count is kept)
 ===========  =====  ==========================================================================
 
 Board -> host:

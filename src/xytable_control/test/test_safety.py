@@ -37,3 +37,17 @@ def test_bad_limits_are_refused():
         MotionSafety((0.03, 0.03), (1.0, 0.5), (0.9, 1.0))
     with pytest.raises(ValueError, match='>= 0'):
         MotionSafety((-0.1, 0.03), (0.5, 0.5), (1.0, 1.0))
+
+
+def test_a_return_from_outside_the_soft_limits_is_allowed_until_the_reentry_is_over():
+    s = MotionSafety((0.03, 0.03), (0.55, 0.55), (1.05, 1.05))
+    s.allow_return(120, (1.0546, 0.9))
+    assert s.check(100, (1.0580, 0.9), (1.0580, 0.9)) == ''       # within the margin
+    assert 'travel limit' in MotionSafety((0.03, 0.03), (0.55, 0.55), (1.05, 1.05)).check(
+        100, (1.0580, 0.9))
+    s2 = MotionSafety((0.03, 0.03), (0.55, 0.55), (1.05, 1.05))
+    s2.allow_return(120, (1.0546, 0.9))
+    assert 'travel limit' in s2.check(101, (1.0650, 0.9))          # further out: a trip
+    s3 = MotionSafety((0.03, 0.03), (0.55, 0.55), (1.05, 1.05))
+    s3.allow_return(120, (1.0546, 0.9))
+    assert 'travel limit' in s3.check(120, (1.0546, 0.9))          # over: the limits again

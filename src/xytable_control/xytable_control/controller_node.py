@@ -25,7 +25,9 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from lifecycle_msgs.msg import State as LifecycleState, TransitionEvent
 from std_msgs.msg import Bool, UInt64
+from xytable_contract.codes import HARDWARE_NODE
 from xytable_common import contract
 from xytable_common.live_params import LiveParameters
 from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
@@ -39,6 +41,7 @@ from xytable_control.friction_model import parameter_names
 from xytable_control.input_gate import (ArrivalTiming, controller_status, EncoderInput,
                                         InputGate)
 from xytable_control.reference_buffer import ReferenceBuffer
+from xytable_control.rejoin import Rejoin
 from xytable_control.schemas import controller_schema
 from xytable_control.standard_topics import decimation, StandardTopics
 from xytable_control.settings import (controller_config_from_params, describe_controller,
@@ -79,6 +82,10 @@ class ControllerNode(Node):
             self, self._frame, decimation(params['sample_rate_hz'], params['standard_rate_hz']),
             tuple(c.da_gain_counts_per_n for c in self._cfg.calibration))
         self._gate = InputGate(self._period_ns, int(params['max_bridged_samples']))
+        # a re-entry after the hardware held zero current (rejoin.py)
+        self._rejoin = Rejoin(params['rejoin_time_s'], params['rejoin_acceleration_mps2'],
+                              self._cfg.sample_period_s)
+        self._rejoin_pending = False
         self._arrivals = ArrivalTiming()
         self._refs = ReferenceBuffer(
             int(round(params['reference_horizon_s'] / self._cfg.sample_period_s)))
@@ -133,6 +140,9 @@ class ControllerNode(Node):
         self._hw_paused = False
         self.create_subscription(Bool, contract.PAUSED_TOPIC, self._on_paused,
                                  contract.RUN_END_QOS)
+        # the managed hardware's transitions: one that leaves 'active' held zero current
+        self.create_subscription(TransitionEvent, f'{HARDWARE_NODE}/transition_event',
+                                 self._on_hw_transition, 10)
         self._encoder_sub = None       # _join(): once the first reference chunk is in
 
     def _join(self) -> None:
@@ -263,6 +273,11 @@ class ControllerNode(Node):
             self._retune(k, msg.header.stamp)
         ref_now = self._refs.take(k)
         counts = (msg.x_counts, msg.y_counts)
+        if self._rejoin_pending and d.action == 'step':
+            self._start_rejoin(k, counts, ref_now or ref_next)
+        if self._rejoin.k0 >= 0 and self._rejoin.active(k):
+            ref_now = self._rejoin.apply(k, ref_now)
+            ref_next = self._rejoin.apply(k + 1, ref_next)
         if self._safety_tripped(k, msg, counts, ref_now):
             return
         if d.bridged:
@@ -280,6 +295,8 @@ class ControllerNode(Node):
             out = self._core.hold(counts if out is None else None) or out
             status = (ControllerState.STATUS_STOPPED if msg.status == EncoderSample.STATUS_FAULT
                       else ControllerState.STATUS_HOLD)
+            if msg.status == EncoderSample.STATUS_FAULT:
+                self._rejoin_pending = True   # zero current: re-enter once it is cleared
             if self._warn_held():
                 self.get_logger().warn(f'sample {k}: holding zero output ({d.reason})')
             da = (0, 0)
@@ -337,11 +354,31 @@ class ControllerNode(Node):
         self._publish_diagnostics()
         return True
 
+    def _start_rejoin(self, k: int, counts, ref) -> None:
+        """Re-enter the reference from the table's state at sample k (rejoin.py)."""
+        self._rejoin_pending = False
+        q = (self._core.counts_to_position(0, counts[0]),
+             self._core.counts_to_position(1, counts[1]))
+        v = (self._core.filters[0].velocity_mps, self._core.filters[1].velocity_mps)
+        self._rejoin.start(k, q, v, ref)
+        self._safety.allow_return(k + self._rejoin.samples, q)   # it may be outside them
+        e = self._rejoin.e0
+        self.get_logger().info(
+            f'sample {k}: commanding again after zero current; rejoining the reference from '
+            f'the table\'s state (offset x {1e3 * e[0]:.1f} mm, y {1e3 * e[1]:.1f} mm) over '
+            f'{self._rejoin.duration_s:g} s')
+
+    def _on_hw_transition(self, msg: TransitionEvent) -> None:
+        if msg.start_state.id == LifecycleState.PRIMARY_STATE_ACTIVE:
+            self._rejoin_pending = True
+            self.get_logger().info(f'the hardware left active ({msg.goal_state.label}): zero '
+                                   'current until it is active again')
+
     def _on_paused(self, msg: Bool) -> None:
         if bool(msg.data) != self._hw_paused:
             self._hw_paused = bool(msg.data)
-            self.get_logger().info('the hardware holds the sample clock (paused)'
-                                   if self._hw_paused else 'the hardware resumed')
+            self.get_logger().info('the hardware holds the sample clock (paused or inactive)'
+                                   if self._hw_paused else 'the hardware samples again')
 
     def _on_watch(self) -> None:
         now = time.monotonic()
@@ -385,7 +422,10 @@ class ControllerNode(Node):
             self._gate.last)
         values.update(self._arrivals.values())
         values.update(cpu_s=f'{time.process_time():.3f}', mode=self._cfg.mode,
-                      friction_model=self._cfg.friction_model, buffered_reference=len(self._refs))
+                      friction_model=self._cfg.friction_model, buffered_reference=len(self._refs),
+                      rejoins=len(self._rejoin.started),
+                      rejoin_samples=' '.join(map(str, self._rejoin.started)),
+                      rejoin_duration_s=f'{self._rejoin.duration_s:g}')
         arr = DiagnosticArray()
         arr.header.stamp = Time(sec=self._last_stamp.sec,     # the sample clock
                                 nanosec=self._last_stamp.nanosec)

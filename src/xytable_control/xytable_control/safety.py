@@ -10,10 +10,18 @@ Two checks per sample on the measured (encoder) position, each a latched trip:
 After a trip the controller commands zero current once and then stops commanding, so that the
 hardware's watchdog latches its fault as well (encoder status FAULT): the trip holds until the
 controller is restarted, as a drive's fault holds until it is reset.
+
+A re-entry after zero current (rejoin.py) may start where the table coasted to, outside the
+soft limits: as a drive lets an axis move back out of a soft limit, :meth:`allow_return` widens
+the limits to include where the table stands (plus a margin) until the re-entry is over; the
+end stops in the hardware are the hard limit throughout.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+import math
+
+RETURN_MARGIN_M = 0.01       # allow_return: the table may stray this far beyond where it stood
 
 
 @dataclass
@@ -25,6 +33,9 @@ class MotionSafety:
     travel_max_m: tuple[float, float]
     trip: str = ''
     tripped_at: int = -1
+    allowed_until: int = -1                           # allow_return: up to this sample
+    allowed_min: tuple = (math.inf, math.inf)
+    allowed_max: tuple = (-math.inf, -math.inf)
 
     def __post_init__(self) -> None:
         for axis, name in enumerate('xy'):
@@ -43,6 +54,12 @@ class MotionSafety:
                 raise ValueError(f'safety.{name} = {list(value)!r} needs 2 values [x, y] (m)')
         return replace(self, **{n: tuple(float(v) for v in value) for n, value in limits.items()})
 
+    def allow_return(self, until_sample: int, position_m) -> None:
+        """Until ``until_sample`` the soft limits include ``position_m`` +- RETURN_MARGIN_M."""
+        self.allowed_until = until_sample
+        self.allowed_min = tuple(q - RETURN_MARGIN_M for q in position_m)
+        self.allowed_max = tuple(q + RETURN_MARGIN_M for q in position_m)
+
     def check(self, sample: int, measured_m, desired_m=None) -> str:
         """The trip reason ('' while none): latched at the first violation."""
         if self.trip:
@@ -50,6 +67,8 @@ class MotionSafety:
         for axis, name in enumerate('xy'):
             q = measured_m[axis]
             lo, hi = self.travel_min_m[axis], self.travel_max_m[axis]
+            if sample < self.allowed_until:
+                lo, hi = min(lo, self.allowed_min[axis]), max(hi, self.allowed_max[axis])
             if not lo <= q <= hi:
                 self.trip = (f'travel limit: {name} = {q:.4f} m outside the soft limits '
                              f'[{lo:g}, {hi:g}] m at sample {sample}')

@@ -18,6 +18,11 @@ CONTROLLER_NODE_PARAMS: list[Param] = [
           0.05, 600.0),
     Param('hardware_timeout_s', 1.0, 'no encoder sample for this long (wall) -> report [s]',
           0.01, 600.0),
+    Param('rejoin_time_s', 0.5, 'after the hardware held zero current (a fault reset, a '
+          'deactivate -> activate): the offset from the table\'s state to the reference fades '
+          'out over at least this long (rejoin.py) [s]', 0.05, 60.0),
+    Param('rejoin_acceleration_mps2', 0.5, 'the re-entry adds at most this acceleration to '
+          'the reference\'s (it takes longer for a larger offset) [m/s^2]', 0.01, 20.0),
     Param('standard_rate_hz', 50.0, 'rate of the standard topics joint_states, table/position '
           'and trajectory/reference_point: every round(sample_rate_hz / this)-th sample (0: '
           'off) [Hz]', 0.0, 2000.0),

@@ -33,6 +33,9 @@ class BoardSession:
         self.finished = False
         self.held = None                   # lockstep: a setpoint held for the recorder
         self.intruded = False              # a setpoint came from beside the commander
+        self.active = False                # managed: activated (the board may sample)
+        self.started = False               # the board was armed once (the run has begun)
+        self.segment_starts: list[int] = []   # the sample each segment started at
 
     # ------------------------------------------------------------------- board -> host
     def on_frame(self, f: P.Frame, now: float) -> tuple[str, ...] | None:
@@ -105,9 +108,15 @@ class BoardSession:
 
     def armed_now(self, now: float) -> None:
         """ARM was sent: sampling starts (or a latched fault is cleared)."""
-        self.armed = True
+        self.segment_starts.append(0 if not self.started else self.last_k + 1)
+        self.started = self.armed = True
         self.fault = self.board_fault = ''
         self.last_rx = now
+
+    def stopped(self) -> None:
+        """STOP was sent (deactivate): the board samples no more, zero current."""
+        self.armed = False
+        self.held = None
 
     def board_silent(self, now: float) -> str | None:
         """The board stopped talking while armed: the fault's message, once."""
@@ -130,6 +139,8 @@ class BoardSession:
             level, message = OK, 'finished'
         elif self.fault or self.board_fault:
             level, message = ERROR, f'FAULT latched: {self.fault or self.board_fault}'
+        elif not self.active:
+            level, message = OK, 'inactive (zero current, not sampling)'
         elif not self.armed:
             level, message = OK, 'waiting for the graph'
         else:
@@ -138,7 +149,10 @@ class BoardSession:
                       crc_errors_host=parser.crc_errors, lost_frames_host=parser.seq_gaps,
                       bad_frames_host=parser.bad_frames,
                       fault=bool(self.fault) or bool(self.board.get('faults')),
-                      fault_reason=self.fault or self.board_fault, max_samples=self.gate.end)
+                      fault_reason=self.fault or self.board_fault, max_samples=self.gate.end,
+                      lifecycle='active' if self.active else 'inactive',
+                      segments=len(self.segment_starts),
+                      segment_starts=' '.join(map(str, self.segment_starts)))
         values.update({f'board_{k}': v for k, v in self.board.items()})
         for key in HARDWARE_COUNTERS:     # the board's (it has no overruns: it keeps time)
             values[key] = self.board.get(key, 0)

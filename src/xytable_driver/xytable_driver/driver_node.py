@@ -11,9 +11,15 @@ Safety on the host side, on top of the board's own watchdog:
 * board silent for ``board_timeout_s`` (cable pulled, board off): encoder samples with
   STATUS_FAULT (last counts) so the controller stops commanding, no more setpoints sent,
   /diagnostics ERROR;
-* board reset (a HELLO with a new boot id while running): fault latched; ``~/rearm`` re-arms;
+* board reset (a HELLO with a new boot id while running): fault latched until deactivate ->
+  activate;
 * CRC errors, lost frames (sequence gaps), malformed frames: counted on /diagnostics;
 * setpoints outside the wire's int16 range: rejected and counted, never sent.
+
+A managed node (xytable_common.managed): configure opens the port and waits for the board's
+HELLO (``handshake_timeout_s``); activate arms the board once the graph is ready (ARM); deactivate
+sends STOP (zero current, sampling stops); activate after a fault is the reset: the commander
+handshake, then ARM, and the board resumes at the next sample with the fault cleared.
 """
 from __future__ import annotations
 
@@ -22,9 +28,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclClock, ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
                                        parse_subscriber_waits, EXIT_RUNTIME_FAULT, log_info,
@@ -36,7 +40,8 @@ from builtin_interfaces.msg import Time
 from xytable_contract import wire as P
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
 from xytable_contract.commander import CommanderGuard
-from xytable_common.commander_watch import rearm_service, setpoint_publishers
+from xytable_common.commander_watch import commander_handshake, setpoint_publishers
+from xytable_common.managed import ManagedHardware, TransitionRefused
 from xytable_contract.run_gate import RunGate
 from xytable_driver.board_session import BoardSession
 from xytable_driver.params import driver_schema
@@ -49,39 +54,118 @@ def _stamp(t_ns: int) -> Time:
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
 
 
-class DriverNode(Node):
+class DriverNode(ManagedHardware):
     """Bridges the board's wire protocol and the rig's ROS topics."""
 
     def __init__(self) -> None:
         super().__init__(HARDWARE_NODE)    # the same node name as the emulator: a drop-in
-        self.done = False
+        self._done = False
         self._failed = False
+        self.session: BoardSession | None = None     # built by configure
         self.guard = CommanderGuard(contract.SETPOINT_TOPIC)
         self._unarmed = ''
-        rate = self._configure()
+        self._reader = None
+        self._link = None
+        self._p = declare_schema(self, driver_schema())
+        # The sample path (setpoints to the board, the recorder's progress: readiness and
+        # lockstep flow control, and the end of run) is served by a HotPath.
+        self.hot_path = HotPath(self)
+        if self._p['autostart']:
+            self.autostart()
+        else:
+            log_info(self, 'unconfigured (autostart false): waiting for the lifecycle '
+                           f'transitions, e.g. ros2 lifecycle set /{HARDWARE_NODE} configure')
+
+    @property
+    def done(self) -> bool:
+        return self._done or self.finalized
+
+    @property
+    def exit_code(self) -> int:
+        """Non-zero when the board never started or someone beside the commander commanded."""
+        intruded = self.session is not None and self.session.intruded
+        return EXIT_RUNTIME_FAULT if self._failed or intruded else 0
+
+    # ------------------------------------------------------------------- lifecycle
+    def configure_hw(self) -> str:
+        """The parameters checked, the port opened, the board's HELLO heard."""
+        rate = self._configure(self._p)
         self._tx = P.Sequencer()
         self._parser = P.FrameParser()
         self._lock = threading.Lock()
         self._connect()
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self._last_probe = 0.0
-        self.create_timer(0.02, self._on_poll, clock=wall)
-        self.create_timer(self._diag_period, self._publish_diagnostics, clock=wall)
+        self.own(self.create_timer(0.02, self._on_poll, clock=wall))
+        self.own(self.create_timer(self._diag_period, self._publish_diagnostics, clock=wall))
         self._running = True
         self._reader = threading.Thread(target=self._read_loop, name='board-reader', daemon=True)
         self._reader.start()
-        log_info(self, f'driver on {self._port}: {self._mode} at {rate:g} Hz; waiting for the board '
-                       f'and {self._required} subscriber(s)')
+        boot_id = self._board_handshake(self._p['handshake_timeout_s'])
+        return (f'driver on {self._port}: board boot id {boot_id:#x}, {self._mode} at '
+                f'{rate:g} Hz')
 
-    @property
-    def exit_code(self) -> int:
-        """Non-zero when the board never started or someone beside the commander commanded."""
-        return EXIT_RUNTIME_FAULT if self._failed or self.session.intruded else 0
+    def _board_handshake(self, timeout_s: float) -> int:
+        """STOP until the board answers with HELLO (a UDP board learns its peer from the
+        first datagram; STOP is harmless to an idle board); its boot id."""
+        deadline = time.monotonic() + timeout_s
+        while self.session.boot_id is None:
+            if time.monotonic() > deadline:
+                raise ConfigError(f'no HELLO from the board on {self._port} within {timeout_s:g} '
+                                  's (handshake_timeout_s): is it powered and connected, and '
+                                  'is the port right?')
+            self._send(P.STOP)
+            time.sleep(PROBE_PERIOD_S / 4)
+        return self.session.boot_id
 
-    def _configure(self) -> float:
-        """Declare the schema (xytable_driver.params), open the board's port, build the
-        session; the rate."""
-        p = declare_schema(self, driver_schema())
+    def activate_hw(self) -> str:
+        """The amplifiers enabled: the board is armed once the graph is ready; after a
+        deactivate (a fault's reset) only through the commander handshake, at once."""
+        s = self.session
+        if s.finished:
+            raise TransitionRefused(f'the run is finished (at sample {s.last_k})')
+        if not s.started:
+            s.active = True
+            s.gate.created_s = time.monotonic()
+            return (f'amplifiers enabled: the board is armed when the graph is ready '
+                    f'({self._required} subscriber(s) on {contract.ENCODER_TOPIC})')
+        handshake = commander_handshake(self, self.guard)
+        s.active = True
+        cleared = s.fault or s.board_fault
+        self._parser.reset_sequence()
+        self._arm()
+        self._publish_diagnostics()
+        return (f'board armed again at sample {s.last_k}: segment {len(s.segment_starts)} '
+                f'starts at sample {s.last_k + 1} {handshake}'
+                + (f'; fault cleared ({cleared})' if cleared else ''))
+
+    def deactivate_hw(self) -> str:
+        s = self.session
+        s.active = False
+        if not s.armed:
+            return 'inactive'
+        self._send(P.STOP)
+        s.stopped()
+        self._publish_diagnostics()
+        return f'STOP sent at sample {s.last_k}: zero current, the board stops sampling'
+
+    def cleanup_hw(self) -> str:
+        self._close()
+        self.session = None
+        self.hot_path.clear()
+        return 'port closed'
+
+    def shutdown_hw(self) -> str:
+        self.safe_stop()
+        return 'STOP sent, port closed'
+
+    def on_refused(self) -> None:
+        if self.session is not None and self._owned:
+            self._publish_diagnostics()
+
+    # ------------------------------------------------------------------------- set-up
+    def _configure(self, p: dict) -> float:
+        """The checked parameters, the board's port opened, the session built; the rate."""
         self._port, self._baud, self._mode = p['port'], p['baud'], p['clock_mode']
         rate = p['sample_rate_hz']
         self._required = p['required_subscribers']
@@ -106,23 +190,21 @@ class DriverNode(Node):
         return rate
 
     def _connect(self) -> None:
-        """Publishers, the sample path's subscriptions, the rearm service."""
+        """Publishers, the sample path's subscriptions."""
         qos = contract.STREAM_QOS
-        self._enc_pub = self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos)
-        self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                               contract.DIAGNOSTICS_QOS)
-        # The sample path (setpoints to the board, the recorder's progress: readiness and
-        # lockstep flow control, and the end of run) is served by a HotPath.
-        self.hot_path = HotPath(self)
-        self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC,
-                                self._on_setpoint,
-                                qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS)
-        self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
-                                lambda msg, _info: self._on_progress(msg), qos)
-        self.hot_path.subscribe(UInt64, contract.RUN_END_TOPIC,
-                                lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS)
-        self.create_service(Trigger, '~/rearm', rearm_service(self, self.guard, self._rearm))
+        own = self.own
+        self._enc_pub = own(self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos))
+        self._clock_pub = own(self.create_publisher(Clock, contract.CLOCK_TOPIC,
+                                                    contract.CLOCK_QOS))
+        self._diag_pub = own(self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                                   contract.DIAGNOSTICS_QOS))
+        hot = self.hot_path
+        own(hot.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
+                          qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS))
+        own(hot.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
+                          lambda msg, _info: self._on_progress(msg), qos))
+        own(hot.subscribe(UInt64, contract.RUN_END_TOPIC,
+                          lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS))
 
     # ------------------------------------------------------------------------ the wire
     def _send(self, ftype: int, *fields) -> None:
@@ -234,7 +316,7 @@ class DriverNode(Node):
         s = self.session
         if s.finished:
             # stay until the recorder has written the FINISHED sample (bounded)
-            self.done = s.gate.exit_check(now, s.last_k) != 'stay'
+            self._done = s.gate.exit_check(now, s.last_k) != 'stay'
             return
         if s.held is not None and s.gate.recorder_given_up(now):
             self.get_logger().error(f'recorder silent for {s.gate.recorder_timeout_s} s at sample '
@@ -245,7 +327,9 @@ class DriverNode(Node):
             # is harmless to an idle board.
             self._send(P.STOP)
             self._last_probe = now
-        if not s.armed and not s.fault:
+        if not s.active:                 # inactive: nothing to start, nothing to watch
+            return
+        if not s.started and not s.fault:
             self._poll_start(now)
             return
         message = s.board_silent(now)
@@ -275,7 +359,7 @@ class DriverNode(Node):
                    self._unarmed or 'too few subscribers')
             self.get_logger().error(f'not started after {s.gate.start_timeout_s} s: {why}')
             self._failed = True
-            self.done = True
+            self._done = True
 
     def _finish(self) -> None:
         s = self.session
@@ -291,17 +375,12 @@ class DriverNode(Node):
         if self.session.gate.set_run_end(int(msg.data)):
             self.get_logger().info(f'the run ends at sample {self.session.gate.end}')
 
-    def _rearm(self) -> str:
-        if self.session.boot_id is None:
-            raise ValueError('no board seen')
-        self._arm()
-        return f're-armed at sample {self.session.last_k}'
-
     def _publish_diagnostics(self) -> None:
         level, message, values = self.session.status(self._parser, self._mode, self._port)
         values['commander'] = str(self.guard.commander or self.guard.commander_node or '')
         values['intrusions'] = self.guard.intrusions
         values['intruders'] = ', '.join(f'{n} (gid {g})' for g, n in self.guard.intruders.items())
+        values['lifecycle_refused'] = self.lifecycle_refused
         arr = DiagnosticArray()
         arr.header.stamp = _stamp(max(self.session.last_k, 0) * self._period_ns)
         arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame_id, level,
@@ -310,13 +389,20 @@ class DriverNode(Node):
 
     def safe_stop(self) -> None:
         """Zero current on every way out: STOP to the board, close the port."""
+        self._close()
+
+    def _close(self) -> None:
+        if self._link is None:
+            return
         self._running = False
         try:
             self._send(P.STOP)
         except OSError:
             pass
-        self._reader.join(timeout=1.0)
+        if self._reader is not None:
+            self._reader.join(timeout=1.0)
         self._link.close()
+        self._link = None
 
 
 def main(args=None) -> int:

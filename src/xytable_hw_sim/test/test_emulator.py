@@ -1,6 +1,6 @@
 """The emulator's sample loop (pure core) on a scripted clock: the lockstep handshake and
 stepping, recorder pacing, the watchdog, the run end, real-time sampling through a host pause,
-and the safe stop."""
+the safe stop, and the managed states (activate, deactivate, a fault reset)."""
 import pytest
 
 from xytable_contract.run_gate import SETTLE_S, RunGate
@@ -21,7 +21,7 @@ class Clock:
         return self.t
 
 
-def _emulator(mode='lockstep', max_samples=0, lag_limit=0, lockstep_timeout_s=1.0):
+def _emulator(mode='lockstep', max_samples=0, lag_limit=0, lockstep_timeout_s=1.0, active=True):
     x, y = table2_axes()
     clock, out, logs, diags = Clock(), [], [], []
     gate = RunGate(max_samples=max_samples, lag_limit=lag_limit, recorder_timeout_s=2.0,
@@ -33,6 +33,8 @@ def _emulator(mode='lockstep', max_samples=0, lag_limit=0, lockstep_timeout_s=1.
                    publish=lambda: out.append((emu.k, emu.status(), emu.t_ns(emu.k))),
                    diagnostics=lambda: diags.append(emu.diagnostic_values(None)),
                    log=lambda level, text: logs.append((level, text)))
+    if active:
+        emu.activate()
     return emu, clock, out, logs, diags
 
 
@@ -242,3 +244,86 @@ def test_pause_is_refused_in_realtime_and_after_a_watchdog_trip():
     emu.poll(True)                                    # the controller went silent
     assert emu.amp.fault and emu.free_running
     assert emu.pause()[0] is False and emu.step(1)[0] is False
+
+
+def test_an_inactive_emulator_never_starts_nor_times_out_and_starts_once_activated():
+    emu, clock, out, _logs, _ = _emulator(active=False)
+    for _ in range(30):                               # 30 s: beyond the 10 s start timeout
+        clock.t += 1.0
+        assert emu.poll(True) == 'wait'
+    assert not emu.started and out == []
+    assert emu.activate() == (True, 'amplifiers enabled: sampling starts when the graph is ready')
+    _started(emu, clock)
+    assert emu.segments == 1 and emu.segment_starts == [0]
+
+
+def test_realtime_fault_deactivate_activate_starts_a_second_segment():
+    """A latched fault holds zero current while active; deactivate stops the sample clock
+    (no instant passes, setpoints are not taken); activate clears the fault and a new segment
+    starts at the next sample, stamped on the wall clock of the re-activation."""
+    emu, clock, out, logs, diags = _emulator(mode='realtime')
+    _started(emu, clock)
+    t0 = clock.t
+    for k in range(1, 4):
+        clock.t = t0 + k * TS + 1e-4
+        emu.setpoint(k + 1, 500, 500, clock.t)
+        emu.tick()
+    emu.intrusion('intruder on table/setpoint: /rogue')
+    clock.t = t0 + 5 * TS + 1e-4
+    emu.setpoint(6, 500, 500, clock.t)
+    emu.tick()
+    assert emu.amp.fault and emu.amp.applied == (0, 0) and out[-1][:2] == (5, STATUS_FAULT)
+    done, said = emu.deactivate()
+    assert done and 'zero current, sample clock stopped' in said and 'intruder' in said
+    assert emu.next_instant() is None
+    clock.t += 2.0                                    # nothing passes while inactive
+    emu.tick()
+    emu.poll(True)
+    assert emu.setpoint(6, 900, 900, clock.t) is None and emu.k == 5 and len(out) == 6
+    assert emu.amp.applied == (0, 0)
+    done, said = emu.activate()
+    assert done and 'segment 2 starts at sample 6' in said and 'fault cleared (intruder' in said
+    assert not emu.amp.fault and emu.segment_starts == [0, 6]
+    t1 = clock.t
+    assert emu.next_instant() == pytest.approx(t1 + TS)
+    for k in range(6, 9):
+        clock.t = t1 + (k - 5) * TS + 1e-4
+        emu.setpoint(k + 1, 300, 300, clock.t)
+        emu.tick()
+    assert [k for k, *_ in out][-3:] == [6, 7, 8] and out[-1][1] == STATUS_OK
+    assert emu.amp.applied == (300, 300)              # commanded again
+    # the stamps: sample 6 is the wall clock at the re-activation plus one period
+    assert out[-3][2] == 1_000_000_000 + emu.period_ns
+
+
+def test_lockstep_watchdog_trip_then_deactivate_activate_goes_back_to_lockstep():
+    emu, clock, out, logs, _ = _emulator(lockstep_timeout_s=0.5)
+    _started(emu, clock)
+    emu.setpoint(1, 100, 100, clock.t)
+    clock.t += 0.6
+    emu.poll(True)
+    assert emu.amp.fault and emu.free_running
+    clock.t += 2 * TS + 1e-4
+    emu.tick()
+    k = emu.k
+    assert emu.deactivate()[0]
+    clock.t += 5.0
+    emu.tick()
+    emu.poll(True)
+    assert emu.k == k                                 # stopped, and no watchdog case
+    assert emu.activate()[0]
+    assert not emu.free_running and emu.lockstep and not emu.amp.fault
+    assert out[-1] == (k, STATUS_OK, k * emu.period_ns)   # sample k again: answer it
+    emu.setpoint(k + 1, 200, 200, clock.t)
+    assert emu.k == k + 1 and out[-1][1] == STATUS_OK
+
+
+def test_activate_is_refused_once_the_run_is_finished():
+    emu, clock, out, *_ = _emulator(max_samples=100)
+    _started(emu, clock)
+    emu.run_end(1)
+    emu.setpoint(1, 0, 0, clock.t)
+    assert emu.finished
+    assert emu.deactivate()[0]
+    done, why = emu.activate()
+    assert not done and 'finished' in why

@@ -101,6 +101,7 @@ def _sample_loop(host_ticks, setpoint_of):
     def answer(since):
         for k, _ in published[since:]:
             emu.setpoint(k + 1, *setpoint_of(k), emu.clock.time_of(k) + 1e-4)
+    emu.activate()
     emu.start(0)
     answer(0)
     for t in host_ticks:

@@ -157,16 +157,23 @@ class Board:
                 if abs(period_us * 1e-6 - self.plant.params.sample_period_s) > 1e-9:
                     self.hello()   # refuse: wrong period; the driver reports the mismatch
                     return
+                # the first ARM of a boot starts at sample 0; an ARM after a STOP (the
+                # driver deactivated and activated again) resumes the count, fault cleared
+                if self.amp is None:
+                    self.amp = AmplifierStage(timeout_samples=max(1, watchdog))
+                    self.k = 0
+                else:
+                    self.amp.rearm(self.k)
+                    self.fault_axes, self.fault_reported = 0, False
                 self.mode = mode
-                self.amp = AmplifierStage(timeout_samples=max(1, watchdog))
                 self.state = P.STATE_RUNNING
                 self.clock = SampleClock(self.plant.params.sample_period_s)
-                self.clock.start(time.monotonic())
-                self.k = 0
+                self.clock.start(time.monotonic(), self.k)
                 self.wait_since = time.monotonic()
+                self.answered = False
                 self.sample_frame()
                 if mode == P.MODE_REALTIME:
-                    self.amp.latch(0, self.clock.time_of(0))
+                    self.amp.latch(self.k, self.clock.time_of(self.k))
             elif self.amp is not None:
                 self.amp.rearm(self.k)
                 self.fault_axes, self.fault_reported = 0, False

@@ -20,6 +20,14 @@ stepping, so the sample clock stops and every node waits on it; nothing repeats 
 watchdog does not count the pause. ``step(n)`` lets n more samples through, then it holds
 again; ``resume()`` goes on. The plant sees the same setpoints in the same order, so the run
 is the run never paused.
+
+Managed (the node is a lifecycle node, :mod:`sim_node`): sampling starts only once the
+emulator is :meth:`activate`\ d and the graph is ready. :meth:`deactivate` outputs zero current
+and stops the sample clock (lockstep and realtime: no instant passes for the plant while
+inactive, so it resumes from the state it had). A latched fault (watchdog, end stop, an
+intruder) holds zero current until deactivate -> activate, which clears it and starts a new
+segment of the run at the next sample: the sample numbers go on, a realtime run's stamps jump
+to the wall clock of the re-activation.
 """
 from __future__ import annotations
 
@@ -81,6 +89,9 @@ class Emulator:
         self.resent = 0                       # lockstep: encoder samples sent again (repeats)
         self.paused = False                   # lockstep: the sample clock held (pause/step)
         self._steps = 0                       # paused: samples still to let through (step)
+        self.active = False                   # managed: activated (sampling allowed)
+        self.segments = 0                     # segments started (1 once sampling started)
+        self.segment_starts: list[int] = []   # the sample each segment started at
 
     # ------------------------------------------------------------------------ state
     @property
@@ -105,6 +116,9 @@ class Emulator:
         values.update(timing_stats(self.tick_times, self.clock, self.latencies, self.dt,
                                    None if self.finished else window))
         values['resent'] = self.resent
+        values['lifecycle'] = 'active' if self.active else 'inactive'
+        values['segments'] = self.segments
+        values['segment_starts'] = ' '.join(map(str, self.segment_starts))
         return level, message, values
 
     # ---------------------------------------------------------------------- sampling
@@ -117,6 +131,7 @@ class Emulator:
     def start(self, epoch_ns: int) -> None:
         """Sampling starts: sample 0 is t = epoch_ns (lockstep: 0)."""
         self.started = True
+        self.segments, self.segment_starts = 1, [0]
         self.epoch_ns = epoch_ns
         self._wait_since = self._now()
         if self.mode == 'realtime':
@@ -172,7 +187,7 @@ class Emulator:
 
     def next_instant(self) -> float | None:
         """The next real-time sample instant (None: not sampling on the wall clock)."""
-        if not self.started or self.finished or self.lockstep:
+        if not self.started or self.finished or self.lockstep or not self.active:
             return None
         return self.clock.next_deadline()
 
@@ -206,7 +221,7 @@ class Emulator:
     def setpoint(self, sample: int, x_da: int, y_da: int, arrival: float) -> str | None:
         """A setpoint arrived (at ``arrival``, on the clock's scale); the verdict if it was
         rejected and worth a warning, else None."""
-        if not self.started or self.finished:
+        if not self.started or self.finished or not self.active:
             return None
         if self.lockstep:
             sent = self._pub_times.pop(sample - 1, None)
@@ -230,7 +245,8 @@ class Emulator:
     def _try_advance(self) -> None:
         """Lockstep: step once the controller answered, the recorder keeps up and the run is
         not paused (or a step lets the sample through)."""
-        if not self._answered or self.finished or (self.paused and self._steps <= 0):
+        if (not self._answered or self.finished or not self.active
+                or (self.paused and self._steps <= 0)):
             return
         if self.gate.recorder_holds(self.k, self._now()):
             return
@@ -310,13 +326,55 @@ class Emulator:
         self._log('error', f'{reason}; zero current, fault latched')
         self._diagnostics()
 
-    def rearm(self) -> str:
+    # ------------------------------------------------------------------- lifecycle
+    def activate(self) -> tuple[bool, str]:
+        """Enable the amplifiers: (done, what happened). Before the start: sampling starts
+        once the graph is ready (the start timeout counts from now). After a deactivate: the
+        latched fault, if any, is cleared and a new segment starts at the next sample."""
+        if self.finished:
+            return False, f'the run is finished (at sample {self.k})'
+        if self.active:
+            return True, 'active already'
+        now = self._now()
+        self.active = True
+        if not self.started:
+            self.gate.created_s = now
+            return True, 'amplifiers enabled: sampling starts when the graph is ready'
+        cleared = self.amp.fault_reason if self.amp.fault else ''
         self.amp.rearm(self.k)
-        if self.free_running and self.mode == 'lockstep':
-            self.free_running = False
-            self._wait_since = self._now()
-            self._emit()
-        return f're-armed at sample {self.k}'
+        self.free_running = False
+        self.segments += 1
+        self.segment_starts.append(self.k + 1)
+        self._wait_since = self._last_send = now
+        if self.mode == 'realtime':
+            # the sample clock goes on from sample k, now; the stamps follow the wall clock
+            self.clock.start(now, self.k)
+            self.epoch_ns = self._wall_ns() - self.k * self.period_ns
+            self.amp.latch(self.k, self.clock.time_of(self.k))
+        said = (f'activated at sample {self.k}: segment {self.segments} starts at sample '
+                f'{self.k + 1}' + (f'; fault cleared ({cleared})' if cleared else ''))
+        self._log('info', said)
+        if self.lockstep:
+            if self._answered:
+                self._try_advance()
+            else:
+                self._emit()              # sample k again, status OK: the controller answers
+        return True, said
+
+    def deactivate(self) -> tuple[bool, str]:
+        """Zero current and the sample clock stopped: (done, what happened). Whatever was
+        published stays published (the bag keeps everything)."""
+        if not self.active:
+            return True, 'inactive already'
+        self.active = False
+        self.amp.applied = (0, 0)
+        if not self.started or self.finished:
+            return True, 'inactive' + (' (the run is finished)' if self.finished else '')
+        said = (f'deactivated at sample {self.k}: zero current, sample clock stopped'
+                + (f' (fault latched: {self.amp.fault_reason})' if self.amp.fault else ''))
+        self._log('info', said)
+        self._diagnostics()
+        return True, said
 
     # ------------------------------------------------------------------- housekeeping
     def poll(self, graph_ready: bool) -> str | None:
@@ -332,11 +390,14 @@ class Emulator:
                 self.done = True
             return None
         if not self.started:
+            if not self.active:           # configured, not activated: nothing can time out
+                self.gate.created_s = now
+                return 'wait'
             verdict = self.gate.start_check(now, graph_ready)
             if verdict == 'start':
                 self.start(0 if self.mode == 'lockstep' else self._wall_ns())
             return verdict
-        if self.lockstep and not self.finished:
+        if self.lockstep and not self.finished and self.active:
             self._poll_lockstep(now)
         return None
 

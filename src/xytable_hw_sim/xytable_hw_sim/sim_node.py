@@ -34,13 +34,13 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 from std_msgs.msg import Bool, UInt64
 from std_srvs.srv import Trigger
 from xytable_common import contract
 from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
 from xytable_contract.commander import CommanderGuard
-from xytable_common.commander_watch import rearm_service, setpoint_publishers
+from xytable_common.commander_watch import commander_handshake, setpoint_publishers
+from xytable_common.managed import ManagedHardware, TransitionRefused
 from xytable_contract.params import HARDWARE_PARAMS
 from xytable_contract.run_gate import RunGate
 from xytable_common.node_utils import (ConfigError, declare_schema, HotPath, diagnostic_status,
@@ -64,57 +64,117 @@ from xytable_hw_sim.sample_clock import warm_up
 STATS_WINDOW = 1000
 
 
-class XYTableSimNode(Node):
-    """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``)."""
+class XYTableSimNode(ManagedHardware):
+    """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``), a managed node
+    (xytable_common.managed): the parameters are declared at construction, checked and turned
+    into the emulator's core by configure; activate enables the amplifiers."""
 
     def __init__(self) -> None:
         super().__init__(HARDWARE_NODE)
         self._failed = False                 # it could not start
+        self.core: Emulator | None = None    # built by configure
         self.guard = CommanderGuard(contract.SETPOINT_TOPIC)
         self._wall_offset_s = time.time() - time.monotonic()   # DDS stamps are system time
         self._warn_rejected = Throttle(1.0)
         self._unarmed = ''                   # why the commander handshake failed, if it did
-        self._declare_and_build()
-        self._connect()
-        self._poll = self.create_timer(0.02, self._on_poll, clock=self._wall)
-        # /diagnostics every diagnostics_period_s: of the sample clock in lockstep (the same
-        # reports, in number and content, however fast the run goes), of the wall in realtime
-        self._diag_every = max(1, int(round(self._diag_period / self._dt)))
-        if self._mode != 'lockstep':
-            self.create_timer(self._diag_period, self._publish_diagnostics, clock=self._wall)
+        from rclpy.clock import Clock as RclClock, ClockType
+        self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
+        self._p = self._declare()
+        self._dt = 1.0 / self._p['sample_rate_hz']
+        # The sample path (setpoints, the recorder's lockstep flow control, the real-time
+        # sample instants) is served by a HotPath; the executor does the rest between samples.
+        # Housekeeping (diagnostics, services) only right after an instant, with more than
+        # 60 % of the period left before the next one.
+        self.hot_path = HotPath(self, margin_s=0.6 * self._dt)
         warm_up()
-        self.get_logger().info(
-            f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
-            f'{"on" if self._rig.ripple_enabled else "off"}; waiting for '
-            f'{self._required} subscriber(s) on {contract.ENCODER_TOPIC}')
+        if self._p['autostart']:
+            self.autostart()
+        else:
+            self.get_logger().info('unconfigured (autostart false): waiting for the lifecycle '
+                                   f'transitions, e.g. ros2 lifecycle set /{HARDWARE_NODE} '
+                                   'configure, then activate')
 
     @property
     def done(self) -> bool:
-        return self.core.done or self._failed
+        return self.finalized or self._failed or (self.core is not None and self.core.done)
 
     @property
     def exit_code(self) -> int:
         """Non-zero when the run could not start or someone beside the commander commanded."""
-        return EXIT_RUNTIME_FAULT if self._failed or self.core.intruded else 0
+        intruded = self.core is not None and self.core.intruded
+        return EXIT_RUNTIME_FAULT if self._failed or intruded else 0
 
     # ----------------------------------------------------------------------------- set-up
-    def _declare_and_build(self) -> None:
-        """Declare the schema (xytable_hw_sim.params), check it, build the emulator's core."""
-        from rclpy.clock import Clock as RclClock, ClockType
-        self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
+    def _declare(self) -> dict:
+        """Declare the schema (xytable_hw_sim.params): read-only, checked one by one here;
+        configure checks them together."""
         p = declare_schema(self, [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS,
                                   *rig_params()])
         try:
             p.update(declare_schema(self, plant_params(p['table2_file'])))
         except (OSError, ValueError) as exc:
             raise ConfigError(f'parameter table2_file: {exc}') from None
+        return p
+
+    def configure_hw(self) -> str:
+        """The parameters checked together, the emulator's core built, the node's topics,
+        services and timers created."""
+        self._build(self._p)
+        self._connect()
+        self.own(self.create_timer(0.02, self._on_poll, clock=self._wall))
+        # /diagnostics every diagnostics_period_s: of the sample clock in lockstep (the same
+        # reports, in number and content, however fast the run goes), of the wall in realtime
+        self._diag_every = max(1, int(round(self._diag_period / self._dt)))
+        if self._mode != 'lockstep':
+            self.own(self.create_timer(self._diag_period, self._publish_diagnostics,
+                                       clock=self._wall))
+        return (f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
+                f'{"on" if self._rig.ripple_enabled else "off"}')
+
+    def activate_hw(self) -> str:
+        """The amplifiers enabled; after a deactivate (a fault's reset) only through the
+        commander handshake."""
+        core = self.core
+        handshake = ''
+        if core.started and not core.finished:
+            handshake = ' ' + commander_handshake(self, self.guard)
+        done, said = core.activate()
+        if not done:
+            raise TransitionRefused(said)
+        self._publish_held()
+        if not core.started:
+            return (f'{said}; waiting for {self._required} subscriber(s) on '
+                    f'{contract.ENCODER_TOPIC}')
+        return said + handshake
+
+    def deactivate_hw(self) -> str:
+        done, said = self.core.deactivate()
+        self._publish_held()
+        return said
+
+    def cleanup_hw(self) -> str:
+        if self.core is not None and self._owned:      # connected: the final sample, zero
+            self.core.safe_stop()
+        self.core = None
+        self.hot_path.clear()
+        return 'emulator core and topics destroyed'
+
+    def shutdown_hw(self) -> str:
+        self.safe_stop()
+        return 'zero current'
+
+    def on_refused(self) -> None:
+        if self.core is not None and self._owned:
+            self._publish_diagnostics()
+
+    def _build(self, p: dict) -> None:
+        """The emulator's core from the checked parameters."""
         try:
             self._rig, init, travel = validate(p)
             plant = XYTablePlant(self._rig, int(p['seed']), init)
         except ValueError as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
         self._mode = p['clock_mode']
-        self._dt = 1.0 / p['sample_rate_hz']
         self._seed = p['seed']
         self._required = p['required_subscribers']
         self._extra_waits = parse_subscriber_waits(p['wait_for_subscribers'])
@@ -140,43 +200,44 @@ class XYTableSimNode(Node):
                 raise ConfigError(f'{self.get_name()}: parameter start_paused: {why}')
 
     def _connect(self) -> None:
-        """Publishers, the sample path's subscriptions and deadline, the rearm service."""
+        """Publishers, the sample path's subscriptions and deadline, the services."""
         qos = contract.STREAM_QOS
         setpoint_qos = qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS
-        self._enc_pub = self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos)
-        self._truth_pub = self.create_publisher(PlantTruth, contract.TRUTH_TOPIC, qos)
-        self._clock_pub = self.create_publisher(Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                               contract.DIAGNOSTICS_QOS)
-        # The sample path (setpoints, the recorder's lockstep flow control, the real-time
-        # sample instants) is served by a HotPath; the executor does the rest between samples.
-        # Housekeeping (diagnostics, services) only right after an instant, with more than
-        # 60 % of the period left before the next one.
+        own = self.own
+        self._enc_pub = own(self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos))
+        self._truth_pub = own(self.create_publisher(PlantTruth, contract.TRUTH_TOPIC, qos))
+        self._clock_pub = own(self.create_publisher(Clock, contract.CLOCK_TOPIC,
+                                                    contract.CLOCK_QOS))
+        self._diag_pub = own(self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                                   contract.DIAGNOSTICS_QOS))
         core = self.core
-        self.hot_path = HotPath(self, margin_s=0.6 * self._dt)
-        self.hot_path.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
-                                setpoint_qos, raw=True)
-        self.hot_path.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
-                                lambda msg, _info: core.progress(int(msg.data)), qos)
-        self.hot_path.subscribe(UInt64, contract.RUN_END_TOPIC,
-                                lambda msg, _info: core.run_end(int(msg.data)),
-                                contract.RUN_END_QOS)
-        self.hot_path.set_deadline(core.next_instant, core.tick)
-        self.create_service(Trigger, '~/rearm', rearm_service(self, self.guard, self.core.rearm))
-        self._paused_pub = self.create_publisher(Bool, contract.PAUSED_TOPIC,
-                                                 contract.RUN_END_QOS)
-        self._paused_pub.publish(Bool(data=core.paused))
-        self.create_service(Trigger, '~/pause', lambda _req, res: self._clock_service(
-            res, *core.pause()))
-        self.create_service(Trigger, '~/resume', lambda _req, res: self._clock_service(
-            res, *core.resume()))
-        self.create_service(Step, '~/step', self._on_step)
+        hot = self.hot_path
+        own(hot.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
+                          setpoint_qos, raw=True))
+        own(hot.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
+                          lambda msg, _info: core.progress(int(msg.data)), qos))
+        own(hot.subscribe(UInt64, contract.RUN_END_TOPIC,
+                          lambda msg, _info: core.run_end(int(msg.data)), contract.RUN_END_QOS))
+        hot.set_deadline(core.next_instant, core.tick)
+        self._paused_pub = own(self.create_publisher(Bool, contract.PAUSED_TOPIC,
+                                                     contract.RUN_END_QOS))
+        self._publish_held()
+        own(self.create_service(Trigger, '~/pause', lambda _req, res: self._clock_service(
+            res, *core.pause())))
+        own(self.create_service(Trigger, '~/resume', lambda _req, res: self._clock_service(
+            res, *core.resume())))
+        own(self.create_service(Step, '~/step', self._on_step))
+
+    def _publish_held(self) -> None:
+        """table/paused: the sample clock is held (~/pause, ~/step, or the node inactive), so
+        the controller and ./xytable run take the silence for no lost hardware."""
+        self._paused_pub.publish(Bool(data=self.core.paused or not self.core.active))
 
     def _clock_service(self, res, success: bool, message: str):
         """A pause/resume/step answered: the new state out at once (table/paused, a report)."""
         res.success, res.message = success, message
         if success:
-            self._paused_pub.publish(Bool(data=self.core.paused))
+            self._publish_held()
             self._publish_diagnostics()
         return res
 
@@ -211,6 +272,7 @@ class XYTableSimNode(Node):
         values['commander'] = str(self.guard.commander or self.guard.commander_node or '')
         values['intrusions'] = self.guard.intrusions
         values['paused'] = self.core.paused
+        values['lifecycle_refused'] = self.lifecycle_refused
         values['intruders'] = ', '.join(f'{n} (gid {g})' for g, n in self.guard.intruders.items())
         arr = DiagnosticArray()
         arr.header.stamp = conversions.stamp(self.core.t_ns(self.core.k))   # the sample clock
@@ -229,6 +291,9 @@ class XYTableSimNode(Node):
     # ------------------------------------------------------------------------- callbacks
     def _on_poll(self) -> None:
         core = self.core
+        if not core.active and not core.started:
+            core.poll(False)              # configured, not activated: waits for activate
+            return
         if core.started or core.finished:
             if core.started and not core.finished:
                 self._check_commander()
@@ -311,6 +376,8 @@ class XYTableSimNode(Node):
 
     def safe_stop(self) -> None:
         """Zero current on every way out; report the final counters."""
+        if self.core is None:
+            return
         try:
             self.core.safe_stop()
         except Exception:  # noqa: BLE001 - context may already be shut down
