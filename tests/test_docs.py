@@ -69,7 +69,8 @@ def test_the_sros2_policy_lets_only_the_controller_publish_setpoints():
     import xml.etree.ElementTree as ET
     from xytable_contract import topics
     known = {t.lstrip('/') for t in topics.RIG_TOPIC_TYPES} | {
-        topics.RECORDER_PROGRESS_TOPIC, topics.REFERENCE_REQUEST_TOPIC}
+        topics.RECORDER_PROGRESS_TOPIC, topics.REFERENCE_REQUEST_TOPIC, topics.PAUSED_TOPIC,
+        topics.HARDWARE_TRANSITION_TOPIC, '~/transition_event'}
     root = ET.parse(os.path.join(ROOT, 'docs', 'security', 'xytable_policy.xml')).getroot()
     publishers = {}
     for enclave in root.iter('enclave'):

@@ -17,11 +17,17 @@
             <topic>controller/state</topic>
             <topic>trajectory/request</topic>
             <topic>diagnostics</topic>
+            <topic>parameter_changes</topic>
+            <topic>joint_states</topic>
+            <topic>table/position</topic>
+            <topic>trajectory/reference_point</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>table/encoder</topic>
             <topic>trajectory/reference</topic>
             <topic>clock</topic>
+            <topic>table/paused</topic>
+            <topic>xytable_hw_sim/transition_event</topic>
           </topics>
         </profile>
       </profiles>
@@ -35,14 +41,25 @@
             <topic>table/truth</topic>
             <topic>clock</topic>
             <topic>diagnostics</topic>
+            <topic>table/paused</topic>
+            <topic>~/transition_event</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>table/setpoint</topic>
             <topic>table/run_end</topic>
             <topic>recorder/progress</topic>
           </topics>
+          <!-- the lifecycle (deactivate is always the safe direction; activate after a fault
+               arms only through the commander handshake) and the lockstep pause/step -->
           <services reply="ALLOW">
-            <service>~/rearm</service>
+            <service>~/change_state</service>
+            <service>~/get_state</service>
+            <service>~/get_available_states</service>
+            <service>~/get_available_transitions</service>
+            <service>~/get_transition_graph</service>
+            <service>~/pause</service>
+            <service>~/resume</service>
+            <service>~/step</service>
           </services>
         </profile>
       </profiles>
@@ -53,6 +70,7 @@
           <xi:include href="common/node.xml" xpointer="xpointer(/profile/*)"/>
           <topics publish="ALLOW">
             <topic>trajectory/reference</topic>
+            <topic>trajectory/path</topic>
             <topic>diagnostics</topic>
           </topics>
           <topics subscribe="ALLOW">
@@ -79,6 +97,11 @@
             <topic>controller/state</topic>
             <topic>clock</topic>
             <topic>diagnostics</topic>
+            <topic>parameter_changes</topic>
+            <topic>joint_states</topic>
+            <topic>table/position</topic>
+            <topic>trajectory/reference_point</topic>
+            <topic>trajectory/path</topic>
           </topics>
         </profile>
       </profiles>

@@ -16,9 +16,13 @@ RUN_END_TOPIC = 'table/run_end'
 # and the sample it took effect at (recorded)
 PARAMETER_CHANGES_TOPIC = 'parameter_changes'
 # std_msgs/Bool, lockstep hardware -> the graph (transient local): the sample clock is held
-# (~/pause, ~/step) and a silent hardware is not a lost one. Not recorded: a paused run's bag
+# (~/pause, ~/step, or the hardware inactive) and a silent hardware is not a lost one. Not recorded: a paused run's bag
 # is the bag of the run never paused.
 PAUSED_TOPIC = 'table/paused'
+# lifecycle_msgs/TransitionEvent, the managed hardware -> the controller: its ~/transition_event
+# (the hardware's node name is xytable_hw_sim, codes.HARDWARE_NODE); one that leaves 'active'
+# held zero current, and the controller re-enters the reference once commanding again
+HARDWARE_TRANSITION_TOPIC = 'xytable_hw_sim/transition_event'
 # Standard messages beside the contract's, for tools that do not know xytable_msgs (Foxglove,
 # PlotJuggler, RViz), decimated (the controller's standard_rate_hz), SI:
 JOINT_STATES_TOPIC = 'joint_states'        # sensor_msgs/JointState, axes x and y: measured

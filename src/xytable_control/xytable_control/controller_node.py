@@ -27,7 +27,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from lifecycle_msgs.msg import State as LifecycleState, TransitionEvent
 from std_msgs.msg import Bool, UInt64
-from xytable_contract.codes import HARDWARE_NODE
 from xytable_common import contract
 from xytable_common.live_params import LiveParameters
 from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
@@ -141,7 +140,7 @@ class ControllerNode(Node):
         self.create_subscription(Bool, contract.PAUSED_TOPIC, self._on_paused,
                                  contract.RUN_END_QOS)
         # the managed hardware's transitions: one that leaves 'active' held zero current
-        self.create_subscription(TransitionEvent, f'{HARDWARE_NODE}/transition_event',
+        self.create_subscription(TransitionEvent, contract.HARDWARE_TRANSITION_TOPIC,
                                  self._on_hw_transition, 10)
         self._encoder_sub = None       # _join(): once the first reference chunk is in
 
