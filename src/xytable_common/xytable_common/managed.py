@@ -66,7 +66,7 @@ class ManagedHardware(LifecycleNode):
         self._owned.append(entity)
         return entity
 
-    def destroy_owned(self) -> None:
+    def _destroy_entities(self) -> None:
         for entity in reversed(self._owned):
             if isinstance(entity, Subscription):
                 self.destroy_subscription(entity)
@@ -103,7 +103,10 @@ class ManagedHardware(LifecycleNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_refused(self) -> None:
-        """A transition was refused (the subclass reports it, e.g. on /diagnostics)."""
+        """A transition was refused: once configured, /diagnostics says so at once
+        (``lifecycle_refused``; the subclass's ``_publish_diagnostics``)."""
+        if self._owned:
+            self._publish_diagnostics()
 
     # ---------------------------------------------------------------- the transitions
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -123,6 +126,13 @@ class ManagedHardware(LifecycleNode):
         ret = self._transition('cleanup', self.cleanup_hw)
         self.destroy_owned()
         return ret
+
+    def destroy_owned(self) -> None:
+        """Everything configure created, the sample path's subscriptions with it."""
+        hot = getattr(self, 'hot_path', None)
+        if hot is not None:
+            hot.clear()
+        self._destroy_entities()
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         ret = self._transition('shutdown', self.shutdown_hw)
@@ -150,4 +160,12 @@ class ManagedHardware(LifecycleNode):
         raise NotImplementedError
 
     def shutdown_hw(self) -> str:
+        """Zero current, as on every way out (the subclass's ``safe_stop``)."""
+        self.safe_stop()
+        return 'zero current'
+
+    def _publish_diagnostics(self) -> None:
+        raise NotImplementedError
+
+    def safe_stop(self) -> None:
         raise NotImplementedError

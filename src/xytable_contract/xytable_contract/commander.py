@@ -11,8 +11,8 @@ publisher on ``table/setpoint`` when it arms (the commander: its node and endpoi
   - each setpoint's DDS publication sequence number: one writer's numbers only grow, so a
     number that does not grow comes from another writer.
   Either latches a fault that names the intruder.
-- Re-arming after a fault (the hardware's deactivate -> activate) repeats the handshake, whoever asks. The
-  commander's node must be the only setpoint publisher again. It may have been restarted,
+- Re-arming after a fault (the hardware's deactivate -> activate) repeats the handshake,
+  whoever asks. The commander's node must be the only setpoint publisher again. It may have been restarted,
   with a new GID: the node's name is what is kept from the first arming. No caller can
   re-arm the hardware for itself alone.
 

@@ -15,9 +15,9 @@ RUN_END_TOPIC = 'table/run_end'
 # xytable_msgs/ParameterChange, any node with tunable parameters: a change made during the run
 # and the sample it took effect at (recorded)
 PARAMETER_CHANGES_TOPIC = 'parameter_changes'
-# std_msgs/Bool, lockstep hardware -> the graph (transient local): the sample clock is held
-# (~/pause, ~/step, or the hardware inactive) and a silent hardware is not a lost one. Not recorded: a paused run's bag
-# is the bag of the run never paused.
+# std_msgs/Bool, hardware -> the graph (transient local): the sample clock is held (lockstep
+# ~/pause, ~/step, or the hardware inactive) and a silent hardware is not a lost one. Not
+# recorded: a paused run's bag is the bag of the run never paused.
 PAUSED_TOPIC = 'table/paused'
 # lifecycle_msgs/TransitionEvent, the managed hardware -> the controller: its ~/transition_event
 # (the hardware's node name is xytable_hw_sim, codes.HARDWARE_NODE); one that leaves 'active'

@@ -49,7 +49,8 @@ class BoardSession:
             old, self.boot_id = self.boot_id, boot_id
             if reset:
                 self.counts['board_resets'] += 1
-                self.fault = f'board reset (boot id {old:#x} -> {boot_id:#x}); re-arm'
+                self.fault = (f'board reset (boot id {old:#x} -> {boot_id:#x}); reset the '
+                              'hardware: deactivate, then activate')
                 self.armed = False
                 return ('reset', self.fault)
         elif f.type == P.SAMPLE:

@@ -152,16 +152,7 @@ class DriverNode(ManagedHardware):
     def cleanup_hw(self) -> str:
         self._close()
         self.session = None
-        self.hot_path.clear()
         return 'port closed'
-
-    def shutdown_hw(self) -> str:
-        self.safe_stop()
-        return 'STOP sent, port closed'
-
-    def on_refused(self) -> None:
-        if self.session is not None and self._owned:
-            self._publish_diagnostics()
 
     # ------------------------------------------------------------------------- set-up
     def _configure(self, p: dict) -> float:

@@ -104,12 +104,17 @@ def test_a_recorder_behind_holds_the_run_and_its_progress_releases_it():
     assert not emu.amp.fault                          # a silent recorder is not a watchdog case
 
 
-def test_a_silent_controller_trips_the_watchdog_and_the_emulator_runs_free():
-    emu, clock, out, logs, diags = _emulator(lockstep_timeout_s=0.5)
+def _silent_after_sample_1(emu, clock, x_da=2000):
+    """Lockstep with a 0.5 s watchdog: sample 1 answered, then the controller is silent."""
     _started(emu, clock)
-    emu.setpoint(1, 2000, 2000, clock.t)
+    emu.setpoint(1, x_da, x_da, clock.t)
     clock.t += 0.6
     emu.poll(True)
+
+
+def test_a_silent_controller_trips_the_watchdog_and_the_emulator_runs_free():
+    emu, clock, out, logs, diags = _emulator(lockstep_timeout_s=0.5)
+    _silent_after_sample_1(emu, clock)
     assert emu.amp.fault and emu.free_running and emu.amp.applied == (0, 0)
     assert diags and diags[-1][0] == 2               # an ERROR report at once
     assert emu.next_instant() == pytest.approx(clock.t + TS)
@@ -298,10 +303,7 @@ def test_realtime_fault_deactivate_activate_starts_a_second_segment():
 
 def test_lockstep_watchdog_trip_then_deactivate_activate_goes_back_to_lockstep():
     emu, clock, out, logs, _ = _emulator(lockstep_timeout_s=0.5)
-    _started(emu, clock)
-    emu.setpoint(1, 100, 100, clock.t)
-    clock.t += 0.6
-    emu.poll(True)
+    _silent_after_sample_1(emu, clock, 100)
     assert emu.amp.fault and emu.free_running
     clock.t += 2 * TS + 1e-4
     emu.tick()

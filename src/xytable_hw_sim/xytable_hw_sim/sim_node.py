@@ -156,16 +156,7 @@ class XYTableSimNode(ManagedHardware):
         if self.core is not None and self._owned:      # connected: the final sample, zero
             self.core.safe_stop()
         self.core = None
-        self.hot_path.clear()
         return 'emulator core and topics destroyed'
-
-    def shutdown_hw(self) -> str:
-        self.safe_stop()
-        return 'zero current'
-
-    def on_refused(self) -> None:
-        if self.core is not None and self._owned:
-            self._publish_diagnostics()
 
     def _build(self, p: dict) -> None:
         """The emulator's core from the checked parameters."""
