@@ -22,7 +22,7 @@ again; ``resume()`` goes on. The plant sees the same setpoints in the same order
 is the run never paused.
 
 Managed (the node is a lifecycle node, :mod:`sim_node`): sampling starts only once the
-emulator is :meth:`activate`\ d and the graph is ready. :meth:`deactivate` outputs zero current
+emulator is activated (:meth:`activate`) and the graph is ready. :meth:`deactivate` outputs zero current
 and stops the sample clock (lockstep and realtime: no instant passes for the plant while
 inactive, so it resumes from the state it had). A latched fault (watchdog, end stop, an
 intruder) holds zero current until deactivate -> activate, which clears it and starts a new
@@ -90,7 +90,6 @@ class Emulator:
         self.paused = False                   # lockstep: the sample clock held (pause/step)
         self._steps = 0                       # paused: samples still to let through (step)
         self.active = False                   # managed: activated (sampling allowed)
-        self.segments = 0                     # segments started (1 once sampling started)
         self.segment_starts: list[int] = []   # the sample each segment started at
 
     # ------------------------------------------------------------------------ state
@@ -98,6 +97,11 @@ class Emulator:
     def lockstep(self) -> bool:
         """Stepping on the controller's setpoints (lockstep and not free running)."""
         return self.mode == 'lockstep' and not self.free_running
+
+    @property
+    def segments(self) -> int:
+        """Segments started (1 once sampling started; one more per re-activation)."""
+        return len(self.segment_starts)
 
     def t_ns(self, k: int) -> int:
         return self.epoch_ns + k * self.period_ns
@@ -131,7 +135,7 @@ class Emulator:
     def start(self, epoch_ns: int) -> None:
         """Sampling starts: sample 0 is t = epoch_ns (lockstep: 0)."""
         self.started = True
-        self.segments, self.segment_starts = 1, [0]
+        self.segment_starts = [0]
         self.epoch_ns = epoch_ns
         self._wait_since = self._now()
         if self.mode == 'realtime':
@@ -343,7 +347,6 @@ class Emulator:
         cleared = self.amp.fault_reason if self.amp.fault else ''
         self.amp.rearm(self.k)
         self.free_running = False
-        self.segments += 1
         self.segment_starts.append(self.k + 1)
         self._wait_since = self._last_send = now
         if self.mode == 'realtime':
