@@ -8,7 +8,6 @@ import time
 
 from helpers.cli import ROOT, xytable
 from helpers.procs import children
-from helpers.runs import encoder_samples_written
 
 
 def _summary(bag, env):
@@ -42,16 +41,19 @@ def test_headline_in_realtime_tracks_like_lockstep(reference_runs, ros_env, tmp_
     assert rt['controller']['held'] == '0', (rt['controller'], _held_lines(bag))
 
 
-def _median_error_ratio(bag: str, lockstep_bag: str) -> float:
-    """The median |true y error| over the last cycle, realtime / lockstep."""
+def _median_error_ratio(bag: str, lockstep_bag: str, skip_from: list, skip_n: int) -> float:
+    """The median |true y error| over the last cycle, realtime / lockstep, over the same
+    samples of each: all but the skip_n samples from each sample in skip_from."""
     import numpy as np
     from xytable_analysis.bag_io import load_run
     from xytable_analysis.metrics import truth_error
     out = []
     for b in (bag, lockstep_bag):
-        _sample, phase, cycle, err = truth_error(load_run(b))
-        last = (phase == 1) & (cycle == cycle.max())
-        out.append(float(np.median(np.abs(err[last, 1]))))
+        sample, phase, cycle, err = truth_error(load_run(b))
+        keep = (phase == 1) & (cycle == cycle.max())
+        for k in skip_from:
+            keep &= ~((sample >= k) & (sample < k + skip_n))
+        out.append(float(np.median(np.abs(err[keep, 1]))))
     return out[0] / out[1]
 
 
@@ -61,36 +63,67 @@ def _held_lines(bag: str) -> list[str]:
         return [line.strip() for line in f if 'holding zero' in line or 'reference' in line]
 
 
-def _stall_while_running(run, exe: bytes, bag: str, stall_s: float, every_s: float,
-                         window_s: float) -> int:
-    """SIGSTOP the run's node process ``exe`` for stall_s every every_s during window_s from
-    the start of sampling (the bag has grown), then let the run end; the number of stalls.
-    The window ends before the run does: a node stopped during its shutdown once left the
-    run waiting for over a minute after it had finished (seen once in 25 runs)."""
-    pid, stalls, started = None, 0, None
-    while run.poll() is None:
-        if pid is None:
-            pid = next((p for p, cmd in children(run).items() if exe in cmd), None)
-        if started is None and encoder_samples_written(bag) >= 120:   # ~0.6 s in
-            started = time.monotonic()
-        if pid is not None and started is not None and time.monotonic() - started < window_s:
+def _stall_at_samples(run, exe: bytes, env, first: int, every: int, count: int,
+                      stall_s: float) -> list[int]:
+    """SIGSTOP the run's node process ``exe`` for stall_s at the instants of samples first,
+    first + every, ... (count stalls), then let the run end; the samples stalled at.
+
+    The instants come from the sample clock itself: a realtime encoder message's stamp is its
+    instant t_k = t_0 + k Ts in system time (sim_node), so one message read by a subscriber of
+    the test's own fixes them all. Stalls at fixed samples land at the same phases of the
+    circle in every run, so what they cost is the same each time; stalls every 0.4 s of the
+    test's own clock landed at random phases, and the last cycle's median error ratio spread
+    over 1.04-1.59 in runs of one commit. The last stall ends well before the run does: a
+    node stopped during its shutdown once left the run waiting for over a minute."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from xytable_common import contract
+    from xytable_msgs.msg import EncoderSample
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('stall_clock', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    seen: list = []
+    node.create_subscription(EncoderSample, contract.ENCODER_TOPIC,
+                             lambda m: seen.append(m), contract.REALTIME_ENCODER_QOS)
+    pid, stalled = None, []
+    try:
+        deadline = time.monotonic() + 120.0
+        while not seen or pid is None:
+            assert run.poll() is None, 'the run ended before its first encoder sample was seen'
+            assert time.monotonic() < deadline, 'no encoder sample within 120 s'
+            executor.spin_once(timeout_sec=0.05)
+            if pid is None:
+                pid = next((p for p, cmd in children(run).items() if exe in cmd), None)
+        msg = seen[-1]
+        period_s = msg.sample_period_ns * 1e-9
+        t0 = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 - int(msg.sample) * period_s
+        for k in range(first, first + every * count, every):
+            wait = t0 + k * period_s - time.time()
+            if wait < 0:               # the run was seen late: no stall at a wrong instant
+                continue
+            time.sleep(wait)
             try:
                 os.kill(pid, signal.SIGSTOP)
                 time.sleep(stall_s)
                 os.kill(pid, signal.SIGCONT)
             except ProcessLookupError:
                 break
-            stalls += 1
-        time.sleep(every_s)
-    return stalls
+            stalled.append(k)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    return stalled
 
 
 def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(reference_runs,
                                                                            ros_env, tmp_path):
-    """The controller's process stops for 25 ms (5 samples at 200 Hz) every 0.4 s, a host
-    stall: the samples of each stall arrive together afterwards. The controller acts on the
-    newest and its Kalman filter takes the older ones (counted stale), so no stall is a gap
-    longer than max_bridged_samples (3): nothing is held, and the loop stays in control.
+    """The controller's process stops for 25 ms (5 samples at 200 Hz) every 85 samples
+    (0.425 s), a host stall: the samples of each stall arrive together afterwards. The
+    controller acts on the newest and its Kalman filter takes the older ones (counted stale),
+    so no stall is a gap longer than max_bridged_samples (3): nothing is held, and the loop
+    stays in control.
     (With the stall's samples lost, 4 missing > 3: zero output after every stall.)
     The hardware watchdog is set to 0.2 s so that a stall stretched by a loaded test host
     cannot trip it; what is tested is the controller's input path."""
@@ -99,7 +132,9 @@ def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(refere
         [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--mode', 'realtime', '--cycles', '2',
          '--seed', '5', '--bag', bag, '--set', 'hw_sim.setpoint_timeout_s=0.2'],
         cwd=ROOT, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    stalls = _stall_while_running(run, b'controller_node', bag, 0.025, 0.4, window_s=6.0)
+    stalled = _stall_at_samples(run, b'controller_node', ros_env, first=200, every=85, count=14,
+                                stall_s=0.025)
+    stalls = len(stalled)
     try:
         out, _ = run.communicate(timeout=60)
     except subprocess.TimeoutExpired:          # where it waits: every thread's stack
@@ -109,21 +144,26 @@ def test_a_stalled_controller_acts_on_the_newest_sample_and_holds_nothing(refere
         out, _ = run.communicate(timeout=30)
         raise AssertionError(f'the run did not end within 60 s of its last stall:\n{out}')
     assert run.returncode == 0, out
-    assert stalls >= 10, stalls
+    assert stalls >= 10, stalled
     rt, ls = _summary(bag, ros_env), _summary(reference_runs['adaptive'], ros_env)
     ctl = rt['controller']
     assert ctl['held'] == '0' and ctl['long_gaps'] == '0', ctl
     assert int(ctl['stale']) >= 2 * stalls, ctl          # each stall: a burst, observed
-    # Between stalls the loop tracks as in lockstep: the median error of the last cycle is
-    # within 1.5x of lockstep's (measured 1.04-1.31 in five runs). What one stall costs at
-    # most: at a y reversal, the setpoint from before the stall stays applied through it and
-    # one more sample, so the Coulomb compensation is wrong by 2 a_c for t = 30 ms: at most
-    # (2 a_c / m) t^2 / 2 (Table 2: 2.6 mm); the worst cycle may exceed lockstep's by that
-    # (measured +0.04 to +1.0 mm). PD-level control is ~35x lockstep's 0.3 mm.
+    # Between stalls the loop tracks as in lockstep: from 0.2 s (40 samples) after each stall
+    # to the next, the median error of the last cycle is within 1.3x of lockstep's over the
+    # same samples (measured 0.91-1.14 in 24 runs: idle, with a busy loop on each core, and
+    # on one core; over the whole cycle, stalls included, 1.14-1.44 in eight loaded runs: the
+    # stalls' bumps against lockstep's median of 0.06 mm).
+    # What one stall costs at most: at a y reversal, the setpoint from before the stall stays
+    # applied through it and one more sample, so the Coulomb compensation is wrong by 2 a_c
+    # for t = 30 ms: at most (2 a_c / m) t^2 / 2 (Table 2: 2.6 mm); the worst cycle may
+    # exceed lockstep's by that (measured +0.13 to +0.55 mm). PD-level control is ~35x
+    # lockstep's 0.3 mm.
     from xytable_hw_sim.table2 import table2_axes
     y = table2_axes()[1]
     t = 0.025 + 0.005
     one_stall_m = 0.5 * (y.coulomb_pos_n + y.coulomb_neg_n) / y.mass_kg * t * t
-    assert _median_error_ratio(bag, reference_runs['adaptive']) <= 1.5
+    between = _median_error_ratio(bag, reference_runs['adaptive'], stalled, 40)
+    assert between <= 1.3, (between, stalled, ctl)
     excess = _last_cycle_y_max(rt) - _last_cycle_y_max(ls)
     assert excess <= one_stall_m * 1e3, (excess, one_stall_m, rt['cycles_truth'], ctl)
