@@ -81,6 +81,7 @@ class RecorderNode(Node):
         self._span_ns = [None, None]       # first and last log time written [ns]
         self._last_flush = time.monotonic()
         self._subs_encoder = self._subs.get(absolute(contract.ENCODER_TOPIC))
+        self._subs_state = self._subs.get(absolute(contract.CONTROLLER_STATE_TOPIC))
         self._hw_seen, self._hw_gone_at = False, None
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -207,12 +208,19 @@ class RecorderNode(Node):
         if self._finished_at is not None and now - self._finished_at >= self._linger \
                 and now - self._last_msg_at >= self._linger:
             complete = self._final_sample is None or self._last_progress >= self._final_sample
-            if complete or now - self._finished_at > FINAL_WAIT_S:
+            # the controller's last samples, if they are still to be repaired, come before its
+            # publishers go (runner.deliver waits for them longer than a heartbeat period)
+            controller = self._subs_state is not None and self._subs_state.get_publisher_count()
+            if (complete and not controller) or now - self._finished_at > FINAL_WAIT_S:
                 if not complete:
                     self.get_logger().error(
                         f'the hardware finished at sample {self._final_sample}, the last encoder '
                         f'sample recorded is {self._last_progress}; closing the bag without '
                         f'the rest after {FINAL_WAIT_S:g} s')
+                elif controller:
+                    self.get_logger().warn(
+                        f'{contract.CONTROLLER_STATE_TOPIC} still has a publisher '
+                        f'{FINAL_WAIT_S:g} s after the hardware finished; closing the bag')
                 self.done = True
 
     def _watch_hardware(self, now: float) -> None:
