@@ -120,7 +120,7 @@ def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_react
     text = ''.join(out)
     assert run.returncode == 3, text
     assert deactivated and refused and accepted
-    log = open(os.path.join(bag, 'xytable', 'emulator.log'), encoding='utf-8').read()
+    log = open(os.path.join(bag, 'xytable', 'hardware.log'), encoding='utf-8').read()
     assert re.search(r'activate refused: .*/xytable_rogue', log), log[-3000:]
     assert re.search(r'activate: .* for the commander /xytable_controller', log), log[-3000:]
     # named at once, or once the graph knows its node's name (an endpoint can come first)

@@ -66,7 +66,7 @@ def test_emulator_killed_run_fails_clearly_and_nothing_hangs(ros_env, tmp_path):
     out, _ = run.communicate(timeout=60)
     assert time.monotonic() - t0 < 60
     assert run.returncode == 3, out
-    assert 'emulator stopped (killed by SIGKILL)' in out
+    assert 'hardware stopped (killed by SIGKILL)' in out
     assert 'hardware silent' in out
     data = load_run(bag)
     assert data.diagnostics['xytable_controller']['_message'].startswith('hardware silent')

@@ -46,5 +46,5 @@ def test_the_controller_hung_at_exit_needs_a_closed_bag(tmp_path):
     rec_ok, rec_dead = _node('recorder', 0), _node('recorder', 1)
     assert _hung_at_exit(_graph(rec_ok, ctl), [ctl], str(tmp_path)) == [ctl]
     assert _hung_at_exit(_graph(rec_dead, ctl), [ctl, rec_dead], str(tmp_path)) == []
-    emu = _node('emulator', -9, killed=True)          # the hardware never counts
+    emu = _node('hardware', -9, killed=True)          # the hardware never counts
     assert _hung_at_exit(_graph(rec_ok, emu), [emu], str(tmp_path)) == []

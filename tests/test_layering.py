@@ -35,12 +35,16 @@ PURE = [
     'xytable_control.frf_experiment', 'xytable_control.linear_loop', 'xytable_analysis.frf',
     'xytable_analysis.frf_report', 'xytable_bringup.cluster', 'xytable_bringup.bench_runs',
     'xytable_bringup.experiments', 'xytable_bringup.experiments_report',
+    'xytable_bringup.hardware_kinds', 'xytable_hw_replay.params', 'xytable_hw_replay.recording',
+    'xytable_hw_replay.replay_plant',
 ]
 # package -> packages whose modules it must not import
 FORBIDDEN = {
-    'xytable_hw_sim': {'xytable_driver', 'xytable_control'},
-    'xytable_driver': {'xytable_hw_sim', 'xytable_control'},
-    'xytable_control': {'xytable_hw_sim', 'xytable_driver'},
+    'xytable_hw_sim': {'xytable_driver', 'xytable_control', 'xytable_hw_replay'},
+    'xytable_driver': {'xytable_hw_sim', 'xytable_control', 'xytable_hw_replay'},
+    'xytable_control': {'xytable_hw_sim', 'xytable_driver', 'xytable_hw_replay'},
+    # a kind built on the emulator's node: the emulator, never the driver or the controller
+    'xytable_hw_replay': {'xytable_driver', 'xytable_control', 'xytable_bringup'},
     'xytable_contract': {'xytable_hw_sim', 'xytable_driver', 'xytable_control', 'xytable_common',
                          'xytable_bag', 'xytable_analysis', 'xytable_bringup', 'rclpy'},
 }
@@ -107,6 +111,9 @@ def test_contract_codes_match_the_messages():
     assert (EncoderSample.STATUS_OK, EncoderSample.STATUS_FAULT, EncoderSample.STATUS_FINISHED) \
         == (codes.ENCODER_OK, codes.ENCODER_FAULT, codes.ENCODER_FINISHED)
     assert ControllerState.MODE_IDENTIFY == codes.CONTROLLER_MODE_IDENTIFY
+    assert (ControllerState.STATUS_OK, ControllerState.STATUS_HOLD,
+            ControllerState.STATUS_STOPPED) == (codes.CONTROLLER_OK, codes.CONTROLLER_HOLD,
+                                                codes.CONTROLLER_STOPPED)
     assert (ReferenceSample.PHASE_RUN_IN, ReferenceSample.PHASE_PATH, ReferenceSample.PHASE_HOLD) \
         == (codes.REFERENCE_RUN_IN, codes.REFERENCE_PATH, codes.REFERENCE_HOLD)
 

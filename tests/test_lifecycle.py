@@ -89,7 +89,7 @@ def test_a_realtime_fault_is_reset_by_deactivate_activate_and_a_second_segment_r
     # a fault happened in the run: ./xytable run says so (exit 3), the bag has everything
     assert proc.returncode == 3 and 'tripped during the run' in text, text
 
-    log = open(os.path.join(bag, 'xytable', 'emulator.log'), encoding='utf-8').read()
+    log = open(os.path.join(bag, 'xytable', 'hardware.log'), encoding='utf-8').read()
     assert log.count('configure:') == 1, log[-3000:]
     run = load_run(bag)
     hw = run.diagnostics['xytable_hw_sim: amplifiers']

@@ -75,7 +75,7 @@ def test_a_paused_stepped_and_resumed_run_is_the_run_never_paused(reference_runs
     # nothing timed out: no watchdog, no lost hardware, no stall
     log = open(os.path.join(bag, 'xytable', 'controller.log'), encoding='utf-8').read()
     assert 'hardware gone' not in log and 'paused' in log
-    assert 'watchdog' not in open(os.path.join(bag, 'xytable', 'emulator.log'),
+    assert 'watchdog' not in open(os.path.join(bag, 'xytable', 'hardware.log'),
                                   encoding='utf-8').read()
     assert 'no progress' not in out
 

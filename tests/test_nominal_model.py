@@ -38,11 +38,8 @@ def test_g_hat_with_nominal_parameters_is_the_plants_friction_law():
 
 
 def test_emulator_default_start_is_the_trajectory_start():
-    import os
-    import yaml
-    from ament_index_python.packages import get_package_share_directory
-    path = os.path.join(get_package_share_directory('xytable_hw_sim'), 'config', 'hw_sim.yaml')
-    with open(path) as fh:
-        sim = yaml.safe_load(fh)['xytable_hw_sim']['ros__parameters']
+    from xytable_bringup.run_params import emulator_defaults
+    from xytable_hw_sim.params import REST_POSITION_M
     traj = trajectory_params_from_params(default_trajectory_params())
-    assert sim['initial_position_m'] == pytest.approx(list(start_position(traj)), abs=1e-12)
+    assert list(REST_POSITION_M) == pytest.approx(list(start_position(traj)), abs=1e-12)
+    assert emulator_defaults()['initial_position_m'] == list(REST_POSITION_M)

@@ -71,20 +71,20 @@ def _env(tmp_path, **kw):
     launch = Launch(prepare(RunSpec(scenario='pd', cycles=1, bag=str(tmp_path / 'bag'), **kw)))
     shutil.rmtree(launch.work)
     return {label: launch.node_env(label)
-            for label in ('emulator', 'controller', 'recorder', 'trajectory')}
+            for label in ('hardware', 'controller', 'recorder', 'trajectory')}
 
 
 def test_realtime_runs_hand_the_request_to_the_sample_loop_only(tmp_path):
     env = _env(tmp_path, clock_mode='realtime')
-    for label in ('emulator', 'controller'):
+    for label in ('hardware', 'controller'):
         assert env[label]['XYTABLE_CPU_LATENCY_US'] == '0'
         assert env[label]['XYTABLE_RT_PRIORITY'] == '50'
     for label in ('recorder', 'trajectory'):
         assert 'XYTABLE_CPU_LATENCY_US' not in env[label]
         assert 'XYTABLE_RT_PRIORITY' not in env[label]
     off = _env(tmp_path, clock_mode='realtime', cpu_latency_us=-1, rt_priority=0)
-    assert 'XYTABLE_CPU_LATENCY_US' not in off['emulator']
-    assert 'XYTABLE_RT_PRIORITY' not in off['emulator']
+    assert 'XYTABLE_CPU_LATENCY_US' not in off['hardware']
+    assert 'XYTABLE_RT_PRIORITY' not in off['hardware']
     lockstep = _env(tmp_path)
     assert 'XYTABLE_CPU_LATENCY_US' not in lockstep['controller']
 

@@ -7,7 +7,6 @@ handshake may repeat sample 0).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import os
 from pathlib import Path
 
 import numpy as np
@@ -199,10 +198,3 @@ def _fill(run: RunData, decoded: dict, ref: list) -> None:
         run.ref_position = pos.astype(float)[idx]
         run.ref_phase = ph.astype(np.int64)[idx]
         run.ref_cycle = cy.astype(np.int64)[idx]
-
-
-def bag_files(path: str) -> list[str]:
-    """The .mcap files of a bag directory (or the file itself)."""
-    if os.path.isdir(path):
-        return sorted(str(p) for p in Path(path).glob('*.mcap'))
-    return [path]

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from xytable_analysis.bag_io import PHASE_PATH, RunData
-from xytable_contract.codes import HARDWARE_COUNTERS
+from xytable_contract.codes import CONTROLLER_OK, ENCODER_FAULT, HARDWARE_COUNTERS
 
 PARAMETER_NAMES = ['theta_1_x_kg', 'theta_2_y_kg'] + [
     f'{axis}_{term}_{sign}' for sign in ('pos', 'neg') for axis in ('x', 'y')
@@ -19,8 +19,6 @@ PARAMETER_NAMES = ['theta_1_x_kg', 'theta_2_y_kg'] + [
 TIMING_KEYS = {'hardware': ('setpoint_silence_max', 'setpoint_silence_max_at'),
                'controller': ('sample_gap_max_us', 'sample_gap_max_at', 'take_delay_max_us',
                               'take_delay_max_at')}
-ENCODER_STATUS_FAULT = 1       # xytable_msgs/EncoderSample.STATUS_FAULT
-STATE_STATUS_OK = 0            # xytable_msgs/ControllerState.STATUS_OK
 
 
 def _cycle_rows(cycle: np.ndarray, phase: np.ndarray, err_m: np.ndarray,
@@ -64,8 +62,8 @@ def fault_mask(run: RunData, samples: np.ndarray) -> np.ndarray:
         return np.zeros(len(samples), dtype=bool)
     idx = np.clip(np.searchsorted(run.encoder_sample, samples), 0, len(run.encoder_sample) - 1)
     known = run.encoder_sample[idx] == samples
-    mask = known & (run.encoder_status[idx] == ENCODER_STATUS_FAULT)
-    faults = run.encoder_sample[run.encoder_status == ENCODER_STATUS_FAULT]
+    mask = known & (run.encoder_status[idx] == ENCODER_FAULT)
+    faults = run.encoder_sample[run.encoder_status == ENCODER_FAULT]
     if len(faults) and len(run.state_sample):
         first = int(faults.min())
         before = run.state_sample[run.state_sample < first]
@@ -88,7 +86,7 @@ def faulted_cycles(run: RunData) -> dict[int, int]:
 
 def cycles_from_encoder(run: RunData) -> list[dict]:
     """Per-cycle max/RMS of q_d(t_k) - encoder position (what a real rig measures) [mm]."""
-    held = run.status != STATE_STATUS_OK if len(run.status) else None
+    held = run.status != CONTROLLER_OK if len(run.status) else None
     return _cycle_rows(run.cycle, run.phase, run.tracking_error, faulted_cycles(run), held)
 
 

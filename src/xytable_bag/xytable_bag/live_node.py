@@ -35,9 +35,8 @@ from xytable_bag.cdr_peek import encoder_sample, stamp_ns
 from xytable_bag.params import LIVE_PARAMS
 from xytable_bag.rig_io import MSG_CLASSES, topic_qos
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
+from xytable_contract.codes import ENCODER_FINISHED
 from xytable_contract.topics import absolute
-
-STATUS_FINISHED = 2          # xytable_msgs/EncoderSample.STATUS_FINISHED
 
 
 def channels(topics) -> list[dict]:
@@ -161,7 +160,7 @@ class LiveViewNode(Node):
             if is_clock:
                 self._clock_ns = stamp_ns(raw)
             if is_encoder and self._finished_at is None and \
-                    encoder_sample(raw)[1] == STATUS_FINISHED:
+                    encoder_sample(raw)[1] == ENCODER_FINISHED:
                 self._finished_at = time.monotonic()
             # lockstep: the sample clock; realtime (no /clock): the reception time
             self._server.send(topic, self._clock_ns if self._clock_ns is not None

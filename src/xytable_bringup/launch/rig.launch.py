@@ -5,8 +5,9 @@ sample rate, cycles, ``set:=`` overrides), written to parameter files, and the s
 executables. The run ends through the hardware contract: the controller tells the hardware
 the run's length on ``table/run_end``. Arguments::
 
-    scenario:=full-unknown-adaptive  cycles:=4  mode:=lockstep|realtime  sample_rate_hz:=200  seed:=1
-    bag:=runs/<name>  hardware:=emulator|driver  port:=/dev/ttyUSB0 (driver)
+    scenario:=full-unknown-adaptive  cycles:=4  mode:=lockstep|realtime  sample_rate_hz:=200
+    seed:=1
+    bag:=runs/<name>  hardware:=emulator|driver|...  port:=/dev/ttyUSB0 (a kind with a board)
     plant:=appendix|rig     (the emulated table: the paper's model, or the real rig's dynamics)
     compose:=false|true     (true: every node in one process, rig_container)
     rt_priority:=50  cpu_latency_us:=0   (realtime: the sample loop's scheduling, as ./xytable run)
@@ -30,6 +31,8 @@ from launch.events import matches_action
 from launch_ros.actions import LifecycleNode, Node
 from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
+from xytable_bringup.hardware_kinds import (board_kinds, choices_text, DEFAULT as DEFAULT_HARDWARE,
+                                            HARDWARE_LABEL, hardware_kind)
 from xytable_bringup.scenarios import default_scenario, load_scenarios
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
@@ -42,10 +45,10 @@ ARGS = {
                        f'sample rate [Hz], {SAMPLE_RATE_MIN_HZ:g} .. {SAMPLE_RATE_MAX_HZ:g}'),
     'seed': ('1', 'torque-ripple seed'),
     'bag': ('', 'bag directory to create (default runs/<time>_<scenario>_s<seed>)'),
-    'hardware': ('emulator', 'emulator | driver'),
+    'hardware': (DEFAULT_HARDWARE, choices_text()),
     'plant': ('appendix', 'the emulated table: appendix (the paper\'s model) | rig (the real '
               'rig\'s dynamics, xytable_hw_sim/config/plants/rig.yaml)'),
-    'port': ('', 'driver: the board port (required with hardware:=driver)'),
+    'port': ('', f'the board port (required with hardware:={board_kinds()})'),
     'compose': ('false', 'true: all nodes in one process (rig_container)'),
     'rt_priority': ('50', 'realtime: SCHED_FIFO priority of hardware and controller (0: off)'),
     'cpu_latency_us': ('0', 'realtime: CPU wake-up latency bound held while they run [us] '
@@ -85,14 +88,15 @@ def _managed_hardware(package: str, executable: str, env: dict, parameters: list
 
 
 def _nodes(context):
-    from xytable_bringup.run import (CONTROLLER_NODE, prepare, realtime_env, RECORDER_NODE,
-                                     RunSpec, SIM_NODE, TRAJECTORY_NODE)
+    from xytable_bringup.run import (CONTROLLER_NODE, HARDWARE_NODE, prepare, realtime_env,
+                                     RECORDER_NODE, RunSpec, TRAJECTORY_NODE)
     from xytable_bringup.run_params import write_param_files
     arg = context.launch_configurations
     hardware = arg['hardware']
-    if hardware == 'driver' and not arg['port']:
-        raise RuntimeError('hardware:=driver needs port:=<board port> (an emulated board: use '
-                           './xytable run --hardware driver)')
+    kind = hardware_kind(hardware)
+    if kind.board and not arg['port']:
+        raise RuntimeError(f'hardware:={hardware} needs port:=<board port> (an emulated board: '
+                           f'use ./xytable run --hardware {hardware})')
     spec = RunSpec(scenario=arg['scenario'], cycles=int(arg['cycles']), clock_mode=arg['mode'],
                    sample_rate_hz=float(arg['sample_rate_hz']), seed=int(arg['seed']),
                    bag=arg['bag'] or None, sets=[s for s in arg['set'].split(';') if s.strip()],
@@ -103,9 +107,7 @@ def _nodes(context):
     prep = prepare(spec)
     work = tempfile.mkdtemp(prefix='xytable-launch-')
     files = write_param_files(prep, work)
-    hw_pkg, hw_exe = (('xytable_hw_sim', 'sim_node') if hardware == 'emulator'
-                      else ('xytable_driver', 'driver_node'))
-    port = [{'port': arg['port']}] if hardware == 'driver' else []
+    port = [{'port': arg['port']}] if kind.board else []
     live = ([Node(package='xytable_bag', executable='live_node', output='screen',
                   parameters=[{'port': int(arg['live'])}])] if int(arg['live']) else [])
     if spec.compose:
@@ -114,7 +116,7 @@ def _nodes(context):
                  additional_env=realtime_env(spec, 'rig'),
                  arguments=['--nodes', f'recorder,trajectory,controller,{hardware}'],
                  parameters=[files[RECORDER_NODE], files[TRAJECTORY_NODE],
-                             files[CONTROLLER_NODE], files[SIM_NODE], *port])]
+                             files[CONTROLLER_NODE], files[HARDWARE_NODE], *port])]
     return live + [
         Node(package='xytable_bag', executable='recorder_node', output='screen',
              parameters=[files[RECORDER_NODE]]),
@@ -122,8 +124,8 @@ def _nodes(context):
              parameters=[files[TRAJECTORY_NODE]]),
         Node(package='xytable_control', executable='controller_node', output='screen',
              additional_env=realtime_env(spec, 'controller'), parameters=[files[CONTROLLER_NODE]]),
-        *_managed_hardware(hw_pkg, hw_exe, realtime_env(spec, 'emulator'),
-                           [files[SIM_NODE], *port],
+        *_managed_hardware(kind.package, kind.executable, realtime_env(spec, HARDWARE_LABEL),
+                           [files[HARDWARE_NODE], *port],
                            arg['autostart'].lower() in ('true', '1', 'yes')),
     ]
 

@@ -35,6 +35,7 @@ import time
 import numpy as np
 
 from xytable_bringup.bench_runs import graph_run, RunLog, tracking_pair
+from xytable_bringup.bench_report import STUDY_TARGETS
 
 
 def _per_call_us(fn, n: int) -> float:
@@ -126,11 +127,8 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
     # the host's own floor at the study's start and end: a sleeping SCHED_FIFO thread's
     # lateness at 1 kHz with the wake-up latency request the runs hold (nothing else running)
     floor = [wakeup_latency(env, 5000, ('latency0',))['latency0']]
-    cases = [('full-adaptive', 200.0, 'emulator'), ('full-unknown-adaptive', 200.0, 'emulator'),
-             ('pd', 200.0, 'emulator'), ('full-adaptive', 1000.0, 'emulator'),
-             ('full-adaptive', 200.0, 'driver')]
     rows = []
-    for scenario, rate, hardware in cases:
+    for scenario, rate, hardware in STUDY_TARGETS:
         for seed in seeds:
             log(f'[xytable] realtime study: {scenario} {rate:g} Hz {hardware} seed {seed} ...')
             pair = tracking_pair(env, out_dir, rate, 4, scenario, seed, runs, hardware)

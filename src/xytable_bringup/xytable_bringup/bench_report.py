@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 from xytable_bringup.bench_runs import error_line
+from xytable_bringup.hardware_kinds import DRIVER, EMULATOR, HARDWARE_LABEL
 
 def json_safe(obj):
     """The results with every non-finite number (a figure that could not be measured, such as
@@ -32,10 +33,10 @@ TARGETS = {
     'analyze_s_60s_1khz': ('<', 2.0, '< 2 s for 60 s'),
 }
 # the realtime study's targets per case (scenario, rate, hardware): the worst seed's ratio
-STUDY_TARGETS = {('full-adaptive', 200.0, 'emulator'): 1.25,
-                 ('full-unknown-adaptive', 200.0, 'emulator'): 1.25,
-                 ('pd', 200.0, 'emulator'): 1.1, ('full-adaptive', 1000.0, 'emulator'): 1.5,
-                 ('full-adaptive', 200.0, 'driver'): 1.25}
+STUDY_TARGETS = {('full-adaptive', 200.0, EMULATOR.name): 1.25,
+                 ('full-unknown-adaptive', 200.0, EMULATOR.name): 1.25,
+                 ('pd', 200.0, EMULATOR.name): 1.1, ('full-adaptive', 1000.0, EMULATOR.name): 1.5,
+                 ('full-adaptive', 200.0, DRIVER.name): 1.25}
 STUDY_LATE_1KHZ = 0.001
 
 
@@ -307,7 +308,7 @@ def benchmarks_document(res: dict) -> str:
         f'serialisation). At 1 kHz in realtime the controller used '
         f'{(res.get("realtime_cpu_percent_1khz") or {}).get("controller", float("nan")):.0f} % '
         f'and the emulator '
-        f'{(res.get("realtime_cpu_percent_1khz") or {}).get("emulator", float("nan")):.0f} % '
+        f'{(res.get("realtime_cpu_percent_1khz") or {}).get(HARDWARE_LABEL, float("nan")):.0f} % '
         'of a core.', '',
         f'**Lockstep.** The four-process graph ran {g("lockstep_samples_per_s_200hz", "{:.0f}")} '
         f'samples/s at 200 Hz, {g("lockstep_ratio_200hz", "{:.3f}")} of the raw two-process '

@@ -13,6 +13,8 @@ import time
 import yaml
 from xytable_contract.codes import HARDWARE_STATUS
 
+from xytable_bringup.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, HARDWARE_LABEL
+
 _LOG_T = re.compile(r'\[(\d+\.\d+)\]')
 
 
@@ -62,10 +64,10 @@ class RunLog:
 
 
 def _sampling_window(bag: str) -> float:
-    """Wall time from 'sampling started' to 'finished' in the emulator's log [s] (the rig's
+    """Wall time from 'sampling started' to 'finished' in the hardware's log [s] (the rig's
     log when composed)."""
     t_start = t_end = None
-    log = os.path.join(bag, 'xytable', 'emulator.log')
+    log = os.path.join(bag, 'xytable', f'{HARDWARE_LABEL}.log')
     if not os.path.exists(log):
         log = os.path.join(bag, 'xytable', 'rig.log')
     with open(log, encoding='utf-8') as fh:
@@ -93,7 +95,7 @@ def steal_s() -> float:
 
 
 def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode: str,
-              scenario: str | None = None, seed: int = 1, hardware: str = 'emulator',
+              scenario: str | None = None, seed: int = 1, hardware: str = DEFAULT_HARDWARE,
               compose: bool = False) -> dict:
     """One ./xytable run; its timing, counters, tracking and bag path (RunFailed if it
     exited non-zero)."""
@@ -183,7 +185,7 @@ def _keep_failed(bag: str) -> tuple[str | None, dict]:
 
 
 def tracking_pair(env: dict, out_dir: str, rate: float, cycles: int, scenario: str, seed: int,
-                  runs: RunLog, hardware: str = 'emulator') -> dict:
+                  runs: RunLog, hardware: str = DEFAULT_HARDWARE) -> dict:
     """The same run in realtime and in lockstep: the ratio of their last-cycle y max (None
     unless both ran and neither faulted), and whether their encoder streams are the same."""
     import numpy as np

@@ -9,7 +9,7 @@ import os
 import subprocess
 import sys
 
-from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_contract.params import sample_rate_refusal
 
 
 def _root() -> str:
@@ -163,10 +163,10 @@ def cmd_reproduce(args) -> int:
             return 2
         import shutil
         shutil.rmtree(bags)
-    if not SAMPLE_RATE_MIN_HZ <= args.sample_rate <= SAMPLE_RATE_MAX_HZ or args.seeds < 1:
-        print(f'[xytable] reproduce: --sample-rate must be in {SAMPLE_RATE_MIN_HZ:g} .. '
-              f'{SAMPLE_RATE_MAX_HZ:g} Hz and --seeds >= 1',
-              file=sys.stderr)
+    refusal = sample_rate_refusal(args.sample_rate) or (
+        f'--seeds {args.seeds}: allowed 1 or more' if args.seeds < 1 else None)
+    if refusal:
+        print(f'[xytable] reproduce: {refusal}', file=sys.stderr)
         return 2
     try:
         if args.plant == 'rig':

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from xytable_bringup import hardware_kinds as HW
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 RATE_HELP = f'sample rate [Hz], {SAMPLE_RATE_MIN_HZ:g}..{SAMPLE_RATE_MAX_HZ:g}'
@@ -15,6 +16,17 @@ PLANT_HELP = ('the emulated table: appendix (the paper\'s simulation model, the 
 CPU_LATENCY_HELP = ('realtime: while the run lasts, keep the CPUs out of idle states slower '
                     'than US microseconds to leave (/dev/cpu_dma_latency, as cyclictest '
                     'does): wake-ups on time; -1 = leave idling to the OS (default %(default)s)')
+
+
+def _add_hardware(parser) -> None:
+    """--hardware (the kinds of xytable_bringup.hardware_kinds) and --port."""
+    parser.add_argument('--hardware', default=HW.DEFAULT, choices=HW.names(),
+                        help=HW.help_text().replace('%', '%%'))
+    parser.add_argument('--port', help=f'{HW.board_kinds()}: board port (/dev/ttyUSB0, '
+                                       'udp:HOST:PORT); default: an emulated board on a '
+                                       'pseudo-terminal')
+
+
 def add_run(sub, cmd: dict) -> None:
     """./xytable run: one experiment through the node graph."""
     from xytable_bringup.scenarios import default_scenario
@@ -32,12 +44,9 @@ def add_run(sub, cmd: dict) -> None:
                    help='override a node parameter (hw_sim, controller, trajectory, recorder)')
     r.add_argument('--domain-id', type=int, help='ROS_DOMAIN_ID for the run (default: env or 0)')
     r.add_argument('--no-ripple', action='store_true', help='switch the torque ripple off')
-    r.add_argument('--hardware', default='emulator', choices=('emulator', 'driver'),
-                   help='emulator: the sim_node; driver: driver_node talking to a board')
-    r.add_argument('--port', help='driver: board port (/dev/ttyUSB0, udp:HOST:PORT); default: '
-                                  'an emulated board on a pseudo-terminal')
-    r.add_argument('--board-args', help='driver: extra options of the emulated board, e.g. '
-                                        '"--crc-error-rate 0.01"')
+    _add_hardware(r)
+    r.add_argument('--board-args', help='a kind with a board, and no --port: extra options of '
+                                        'the emulated board, e.g. "--crc-error-rate 0.01"')
     r.add_argument('--rt-priority', type=int, default=50, metavar='N',
                    help='realtime: SCHED_FIFO priority (1..99) of the hardware and controller '
                         'processes; 0 = normal scheduling (default %(default)s)')
@@ -62,9 +71,7 @@ def add_run(sub, cmd: dict) -> None:
 def add_identify(sub, cmd: dict) -> None:
     """./xytable identify: the rig's friction and inertia."""
     i = sub.add_parser('identify', help="identify the rig's friction and inertia (Section 2.3)")
-    i.add_argument('--hardware', default='emulator', choices=('emulator', 'driver'),
-                   help='emulator: the sim_node; driver: driver_node talking to a board')
-    i.add_argument('--port', help='driver: board port; default: an emulated board')
+    _add_hardware(i)
     i.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'),
                    help='sample clock (default lockstep)')
     i.add_argument('--axis', default='both', choices=('x', 'y', 'both'), help='axes to identify')
@@ -93,8 +100,7 @@ def add_frf(sub, cmd: dict) -> None:
                        "controller's place); the plant's FRF by the closed-loop indirect method, "
                        'Bode plots, a fitted model, and the loop margins of the controller as '
                        'configured (controller.yaml, --set controller.* over it).')
-    f.add_argument('--hardware', default='emulator', choices=('emulator', 'driver'))
-    f.add_argument('--port', help='driver: board port; default: an emulated board')
+    _add_hardware(f)
     f.add_argument('--plant', default='appendix', help=PLANT_HELP)
     f.add_argument('--axis', default='y', choices=('x', 'y', 'both'), help='axes to measure')
     f.add_argument('--mode', default='lockstep', choices=('lockstep', 'realtime'))

@@ -58,7 +58,7 @@ def frf(spec: R.RunSpec, axes: str, out_dir: str | None, command: str, say=print
     if code != 0:
         return code
     results, _params = measure_bag(prep.bag)
-    hw = prep.params[R.SIM_NODE] if spec.hardware == 'emulator' or not spec.port else {}
+    hw = {} if spec.port else prep.params[R.HARDWARE_NODE]    # a real board: no known plant
     analyses = [analyse_axis(r, configured_plant(hw, r.axis), controller) for r in results]
     meta = {'command': command, 'bag': prep.bag, 'hardware': spec.hardware, 'plant': spec.plant,
             'clock_mode': spec.clock_mode, 'sample_rate_hz': spec.sample_rate_hz,

@@ -15,6 +15,7 @@ from xytable_control.controller import XYTableController
 from xytable_control.settings import (controller_config_from_params, default_controller_params,
                                       default_trajectory_params, trajectory_params_from_params)
 from xytable_control.trajectory import PHASE_PATH, reference_at, start_position, total_samples
+from xytable_hw_sim.params import REST_POSITION_M
 from xytable_hw_sim.plant import RigParams, XYTablePlant
 from xytable_hw_sim.table2 import table2_axes
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
@@ -89,8 +90,8 @@ def plant_for(plant_overrides: dict | None, dt: float, ripple: bool, seed: int, 
     named plant's whole set: ``plant: rig``)."""
     from xytable_hw_sim.params import validate
     from xytable_hw_sim.plants import named_plant
-    from xytable_bringup.run_params import sim_defaults
-    p = sim_defaults()
+    from xytable_bringup.run_params import emulator_defaults
+    p = emulator_defaults()
     p.update(sample_rate_hz=1.0 / dt, ripple_enabled=ripple)
     for key, value in (plant_overrides or {}).items():
         if key == 'plant':
@@ -174,7 +175,7 @@ def identify_headless(identify_overrides: dict | None = None, seed: int = 1,
         axes[axis] = dataclasses.replace(axes[axis], **{name: float(value)})
     plant = XYTablePlant(RigParams(axes['x'], axes['y'], cfg.sample_period_s,
                                    ripple_enabled=ripple), seed,
-                         (0.8445041867912629, 0.6050144175636353))   # hw_sim.yaml's rest position
+                         REST_POSITION_M)
     core = IdentificationCore(cfg)
     n = core.total
     q, tq = np.zeros((n, 2)), np.zeros((n, 2))

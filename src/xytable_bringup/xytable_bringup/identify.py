@@ -42,21 +42,21 @@ def prepare_experiment(spec: R.RunSpec, axes: str, node: str, defaults: dict, sc
     rec['topics'] = [t for t in T.RIG_TOPIC_TYPES if t != T.absolute(T.REFERENCE_TOPIC)]
     try:
         sets = R.parse_sets(spec.sets)
-        schemas = {R.SIM_NODE: R.hardware_schema(spec), node: schema,
+        schemas = {R.HARDWARE_NODE: R.hardware_schema(spec), node: schema,
                    R.RECORDER_NODE: RECORDER_PARAMS}
         sets = R.check_sets(sets, schemas, f'the {label} graph (hw_sim, {set_prefix}, recorder)',
                             './xytable run')
         idn.update(sets.get(node, {}))
-        sim.update(sets.get(R.SIM_NODE, {}))
+        sim.update(sets.get(R.HARDWARE_NODE, {}))
         rec.update(sets.get(R.RECORDER_NODE, {}))
         if float(idn['sample_rate_hz']) != float(sim['sample_rate_hz']):
             raise ValueError('sample_rate_hz differs between the nodes; use --sample-rate')
         n = length(idn)
-        R.validate_hardware(sim)
+        R.validate_hardware(spec, sim)
     except (ValueError, OSError, KeyError) as exc:
         raise R.RunError(f'configuration refused: {exc}', R.EXIT_CONFIG) from None
     bag = R.new_bag(spec, f'{label}_{axes}_s{spec.seed}')
-    params = {R.SIM_NODE: sim, node: idn, R.RECORDER_NODE: rec}
+    params = {R.HARDWARE_NODE: sim, node: idn, R.RECORDER_NODE: rec}
     info = {'scenario': label, 'axes': axes, 'seed': spec.seed,
             'clock_mode': spec.clock_mode, 'sample_rate_hz': spec.sample_rate_hz,
             'project_version': R.VERSION, 'sets': list(spec.sets), 'ripple': spec.ripple,

@@ -12,8 +12,9 @@ import time
 import yaml
 
 from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
-from xytable_bringup.run import (CONTROLLER_NODE, PreparedRun, realtime_env, RECORDER_NODE,
-                                 RunError, RunSpec, SIM_NODE, TRAJECTORY_NODE)
+from xytable_bringup.hardware_kinds import HARDWARE_LABEL, hardware_kind
+from xytable_bringup.run import (CONTROLLER_NODE, HARDWARE_NODE, PreparedRun, realtime_env,
+                                 RECORDER_NODE, RunError, RunSpec, TRAJECTORY_NODE)
 from xytable_bringup.run_params import write_param_files
 
 
@@ -70,7 +71,7 @@ class Launch:
         graph = self.graph
         await_recorder(graph)
         graph.stop(order=['rig'], grace_s=30.0, kill_rest=False)
-        graph.stop(order=['emulator', 'board', 'controller', 'injector', 'trajectory', 'live'],
+        graph.stop(order=[HARDWARE_LABEL, 'board', 'controller', 'injector', 'trajectory', 'live'],
                    kill_rest=False)
         graph.stop(order=['recorder'], grace_s=30.0)
         if any(n.returncode is not None and n.returncode < 0 for n in graph.nodes):
@@ -114,12 +115,12 @@ def _start_processes(node, graph: Graph, spec: RunSpec, prep: PreparedRun, work:
             remap = ['-r', 'table/setpoint:=table/setpoint_raw']
         node('controller', 'xytable_control', 'controller_node', CONTROLLER_NODE, remap)
     # All nodes start together: a DDS participant that joins later is discovered only at
-    # the others' next periodic announcement (~3 s). The emulator waits for the graph.
-    if spec.hardware == 'emulator':
-        node('emulator', 'xytable_hw_sim', 'sim_node', SIM_NODE)
-    else:
-        port = spec.port or _start_board(graph, prep, work, node_env('board'))
-        node('emulator', 'xytable_driver', 'driver_node', SIM_NODE, ['-p', f'port:={port}'])
+    # the others' next periodic announcement (~3 s). The hardware waits for the graph.
+    kind = hardware_kind(spec.hardware)
+    extra = []
+    if kind.board:
+        extra = ['-p', f'port:={spec.port or _start_board(graph, prep, work, node_env("board"))}']
+    node(HARDWARE_LABEL, kind.package, kind.executable, HARDWARE_NODE, extra)
 
 
 def _start_injector(graph: Graph, spec: RunSpec, work: str, env: dict) -> None:
@@ -132,24 +133,24 @@ def _start_composed(graph: Graph, spec: RunSpec, prep: PreparedRun, files: dict,
                     work: str, env: dict) -> None:
     """The graph's nodes in one process (rig_container), labelled 'rig'; the emulated board
     and the fault injector stay processes of their own (they are not ROS nodes of the rig)."""
-    hardware = 'emulator' if spec.hardware == 'emulator' else 'driver'
-    args = ['--nodes', f'recorder,trajectory,controller,{hardware}', '--ros-args']
-    for name in (RECORDER_NODE, TRAJECTORY_NODE, CONTROLLER_NODE, SIM_NODE):
+    kind = hardware_kind(spec.hardware)
+    args = ['--nodes', f'recorder,trajectory,controller,{kind.name}', '--ros-args']
+    for name in (RECORDER_NODE, TRAJECTORY_NODE, CONTROLLER_NODE, HARDWARE_NODE):
         args += ['--params-file', files[name]]
     # node-scoped parameters and remaps: in one process a plain -p or -r reaches every node
     if spec.inject:
         _start_injector(graph, spec, work, env)
         args += ['-r', f'{CONTROLLER_NODE}:table/setpoint:=table/setpoint_raw']
-    if spec.hardware == 'driver':
+    if kind.board:
         port = spec.port or _start_board(graph, prep, work, env)
-        args += ['-p', f'{SIM_NODE}:port:={port}']
+        args += ['-p', f'{HARDWARE_NODE}:port:={port}']
     graph.add(NodeProcess('rig', 'xytable_bringup', 'rig_container', args,
                           os.path.join(work, 'rig.log'), env, plain=True))
 
 
 def _start_board(graph: Graph, prep: PreparedRun, work: str, env: dict) -> str:
     """Start an emulated board on a pseudo-terminal; return the pty path it prints."""
-    sim = prep.params[SIM_NODE]
+    sim = prep.params[HARDWARE_NODE]
     args = ['--transport', 'pty', '--sample-rate-hz', f'{float(sim["sample_rate_hz"]):g}',
             '--seed', str(sim['seed']), '--lockstep-timeout-s', str(sim['lockstep_timeout_s']),
             '--initial-position', *[repr(float(v)) for v in sim['initial_position_m']],
@@ -157,7 +158,7 @@ def _start_board(graph: Graph, prep: PreparedRun, work: str, env: dict) -> str:
     if not sim['ripple_enabled']:
         args.append('--no-ripple')
     # the plant behind the wire is the emulator's: Table 2 overrides and the rig's effects
-    args += ['--params-file', os.path.join(work, f'{SIM_NODE}.yaml')]
+    args += ['--params-file', os.path.join(work, f'{HARDWARE_NODE}.yaml')]
     board = graph.add(NodeProcess('board', 'xytable_hw_sim', 'emulated_board',
                                   args + list(prep.spec.board_args),
                                   os.path.join(work, 'board.log'), env, plain=True))

@@ -2,7 +2,7 @@
 (``ros2 run xytable_bringup rig_container``; ``./xytable run --compose``).
 
 The Python counterpart of a component container: the recorder, the trajectory, the
-controller and the hardware (the emulator, or the driver) are node objects in one rclpy
+controller and the hardware (a kind of :mod:`hardware_kinds`) are node objects in one rclpy
 context, their sample paths (:class:`xytable_common.node_utils.HotPath`) served together in one
 thread, everything else by one SingleThreadedExecutor between samples. The topics, QoS and
 bags are those of the multi-process graph, so an outside ``ros2 topic echo`` or a separate
@@ -24,15 +24,16 @@ import argparse
 import importlib
 import sys
 
-# label -> (module, node class)
+from xytable_bringup.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, KINDS
+
+# label -> 'module:Class'; the hardware's label is its kind's name (hardware_kinds)
 NODES = {
-    'recorder': ('xytable_bag.recorder_node', 'RecorderNode'),
-    'trajectory': ('xytable_control.trajectory_node', 'TrajectoryNode'),
-    'controller': ('xytable_control.controller_node', 'ControllerNode'),
-    'emulator': ('xytable_hw_sim.sim_node', 'XYTableSimNode'),
-    'driver': ('xytable_driver.driver_node', 'DriverNode'),
+    'recorder': 'xytable_bag.recorder_node:RecorderNode',
+    'trajectory': 'xytable_control.trajectory_node:TrajectoryNode',
+    'controller': 'xytable_control.controller_node:ControllerNode',
+    **{kind.name: kind.node_class for kind in KINDS.values()},
 }
-DEFAULT_NODES = ('recorder', 'trajectory', 'controller', 'emulator')
+DEFAULT_NODES = ('recorder', 'trajectory', 'controller', DEFAULT_HARDWARE)
 
 
 def node_classes(labels: list[str]) -> list:
@@ -40,12 +41,13 @@ def node_classes(labels: list[str]) -> list:
     unknown = [label for label in labels if label not in NODES]
     if unknown:
         raise ValueError(f'unknown node(s) {unknown}; known: {", ".join(NODES)}')
-    if 'emulator' in labels and 'driver' in labels:
-        raise ValueError('compose the emulator or the driver, not both (they are the same '
-                         'hardware side)')
+    hardware = [label for label in labels if label in KINDS]
+    if len(hardware) > 1:
+        raise ValueError(f'compose one hardware, not {" and ".join(hardware)} (they are the '
+                         'same node, xytable_hw_sim)')
     out = []
     for label in labels:
-        module, cls = NODES[label]
+        module, cls = NODES[label].split(':')
         out.append(getattr(importlib.import_module(module), cls))
     return out
 

@@ -11,19 +11,23 @@ import os
 
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
 from xytable_contract import topics as T
-from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
+from xytable_contract.params import sample_rate_refusal
 from xytable_control.schemas import controller_schema, trajectory_schema
 from xytable_control.settings import (CONTROLLER_NODE, controller_config_from_params,
                                       default_controller_params, default_trajectory_params,
                                       TRAJECTORY_NODE, trajectory_params_from_params)
 from xytable_control.trajectory import extent, start_position, total_samples
 
-from xytable_bringup.run_params import (check_sets, hardware_schema, nominal_overrides,
-                                        parse_sets, sim_defaults, SIM_NODE, validate_hardware)
+from xytable_bringup.hardware_kinds import (board_kinds, DEFAULT as DEFAULT_HARDWARE,
+                                            HARDWARE_LABEL, hardware_kind)
+from xytable_bringup.run_params import (check_sets, hardware_defaults, hardware_schema,
+                                        HARDWARE_NODE, nominal_overrides, parse_sets,
+                                        validate_hardware)
 from xytable_bringup.scenarios import default_scenario, scenario_overrides
 
 VERSION = '0.1.0'
-# The recorder's (and controller's) subscriptions the emulator waits for before sampling.
+# The recorder's (and controller's) subscriptions the hardware waits for before sampling.
 RECORDER_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TOPIC): 1,
                   T.absolute(T.SETPOINT_TOPIC): 2, T.absolute(T.REFERENCE_TOPIC): 2,
                   T.CLOCK_TOPIC: 1, T.DIAGNOSTICS_TOPIC: 2,
@@ -32,7 +36,7 @@ EXIT_CONFIG = 2
 EXIT_FAULT = 3
 SOFT_LIMIT_MARGIN_M = 0.05      # soft travel limits: the trajectory's extent +- this [m]
 # The processes of the sample loop: real-time scheduled in realtime mode (RunSpec.rt_priority).
-RT_PROCESSES = ('emulator', 'controller', 'board', 'rig')
+RT_PROCESSES = (HARDWARE_LABEL, 'controller', 'board', 'rig')
 FINISH_WAIT_S = 15.0            # the hardware's bounded wait for the recorder at the end, + margin
 
 
@@ -59,8 +63,8 @@ class RunSpec:
     ripple: bool = True
     quiet: bool = False
     inject: dict = field(default_factory=dict)   # fault injector parameters (delay_s, ...)
-    hardware: str = 'emulator'                   # emulator (sim_node) | driver (driver_node)
-    port: str | None = None                      # driver: board port; None = an emulated board
+    hardware: str = DEFAULT_HARDWARE             # a kind of xytable_bringup.hardware_kinds
+    port: str | None = None                      # a board kind's port; None = an emulated board
     board_args: list[str] = field(default_factory=list)   # extra emulated-board options
     stall_timeout_s: float = 10.0                # no hardware progress this long -> stop the run
     rt_priority: int = 50                        # realtime: SCHED_FIFO priority of hardware and
@@ -112,14 +116,14 @@ def prepare(spec: RunSpec) -> PreparedRun:
         raise RunError(f'configuration refused: {exc}', EXIT_CONFIG) from None
     dt = 1.0 / float(spec.sample_rate_hz)
     n = total_samples(traj, dt)
-    ctl, sim = params[CONTROLLER_NODE], params[SIM_NODE]
+    ctl, sim = params[CONTROLLER_NODE], params[HARDWARE_NODE]
     lo, hi = extent(traj, dt)     # the controller's soft travel limits: the task + a margin
     given = sets.get(CONTROLLER_NODE, {})
     if 'safety.travel_min_m' not in given:
         ctl['safety.travel_min_m'] = [v - SOFT_LIMIT_MARGIN_M for v in lo]
     if 'safety.travel_max_m' not in given:
         ctl['safety.travel_max_m'] = [v + SOFT_LIMIT_MARGIN_M for v in hi]
-    if 'initial_position_m' not in sets.get(SIM_NODE, {}):
+    if 'initial_position_m' not in sets.get(HARDWARE_NODE, {}):
         sim['initial_position_m'] = list(start_position(traj))
     bag = new_bag(spec, f'{spec.scenario}_s{spec.seed}')
     info = {'scenario': spec.scenario, 'seed': spec.seed, 'clock_mode': spec.clock_mode,
@@ -147,26 +151,26 @@ def _run_defaults(spec: RunSpec, overrides: dict) -> dict[str, dict]:
     if spec.compose:
         sim['finish_linger_s'] = linger
     rec = recorder_params(spec, CONTROL_TOPICS, linger)
-    return {SIM_NODE: sim, CONTROLLER_NODE: ctl, TRAJECTORY_NODE: trj, RECORDER_NODE: rec}
+    return {HARDWARE_NODE: sim, CONTROLLER_NODE: ctl, TRAJECTORY_NODE: trj, RECORDER_NODE: rec}
 
 
 def _apply_sets(spec: RunSpec, params: dict[str, dict], sets: dict[str, dict]):
     """--set (checked against each node's schema) and --nominal over the defaults, then the
     checks across nodes and parameters: (the checked sets, the trajectory)."""
-    schemas = {SIM_NODE: hardware_schema(spec), CONTROLLER_NODE: controller_schema(),
+    schemas = {HARDWARE_NODE: hardware_schema(spec), CONTROLLER_NODE: controller_schema(),
                TRAJECTORY_NODE: trajectory_schema(), RECORDER_NODE: RECORDER_PARAMS}
     sets = check_sets(sets, schemas, 'this run', './xytable identify')
     if spec.nominal:
         params[CONTROLLER_NODE].update(nominal_overrides(spec.nominal))
     for node, given in sets.items():
         params[node].update(given)
-    ctl, trj, sim = params[CONTROLLER_NODE], params[TRAJECTORY_NODE], params[SIM_NODE]
+    ctl, trj, sim = params[CONTROLLER_NODE], params[TRAJECTORY_NODE], params[HARDWARE_NODE]
     if float(ctl['sample_rate_hz']) != float(trj['sample_rate_hz']) or \
             float(ctl['sample_rate_hz']) != float(sim['sample_rate_hz']):
         raise ValueError('sample_rate_hz differs between the nodes; use --sample-rate')
     traj = trajectory_params_from_params(trj)
     controller_config_from_params(ctl)
-    validate_hardware(sim)
+    validate_hardware(spec, sim)
     return sets, traj
 
 
@@ -179,15 +183,18 @@ CONTROL_TOPICS = RUN_TOPICS + T.STANDARD_TOPICS
 
 def check_spec(spec: RunSpec) -> None:
     """The options every experiment shares (hardware, port, mode, rate, priority)."""
-    if spec.hardware not in ('emulator', 'driver'):
-        raise RunError(f'--hardware {spec.hardware!r}: allowed emulator | driver', EXIT_CONFIG)
-    if spec.port and spec.hardware != 'driver':
-        raise RunError('--port needs --hardware driver', EXIT_CONFIG)
+    try:
+        kind = hardware_kind(spec.hardware)
+    except ValueError as exc:
+        raise RunError(str(exc), EXIT_CONFIG) from None
+    if spec.port and not kind.board:
+        raise RunError(f'--port needs a hardware with a board: --hardware {board_kinds()}',
+                       EXIT_CONFIG)
     if spec.clock_mode not in ('lockstep', 'realtime'):
         raise RunError(f'--mode {spec.clock_mode!r}: allowed lockstep | realtime', EXIT_CONFIG)
-    if not SAMPLE_RATE_MIN_HZ <= spec.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
-        raise RunError(f'--sample-rate {spec.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
-                       f'{SAMPLE_RATE_MAX_HZ:g} Hz', EXIT_CONFIG)
+    refusal = sample_rate_refusal(spec.sample_rate_hz)
+    if refusal:
+        raise RunError(refusal, EXIT_CONFIG)
     if not 0 <= spec.live_port <= 65535:
         raise RunError(f'--live {spec.live_port}: allowed 1 .. 65535 (a TCP port)', EXIT_CONFIG)
     if not 0 <= spec.rt_priority <= 99:
@@ -206,8 +213,8 @@ def realtime_env(spec: RunSpec, label: str) -> dict[str, str]:
         return out
     if spec.rt_priority:
         # SingleThreadedExecutor unless XYTABLE_EXECUTOR=events: the EventsExecutor halves
-        # the per-message cost, but with it the emulator once went 55 ms without taking a
-        # setpoint at 200 Hz and the watchdog tripped (1 run in 5; see BENCHMARKS.md).
+        # the per-message cost but can hold a ready setpoint behind its other callbacks for
+        # longer than the watchdog allows (the measurement: BENCHMARKS.md).
         out['XYTABLE_RT_PRIORITY'] = str(spec.rt_priority)
     if spec.cpu_latency_us >= 0:
         out['XYTABLE_CPU_LATENCY_US'] = str(spec.cpu_latency_us)
@@ -215,10 +222,10 @@ def realtime_env(spec: RunSpec, label: str) -> dict[str, str]:
 
 
 def hardware_params(spec: RunSpec, ready: dict[str, int]) -> dict:
-    """The emulator's (or driver's) parameters for a run, with its named plant; it starts
+    """The hardware node's parameters for a run, with its named plant; it starts
     sampling once the subscriptions in ``ready`` (topic -> count) are matched."""
     from xytable_hw_sim.plants import named_plant
-    sim = sim_defaults()
+    sim = hardware_defaults(spec)
     try:
         sim.update(named_plant(spec.plant))
     except (ValueError, OSError) as exc:
@@ -233,11 +240,11 @@ def hardware_params(spec: RunSpec, ready: dict[str, int]) -> dict:
 
 def recorder_params(spec: RunSpec, topics, linger: float) -> dict:
     """The recorder's parameters: ready once the publishers of ``topics`` (relative names;
-    no /clock in realtime, no truth behind a driver) and both /diagnostics are matched."""
+    no /clock in realtime, no truth from a kind without one) and both /diagnostics are matched."""
     lockstep = spec.clock_mode == 'lockstep'
     published = [T.absolute(t) for t in topics
                  if not (t == T.CLOCK_TOPIC and not lockstep)
-                 and not (t == T.TRUTH_TOPIC and spec.hardware == 'driver')]
+                 and not (t == T.TRUTH_TOPIC and not hardware_kind(spec.hardware).truth)]
     published.append(f'{T.DIAGNOSTICS_TOPIC}=2')      # the hardware's and the controller's
     return {'flush_period_s': 0.25, 'linger_s': linger, 'compression': 'none',
             'poll_period_s': 0.01, 'log_time': 'clock' if lockstep else 'arrival',

@@ -11,8 +11,9 @@ from xytable_bag.params import RECORDER_NODE
 from xytable_contract.codes import FRF_NODE, HARDWARE_NODE, IDENTIFY_NODE
 from xytable_control.settings import CONTROLLER_NODE, TRAJECTORY_NODE
 
-SIM_NODE = HARDWARE_NODE
-NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
+# --set NODE.PARAM=VALUE: the names a node answers to (hw_sim is the hardware, of any kind)
+NODE_ALIASES = {'hw_sim': HARDWARE_NODE, 'sim': HARDWARE_NODE, 'hardware': HARDWARE_NODE,
+                HARDWARE_NODE: HARDWARE_NODE,
                 'controller': CONTROLLER_NODE, CONTROLLER_NODE: CONTROLLER_NODE,
                 'trajectory': TRAJECTORY_NODE, TRAJECTORY_NODE: TRAJECTORY_NODE,
                 'recorder': RECORDER_NODE, RECORDER_NODE: RECORDER_NODE,
@@ -20,7 +21,7 @@ NODE_ALIASES = {'hw_sim': SIM_NODE, 'sim': SIM_NODE, SIM_NODE: SIM_NODE,
                 'frf': FRF_NODE, FRF_NODE: FRF_NODE}
 
 
-def sim_defaults() -> dict:
+def emulator_defaults() -> dict:
     """The emulator's schema defaults with its packaged hw_sim.yaml over them."""
     from xytable_control.settings import load_param_file
     from ament_index_python.packages import get_package_share_directory
@@ -28,23 +29,35 @@ def sim_defaults() -> dict:
     from xytable_hw_sim.params import emulator_schema
     path = os.path.join(get_package_share_directory('xytable_hw_sim'), 'config', 'hw_sim.yaml')
     params = defaults(emulator_schema())
-    params.update(load_param_file(path, SIM_NODE))
+    params.update(load_param_file(path, HARDWARE_NODE))
+    return params
+
+
+def hardware_defaults(spec) -> dict:
+    """The hardware's parameters before the run's options: the emulator's (one parameter
+    file serves every kind: what a kind does not declare it ignores) and the defaults of the
+    kind's own parameters."""
+    from xytable_contract.params import defaults
+    params = emulator_defaults()
+    for name, value in defaults(hardware_schema(spec)).items():
+        params.setdefault(name, value)
     return params
 
 
 def hardware_schema(spec) -> list:
-    """The typed schema of the run's hardware node (the emulator's, or the driver's)."""
-    if spec.hardware == 'driver':
-        from xytable_driver.params import driver_schema
-        from xytable_hw_sim.params import EMULATOR_PARAMS, emulator_schema
-        own = driver_schema()
-        if spec.port:                 # a real board: no plant to set
-            return own + EMULATOR_PARAMS
-        names = {p.name for p in own}
-        # the emulated board takes the emulator's own (its plant, the rig's effects)
-        return own + [p for p in emulator_schema() if p.name not in names]
-    from xytable_hw_sim.params import emulator_schema
-    return emulator_schema()
+    """The typed schema of the run's hardware node: its kind's own; a kind with a board
+    adds the emulator's sample-clock parameters (which a real board owns), and with an
+    emulated board, the emulator's plant and the rig's effects it is started with."""
+    from xytable_bringup.hardware_kinds import hardware_kind
+    kind = hardware_kind(spec.hardware)
+    own = kind.own_schema()
+    if not kind.board:
+        return own
+    from xytable_hw_sim.params import EMULATOR_PARAMS, emulator_schema
+    if spec.port:                 # a real board: no plant to set
+        return own + EMULATOR_PARAMS
+    names = {p.name for p in own}
+    return own + [p for p in emulator_schema() if p.name not in names]
 
 
 def parse_sets(sets: list[str]) -> dict[str, dict]:
@@ -57,8 +70,8 @@ def parse_sets(sets: list[str]) -> dict[str, dict]:
         key, raw = item.split('=', 1)
         node, param = key.split('.', 1)
         if node not in NODE_ALIASES:
-            raise ValueError(f'--set {item!r}: unknown node {node!r}; known: hw_sim, controller, identify, '
-                             'frf, trajectory, recorder')
+            raise ValueError(f'--set {item!r}: unknown node {node!r}; known: hw_sim (the '
+                             'hardware), controller, identify, frf, trajectory, recorder')
         try:
             value = yaml.safe_load(raw)
         except yaml.YAMLError:
@@ -108,10 +121,14 @@ def nominal_overrides(path: str) -> dict:
     return out
 
 
-def validate_hardware(sim: dict) -> None:
-    """The emulator's checks across its parameters (its schema's, xytable_hw_sim.params)."""
+def validate_hardware(spec, sim: dict) -> None:
+    """The checks across the hardware's parameters: the emulator's schema's
+    (xytable_hw_sim.params: every kind takes its sample clock, plant and travel limits), then
+    the kind's own."""
+    from xytable_bringup.hardware_kinds import hardware_kind
     from xytable_hw_sim.params import validate
     validate(sim)
+    hardware_kind(spec.hardware).check_params(sim)
 
 
 class _ParamDumper(yaml.SafeDumper):

@@ -1,9 +1,9 @@
 """Running a prepared experiment (:func:`xytable_bringup.run.prepare`) through the node graph:
-recorder, trajectory, controller and the hardware (the emulator, or the driver and an emulated
-board) as separate processes with parameter files, or composed in one (``--compose``). The
-supervisor follows the run, stops everything in order at the end, on Ctrl-C or when a node
-dies, keeps the run's files beside the bag, and gives the exit code: 0, 2 (configuration) or 3
-(a fault during the run, named)."""
+recorder, trajectory, controller and the hardware (a kind of :mod:`hardware_kinds`, with an
+emulated board where it needs one) as separate processes with parameter files, or composed in
+one (``--compose``). The supervisor follows the run, stops everything in order at the end, on
+Ctrl-C or when a node dies, keeps the run's files beside the bag, and gives the exit code: 0,
+2 (configuration) or 3 (a fault during the run, named)."""
 from __future__ import annotations
 
 import faulthandler
@@ -15,9 +15,10 @@ import time
 from xytable_contract.codes import HARDWARE_STATUS
 
 from xytable_bringup.graph import Graph, NodeProcess
+from xytable_bringup.hardware_kinds import HARDWARE_LABEL
 from xytable_bringup.processes import Launch
 from xytable_bringup.run import (CONTROLLER_NODE, EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S,
-                                 PreparedRun, RunError, SIM_NODE)
+                                 HARDWARE_NODE, PreparedRun, RunError)
 
 
 MONITOR_CLOSE_S = 20.0     # the supervisor's own rclpy teardown, at most [s]
@@ -117,8 +118,8 @@ def _check_alive(graph: Graph, labels: list[str]) -> None:
                            f'{n.log_tail()}', code)
 
 
-def _emulator_started(graph: Graph, monitor: _Monitor) -> bool:
-    """Has the emulator begun sampling? (its diagnostics, or its log if they are not seen yet)"""
+def _hardware_started(graph: Graph, monitor: _Monitor) -> bool:
+    """Has the hardware begun sampling? (its diagnostics, or its log if they are not seen yet)"""
     hw = monitor.last.get(HARDWARE_STATUS, {})
     if hw and hw.get('_message') != 'waiting for the graph':
         return True
@@ -126,8 +127,8 @@ def _emulator_started(graph: Graph, monitor: _Monitor) -> bool:
 
 
 def _hardware_process(graph: Graph) -> NodeProcess:
-    """The process of the hardware side: the emulator or driver, or the composed rig."""
-    return graph.get('emulator') or graph.get('rig')
+    """The process of the hardware side: the hardware node, or the composed rig."""
+    return graph.get(HARDWARE_LABEL) or graph.get('rig')
 
 
 def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: dict,
@@ -138,12 +139,12 @@ def _supervise(graph: Graph, monitor: _Monitor, prep: PreparedRun, interrupted: 
         monitor.spin(0.1)
         if not watch.started:
             # Before sampling starts a node that stops is a start-up failure (e.g. refused
-            # configuration); the emulator gives up by itself after start_timeout_s.
+            # configuration); the hardware gives up by itself after start_timeout_s.
             if interrupted['flag']:
                 return 130, 'interrupted before the run started'
-            _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector', 'emulator',
-                                 'rig'])
-            watch.started = _emulator_started(graph, monitor)
+            _check_alive(graph, ['recorder', 'trajectory', 'controller', 'injector',
+                                 HARDWARE_LABEL, 'rig'])
+            watch.started = _hardware_started(graph, monitor)
         hw = monitor.last.get(HARDWARE_STATUS, {})
         watch.report(graph, hw)
         if interrupted['flag']:
@@ -187,7 +188,7 @@ class _Progress:
 
     def stalled(self, hw: dict) -> bool:
         """No new sample for stall_timeout_s (only once the hardware's diagnostics are heard:
-        a monitor that has not yet discovered the emulator must not take that for a stall).
+        a monitor that has not yet discovered the hardware must not take that for a stall).
         A finished hardware waits (bounded, <= 10 s) for the recorder to report its last
         sample before it exits: that is its end, not a stall. A paused lockstep hardware
         (~/pause, ~/step) holds its sample clock, and an inactive one (lifecycle deactivate)
@@ -268,7 +269,7 @@ def _node_died(graph: Graph, monitor: _Monitor, prep: PreparedRun, label: str,
     and record a second of the coast-down at zero current. The trip comes when the hardware
     notices the silence, which can be later than the death (e.g. while it waited for a slow
     recorder), so wait for the fault itself, bounded."""
-    timeout = float(prep.params[SIM_NODE].get('lockstep_timeout_s', 2.0))
+    timeout = float(prep.params[HARDWARE_NODE].get('lockstep_timeout_s', 2.0))
     deadline = time.monotonic() + timeout + 10.0
     while time.monotonic() < deadline and _hardware_process(graph).returncode is None:
         monitor.spin(0.1)
@@ -277,5 +278,5 @@ def _node_died(graph: Graph, monitor: _Monitor, prep: PreparedRun, label: str,
             break
     hw = monitor.last.get(HARDWARE_STATUS, {})
     return EXIT_FAULT, (f'{label} node died ({n.describe_exit()}) at sample '
-                        f'{hw.get("sample")}; emulator: {hw.get("_message")}.\n'
+                        f'{hw.get("sample")}; hardware: {hw.get("_message")}.\n'
                         f'{n.log_tail()}')

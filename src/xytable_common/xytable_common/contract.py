@@ -40,12 +40,12 @@ CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
 # Realtime inputs of the control loop: the newest sample wins, best effort (as sensor data
 # QoS). A controller that falls behind acts on the newest encoder sample, never on a backlog,
 # and a sample lost in transport is lost, never repaired late: a reliable reader holds back
-# newer samples until a lost one is repaired, which stalled the loop for 50 ms in our runs and
-# tripped the watchdog. The encoder history is a stall deep (32 samples: 32 ms at 1 kHz,
-# 160 ms at 200 Hz) and handed to the controller whole: after a host stall it acts on the
-# newest sample and its Kalman filter takes the measurements of the older ones (with depth 1
-# they were lost, and a 14 ms stall at 200 Hz became a gap longer than max_bridged_samples:
-# zero output). The amplifier stage keeps a few setpoints so that two arriving together are
+# newer samples until a lost one is repaired, a stall longer than the realtime watchdog
+# allows (setpoint_timeout_s, 50 ms). The encoder history is a stall deep (32 samples: 32 ms
+# at 1 kHz, 160 ms at 200 Hz) and handed to the controller whole: after a host stall it acts
+# on the newest sample and its Kalman filter takes the measurements of the older ones (a
+# shallower history would drop them, and a stall of a few samples would become a gap longer
+# than max_bridged_samples: zero output). The amplifier stage keeps a few setpoints so that two arriving together are
 # both latched at their instants. Publishers stay reliable with their deep history: the
 # recorder's reliable subscriptions still get everything.
 REALTIME_ENCODER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=32,

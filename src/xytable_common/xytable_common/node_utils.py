@@ -137,8 +137,8 @@ def make_executor(kind: str | None = None):
     Default: the SingleThreadedExecutor. ``XYTABLE_EXECUTOR=events`` selects rclpy's
     experimental EventsExecutor, measured about 2x faster in the lockstep graph
     (BENCHMARKS.md) but not the default: in this rclpy build it hangs on waits without a
-    timeout (run_node always gives one), and in our runs it occasionally stopped firing a
-    timer and lost messages of low-rate topics.
+    timeout (run_node always gives one), and it can stop firing a timer and lose messages
+    of low-rate topics.
     """
     if (kind or os.environ.get('XYTABLE_EXECUTOR', 'single')) == 'events':
         from rclpy.experimental import EventsExecutor

@@ -166,9 +166,9 @@ class _Process:
 
 
 # A node's last messages are delivered before it is destroyed, for at most this long [s]:
-# longer than Fast DDS's heartbeat period (3 s). A message a reader lost at the transport is
-# sent again only after the writer's next heartbeat; a controller that waited 2 s took the
-# last 67 samples of its state and setpoints away from a recorder that had lost them.
+# longer than Fast DDS's heartbeat period (3 s), because a message a reader lost at the
+# transport is sent again only after the writer's next heartbeat; a writer destroyed sooner
+# takes it away from the reader (the recorder) for good.
 DELIVERY_WAIT_S = 4.0
 
 # The process's teardown (destroy the nodes, shut rclpy down, exit) comes after every node's

@@ -6,6 +6,11 @@ ENCODER_OK = 0          # amplifiers enabled, setpoints are being applied
 ENCODER_FAULT = 1       # watchdog or safety fault latched: current is zero until re-armed
 ENCODER_FINISHED = 2    # the hardware has stopped sampling (end of run); current is zero
 
+# xytable_msgs/ControllerState.status
+CONTROLLER_OK = 0       # the control law's output is applied
+CONTROLLER_HOLD = 1     # bad or missing input: a safe (zero) output is being held
+CONTROLLER_STOPPED = 2  # the hardware reported a fault or the end of the run
+
 # xytable_msgs/ReferenceSample.phase
 REFERENCE_RUN_IN = 0    # smooth run-in from rest onto the path
 REFERENCE_PATH = 1      # on the periodic path of eq. (8)

@@ -112,11 +112,30 @@ def check_overrides(node: str, schema: Iterable[Param], given: Mapping[str, Any]
     return {name: by_name[name].check(node, value) for name, value in given.items()}
 
 
+# A parameter whose default is the node's packaged YAML (its schema takes it from there:
+# xytable_control.schemas.schema_of).
+FROM_YAML = None
+
+# The sample rate, declared by every node of a run from this one parameter: its range is
+# checked here (Param.check), and a run refuses nodes that disagree (xytable_bringup.run).
+SAMPLE_RATE = Param('sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ,
+                    'sample rate, the same in every node of a run [Hz]', SAMPLE_RATE_MIN_HZ,
+                    SAMPLE_RATE_MAX_HZ)
+
+
+def sample_rate_refusal(rate_hz: float) -> str | None:
+    """Why a command's ``--sample-rate`` is refused (SAMPLE_RATE's range), or None."""
+    try:
+        SAMPLE_RATE.check('--sample-rate', float(rate_hz))
+    except ValueError:
+        return (f'--sample-rate {rate_hz:g}: allowed {SAMPLE_RATE.low:g} .. '
+                f'{SAMPLE_RATE.high:g} Hz')
+    return None
+
 # The hardware contract's parameters, the same for the emulator and the driver.
 HARDWARE_PARAMS: list[Param] = [
     Param('clock_mode', 'lockstep', 'lockstep | realtime', choices=('lockstep', 'realtime')),
-    Param('sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ, 'sample rate [Hz]', SAMPLE_RATE_MIN_HZ,
-          SAMPLE_RATE_MAX_HZ),
+    SAMPLE_RATE,
     Param('max_samples', 0, 'stop after this many samples (0: at the run end the controller '
           'says on table/run_end, else never)', 0, 2**40),
     Param('setpoint_timeout_s', 0.05, 'realtime watchdog: no valid setpoint for this long -> '

@@ -4,7 +4,8 @@ import math
 import pytest
 
 from xytable_control.controller import XYTableController
-from xytable_control.input_gate import (EncoderInput, InputGate, STATUS_FAULT)
+from xytable_contract.codes import ENCODER_FAULT
+from xytable_control.input_gate import EncoderInput, InputGate
 from xytable_control.settings import controller_config_from_params, default_controller_params
 
 P = 5_000_000
@@ -90,7 +91,7 @@ def test_faults_resends_and_out_of_order():
     gate = _gate()
     assert gate.decide(EncoderInput(0, period_ns=P), True).action == 'step'
     assert gate.decide(EncoderInput(0, period_ns=P), True).action == 'resend'
-    assert gate.decide(EncoderInput(1, STATUS_FAULT, P), True).action == 'hold'
+    assert gate.decide(EncoderInput(1, ENCODER_FAULT, P), True).action == 'hold'
     assert gate.decide(EncoderInput(2, period_ns=P), False).reason == 'no reference for sample 3'
     assert 'controller configured' in gate.decide(EncoderInput(3, period_ns=2 * P), True).reason
     assert gate.decide(EncoderInput(1, period_ns=P), True).action == 'ignore'

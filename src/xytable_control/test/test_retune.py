@@ -6,7 +6,7 @@ import dataclasses
 import pytest
 
 from xytable_control.controller import XYTableController
-from xytable_control.settings import (CONTROLLER_SPECS, controller_config_from_params,
+from xytable_control.settings import (CONTROLLER_CORE_PARAMS, controller_config_from_params,
                                       default_controller_params, retuned, SAFETY_PREFIX,
                                       safety_from_params, TUNABLE_CONFIG_FIELDS)
 
@@ -18,7 +18,7 @@ def _cfg(**over):
 
 
 def test_every_tunable_spec_maps_to_a_config_field_or_a_safety_limit():
-    tunable = {s.name for s in CONTROLLER_SPECS if s.tunable}
+    tunable = {s.name for s in CONTROLLER_CORE_PARAMS if s.tunable}
     assert tunable == set(TUNABLE_CONFIG_FIELDS) | {
         n for n in tunable if n.startswith(SAFETY_PREFIX)}
     fields = {f.name for f in dataclasses.fields(_cfg()[0])}

@@ -148,8 +148,8 @@ class ControllerNode(Node):
         """Subscribe to the encoder: the controller joins the sample loop only once it holds
         the reference's first chunk. The hardware starts sampling when the controller's
         encoder subscription is matched, so no run starts with samples the controller must
-        hold for want of a reference (a realtime run in CI held its first 21 when the
-        trajectory's chunks reached the controller after the emulator had started)."""
+        hold for want of a reference (in realtime the trajectory's first chunk can reach the
+        controller after the hardware's first samples)."""
         # taken as CDR and decoded with struct (conversions.encoder_from_cdr): the rosidl
         # message's Python setters cost more than the rest of taking a sample
         # realtime: a burst after a host stall is handed over whole (batch)

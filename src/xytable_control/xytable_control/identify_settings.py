@@ -4,24 +4,23 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from xytable_contract.codes import IDENTIFY_NODE, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
-from xytable_contract.params import Param
+from xytable_contract.codes import IDENTIFY_NODE
+from xytable_contract.params import FROM_YAML, Param, SAMPLE_RATE
 
 from xytable_control.identification import AXES, AxisExperiment, ExperimentConfig
-from xytable_control.settings import (_axis_specs, CALIBRATION_SPECS, calibration_from_params,
-                                      load_param_file, package_config, Spec)
+from xytable_control.settings import (axis_params, CALIBRATION_PARAMS, calibration_from_params,
+                                      load_param_file, package_config)
 
 AXIS_CHOICES = ('x', 'y', 'both')
 
-IDENTIFY_SPECS: list[Spec] = [
-    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', SAMPLE_RATE_MIN_HZ,
-         SAMPLE_RATE_MAX_HZ),
-    Spec('axes', 'which axes to identify: x | y | both', choices=AXIS_CHOICES),
-    Spec('clock_mode', 'lockstep | realtime', choices=('lockstep', 'realtime')),
-    Spec('hold_s', 'rest between strokes [s]', 0.05, 60.0),
-    Spec('da_min', 'lowest DA code [counts]', -32768, -1),
-    Spec('da_max', 'highest DA code [counts]', 1, 32767),
-] + CALIBRATION_SPECS + _axis_specs('experiment', [
+IDENTIFY_CORE_PARAMS: list[Param] = [
+    SAMPLE_RATE,
+    Param('axes', FROM_YAML, 'which axes to identify: x | y | both', choices=AXIS_CHOICES),
+    Param('clock_mode', FROM_YAML, 'lockstep | realtime', choices=('lockstep', 'realtime')),
+    Param('hold_s', FROM_YAML, 'rest between strokes [s]', 0.05, 60.0),
+    Param('da_min', FROM_YAML, 'lowest DA code [counts]', -32768, -1),
+    Param('da_max', FROM_YAML, 'highest DA code [counts]', 1, 32767),
+] + CALIBRATION_PARAMS + axis_params('experiment', [
     ('window_m', '[lo, hi] of the strokes [m]', -10.0, 10.0),
     ('velocity_levels_mps', 'cruise speeds [m/s]', 1e-3, 10.0),
     ('accel_mps2', 'stroke acceleration [m/s^2]', 1e-3, 100.0),
@@ -36,7 +35,7 @@ IDENTIFY_SPECS: list[Spec] = [
 def identify_schema() -> list[Param]:
     """Every parameter of the identification node."""
     from xytable_control.schemas import schema_of
-    return schema_of(IDENTIFY_SPECS, default_identify_params()) + [
+    return schema_of(IDENTIFY_CORE_PARAMS, default_identify_params()) + [
         Param('frame_id', 'xytable', 'frame_id of published headers')]
 
 
@@ -77,23 +76,22 @@ def experiment_from_params(p: Mapping[str, Any]) -> ExperimentConfig:
 
 
 # ---------------------------------------------------------------- the FRF experiment
-FRF_SPECS: list[Spec] = [
-    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', SAMPLE_RATE_MIN_HZ,
-         SAMPLE_RATE_MAX_HZ),
-    Spec('axes', 'which axes to measure: x | y | both', choices=AXIS_CHOICES),
-    Spec('clock_mode', 'lockstep | realtime', choices=('lockstep', 'realtime')),
-    Spec('hold_s', 'rest between strokes [s]', 0.05, 60.0),
-    Spec('period_s', 'period of the multisine [s]', 0.1, 60.0),
-    Spec('f_min_hz', 'lowest line of the multisine [Hz]', 0.01, 1000.0),
-    Spec('f_max_hz', 'highest line of the multisine [Hz]', 0.01, 1000.0),
-    Spec('line_spacing_hz', 'spacing of the multisine lines, a multiple of 1 / period_s [Hz]',
-         0.01, 100.0),
-    Spec('flat_below_hz', 'the multisine lines below have the amplitude of this one [Hz]', 0.0,
-         1000.0),
-    Spec('settle_s', 'the start of each cruise the analysis leaves out [s]', 0.0, 60.0),
-    Spec('da_min', 'lowest DA code [counts]', -32768, -1),
-    Spec('da_max', 'highest DA code [counts]', 1, 32767),
-] + CALIBRATION_SPECS + _axis_specs('experiment', [
+FRF_CORE_PARAMS: list[Param] = [
+    SAMPLE_RATE,
+    Param('axes', FROM_YAML, 'which axes to measure: x | y | both', choices=AXIS_CHOICES),
+    Param('clock_mode', FROM_YAML, 'lockstep | realtime', choices=('lockstep', 'realtime')),
+    Param('hold_s', FROM_YAML, 'rest between strokes [s]', 0.05, 60.0),
+    Param('period_s', FROM_YAML, 'period of the multisine [s]', 0.1, 60.0),
+    Param('f_min_hz', FROM_YAML, 'lowest line of the multisine [Hz]', 0.01, 1000.0),
+    Param('f_max_hz', FROM_YAML, 'highest line of the multisine [Hz]', 0.01, 1000.0),
+    Param('line_spacing_hz', FROM_YAML, 'spacing of the multisine lines, a multiple of 1 / '
+          'period_s [Hz]', 0.01, 100.0),
+    Param('flat_below_hz', FROM_YAML, 'the multisine lines below have the amplitude of this one '
+          '[Hz]', 0.0, 1000.0),
+    Param('settle_s', FROM_YAML, 'the start of each cruise the analysis leaves out [s]', 0.0, 60.0),
+    Param('da_min', FROM_YAML, 'lowest DA code [counts]', -32768, -1),
+    Param('da_max', FROM_YAML, 'highest DA code [counts]', 1, 32767),
+] + CALIBRATION_PARAMS + axis_params('experiment', [
     ('window_m', '[lo, hi] of the strokes [m]', -10.0, 10.0),
     ('velocity_mps', 'cruise speed of the strokes [m/s]', 1e-3, 10.0),
     ('accel_mps2', 'stroke acceleration [m/s^2]', 1e-3, 100.0),
@@ -107,7 +105,7 @@ FRF_SPECS: list[Spec] = [
 def frf_schema() -> list[Param]:
     """Every parameter of the FRF experiment's node."""
     from xytable_control.schemas import schema_of
-    return schema_of(FRF_SPECS, default_frf_params()) + [
+    return schema_of(FRF_CORE_PARAMS, default_frf_params()) + [
         Param('frame_id', 'xytable', 'frame_id of published headers')]
 
 

@@ -29,9 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-STATUS_OK = 0       # EncoderSample.STATUS_* (the message package is not imported here)
-STATUS_FAULT = 1
-STATUS_FINISHED = 2
+from xytable_contract.codes import ENCODER_FAULT, ENCODER_FINISHED, ENCODER_OK
 
 COUNTER_NAMES = ('samples', 'resends', 'backwards', 'stale', 'gaps', 'bridged', 'long_gaps',
                  'hardware_fault', 'period_mismatch', 'missing_reference', 'held', 'malformed')
@@ -42,7 +40,7 @@ class EncoderInput:
     """The fields of an encoder sample the policy needs (counts travel alongside)."""
 
     sample: int
-    status: int = STATUS_OK
+    status: int = ENCODER_OK
     period_ns: int = 0
     payload: object = None      # the node's message, handed back untouched
 
@@ -107,7 +105,7 @@ class InputGate:
         usable (not newer than the last, a fault, another period, a gap longer than
         max_bridged_samples: the sample acted on next then decides)."""
         k = sample.sample
-        if self.last < 0 or k <= self.last or sample.status != STATUS_OK \
+        if self.last < 0 or k <= self.last or sample.status != ENCODER_OK \
                 or sample.period_ns != self.period_ns:
             return None
         gap = k - self.last - 1
@@ -136,7 +134,7 @@ class InputGate:
             self.counts['gaps'] += 1
             self.counts['bridged'] += gap
         reason = ''
-        if sample.status == STATUS_FAULT:
+        if sample.status == ENCODER_FAULT:
             self.counts['hardware_fault'] += 1
             reason = 'hardware fault latched'
         elif sample.period_ns != self.period_ns:

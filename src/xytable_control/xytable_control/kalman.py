@@ -15,56 +15,19 @@ Two models are provided:
     state absorbs friction, ripple and inertia error, so the filter follows the trajectory's
     acceleration without lag.
 
-Choice, by measurement (headless closed loop of the cores, paper's circle, 200 Hz, seed 1,
-full adaptive compensation from 0 %, cycles 2-4; the paper's loop, ``kalman.input:
-commanded``, ``friction_switch: estimate``, T_a = 1 s -- with the net input of the current
-defaults the filter no longer has to learn the friction switches and ``cv`` comes within
-1.5x of ``ca``, docs/adaptation/report.md; reproduce with
-``xytable_bringup.headless.run_headless({'kalman.model': ..., 'kalman.process_noise': ...})``):
-
-=====  ============  ======================  ==========================
-model  noise         RMS prediction error    max y error, cycle 2
-=====  ============  ======================  ==========================
-ca     50 m/s^3      x 5.2 um, y 21.5 um     0.82 mm
-ca     200 m/s^3     x 6.6 um, y 20.4 um     0.72 mm
-ca     1000 m/s^3    x 7.7 um, y 29.7 um     0.75 mm
-cv     1 m/s^2       x 15.9 um, y 85.0 um    2.26 mm
-cv     5 m/s^2       x 17.4 um, y 62.1 um    1.95 mm
-cv     20 m/s^2      x 26.5 um, y 68.5 um    1.85 mm
-=====  ============  ======================  ==========================
-
-``cv`` is biased by the 12.5-45 N of friction it does not know and lags the circle's
-acceleration; raising its noise trades the lag for noise and never reaches ``ca``. ``ca``
-with 200 m/s^3 is the default.
+The default is ``ca``: ``cv`` is biased by the friction it does not know and lags the circle's
+acceleration, and raising its noise trades the lag for noise without reaching ``ca``. Compare
+them in the headless closed loop of the cores:
+``xytable_bringup.headless.run_headless({'kalman.model': 'cv', 'kalman.process_noise': 5.0})``.
 
 Inertia of the prediction (``kalman.mass_source``). B = [dt^2/2, dt, 0] / m needs the axis
-inertia. A real rig's nominal mass can be off by tens of percent, so the controller can
-predict with its adapted estimate theta_1, theta_2 (kept within 0.25..4 x nominal, so a 0 %
-start does not divide by zero); the gain does not depend on m. Measured (headless loop,
-200 Hz, seed 1, 4 cycles, y max per cycle [mm], the paper's loop as above; with the current
-defaults the two sources are within 1 % over seeds 1-5; ``run_headless(..., plant_overrides=
-{'x.mass_kg': 60.45, 'y.mass_kg': 5.59})`` for the rig 30 % heavier than the nominal):
-
-=====================  ========  =======  =========================
-scenario               rig mass  source   y max, cycles 1-4
-=====================  ========  =======  =========================
-full-unknown-adaptive  exact     nominal  4.940 0.718 0.523 0.556
-full-unknown-adaptive  exact     adapted  4.918 0.661 0.492 0.523
-full-unknown-adaptive  +30 %     nominal  5.208 0.806 0.670 0.569
-full-unknown-adaptive  +30 %     adapted  5.179 0.741 0.564 0.515
-full-adaptive          +30 %     nominal  0.661 0.462 0.362 0.698
-full-adaptive          +30 %     adapted  0.566 0.384 0.311 0.382
-=====================  ========  =======  =========================
-
-The ``ca`` disturbance state absorbs most of a wrong mass (RMS prediction error 19-20 um in y
-either way); the adapted mass lowers the tracking error by 5-15 % in these cases. It is not
-the default, for a measured reason: it couples the prediction to the estimator's weaknesses.
-With leakage (``adaptation.leakage_per_s: 5``, pulling theta towards theta(t0) = 0) on the
-poorly exciting task of tests/test_adaptation_robustness.py the inertia estimates stay near
-zero (x 9 kg of 46.5), the prediction runs at the 0.25 x nominal floor, and the periodic x
-estimate drifts to 89 N (16 N with the nominal mass, against 12.5 N true). A prediction that
-does not depend on the adaptation cannot be destabilised by it. In ``fixed`` mode theta is
-the nominal and both sources are the same.
+inertia: the nominal (the default), or the adapted estimate theta_1, theta_2 (kept within
+0.25..4 x nominal, so a 0 % start does not divide by zero); the gain does not depend on m.
+The ``ca`` disturbance state absorbs most of a wrong mass either way. The nominal is the
+default because a prediction that does not depend on the adaptation cannot be destabilised
+by it: with leakage on a poorly exciting task (tests/test_adaptation_robustness.py) the
+inertia estimates stay near zero and the prediction would run at the 0.25 x nominal floor.
+In ``fixed`` mode theta is the nominal and both sources are the same.
 
 The filter runs at its steady-state gain: the model is time invariant, the gain converges in
 a few dozen samples, and a constant gain keeps the per-sample cost to a few multiply-adds.

@@ -3,15 +3,16 @@
 defaults, which fix the types, as :class:`xytable_contract.params.Param` lists."""
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any, Mapping
 
-from xytable_contract.params import Param
+from xytable_contract.params import FROM_YAML, Param
 
-from xytable_control.settings import (CONTROLLER_SPECS, default_controller_params,
-                                      default_trajectory_params, Spec, TRAJECTORY_SPECS)
+from xytable_control.settings import (CONTROLLER_CORE_PARAMS, default_controller_params,
+                                      default_trajectory_params, TRAJECTORY_CORE_PARAMS)
 
 
-# The controller node's own parameters (beside the core's CONTROLLER_SPECS).
+# The controller node's own parameters (beside the core's CONTROLLER_CORE_PARAMS).
 CONTROLLER_NODE_PARAMS: list[Param] = [
     Param('frame_id', 'xytable', 'frame_id of published headers'),
     Param('reference_horizon_s', 1.0, 'ask the trajectory for the reference this far ahead [s]',
@@ -29,18 +30,20 @@ CONTROLLER_NODE_PARAMS: list[Param] = [
 ]
 
 
-def schema_of(specs: list[Spec], defaults: Mapping[str, Any]) -> list[Param]:
-    """A node's typed schema: its specs with the packaged defaults (which fix the types)."""
-    return [Param(s.name, defaults[s.name], s.description, s.low, s.high, s.choices, s.tunable)
-            for s in specs]
+def schema_of(params: list[Param], defaults: Mapping[str, Any]) -> list[Param]:
+    """A node's typed schema: its parameters with the packaged defaults where they take
+    theirs from the YAML (FROM_YAML; the YAML's value fixes the type), and the packaged value
+    of a parameter that has a default of its own (SAMPLE_RATE) over it."""
+    return [replace(p, default=defaults[p.name]) if p.default is FROM_YAML or p.name in defaults
+            else p for p in params]
 
 
 def controller_schema() -> list[Param]:
     """Every parameter of the controller node."""
-    return schema_of(CONTROLLER_SPECS, default_controller_params()) + CONTROLLER_NODE_PARAMS
+    return schema_of(CONTROLLER_CORE_PARAMS, default_controller_params()) + CONTROLLER_NODE_PARAMS
 
 
-# The trajectory node's own parameters (beside the task's TRAJECTORY_SPECS).
+# The trajectory node's own parameters (beside the task's TRAJECTORY_CORE_PARAMS).
 TRAJECTORY_NODE_PARAMS: list[Param] = [
     Param('frame_id', 'xytable', 'frame_id of the reference path (trajectory/path)'),
     Param('path_poses_max', 1000, 'trajectory/path: at most this many poses of the reference '
@@ -50,4 +53,4 @@ TRAJECTORY_NODE_PARAMS: list[Param] = [
 
 def trajectory_schema() -> list[Param]:
     """Every parameter of the trajectory node."""
-    return schema_of(TRAJECTORY_SPECS, default_trajectory_params()) + TRAJECTORY_NODE_PARAMS
+    return schema_of(TRAJECTORY_CORE_PARAMS, default_trajectory_params()) + TRAJECTORY_NODE_PARAMS

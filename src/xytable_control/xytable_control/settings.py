@@ -7,13 +7,13 @@ become dotted names (``nominal.x.mass_kg``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 import math
 import os
 from typing import Any, Mapping
 
 import yaml
-from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_contract.params import FROM_YAML, Param, SAMPLE_RATE
 
 from xytable_control.controller_config import (ADAPTATION_GAINS, AxisCalibration,
                                                ControllerConfig, FRICTION_SWITCHES,
@@ -25,85 +25,83 @@ CONTROLLER_NODE = 'xytable_controller'
 TRAJECTORY_NODE = 'xytable_trajectory'
 
 
-@dataclass(frozen=True)
-class Spec:
-    """One declared parameter: name, description with unit, allowed range or choices."""
-
-    name: str
-    description: str
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[str, ...] | None = None
-    tunable: bool = False       # settable during a run, applied at a sample boundary
-
-
-def _axis_specs(prefix: str, fields: list[tuple[str, str, float, float]]) -> list[Spec]:
-    return [Spec(f'{prefix}.{a}.{f}', f'{a}: {d}', lo, hi) for a in ('x', 'y') for f, d, lo, hi in fields]
+def axis_params(prefix: str, fields: list[tuple[str, str, float, float]]) -> list[Param]:
+    """``prefix.x.<field>`` and ``prefix.y.<field>`` for each (field, description, low, high),
+    their defaults from the packaged YAML."""
+    return [Param(f'{prefix}.{a}.{f}', FROM_YAML, f'{a}: {d}', lo, hi)
+            for a in ('x', 'y') for f, d, lo, hi in fields]
 
 
 # The rig's data-sheet scaling, declared alike by every node that converts counts (the
 # controller, the identification node).
-CALIBRATION_SPECS: list[Spec] = _axis_specs('calibration', [
+CALIBRATION_PARAMS: list[Param] = axis_params('calibration', [
     ('encoder_offset_m', 'position at 0 counts [m]', -10.0, 10.0),
     ('encoder_scale_m_per_count', 'encoder scale [m/count]', 1e-9, 1e-2),
     ('da_gain_counts_per_n', 'amplifier gain [DA counts/N]', 1e-3, 1e4),
 ])
 
-CONTROLLER_SPECS: list[Spec] = [
-    Spec('sample_rate_hz', 'sample rate, must match the hardware [Hz]', SAMPLE_RATE_MIN_HZ,
-         SAMPLE_RATE_MAX_HZ),
-    Spec('mode', 'pd | fixed | adaptive', choices=MODES),
-    Spec('friction_model', 'friction model class', choices=MODEL_CLASSES),
-    Spec('direction_dependent', 'separate + and - friction parameters'),
-    Spec('initial_fraction', 'initial estimate as a fraction of the nominal model [-]', 0.0, 2.0),
-    Spec('initial_parameters_file', 'YAML with 18 initial parameters ("" = none)'),
-    Spec('save_parameters_file', 'write the adapted parameters here at shutdown ("" = none)'),
-    Spec('omega_c_rad_s', 'error dynamics bandwidth omega_c [rad/s]', 0.1, 1000.0,
-         tunable=True),
-    Spec('beta_c', 'error dynamics damping beta_c [-]', 0.05, 5.0, tunable=True),
-    Spec('da_min', 'lowest DA code [counts]', -32768, -1),
-    Spec('da_max', 'highest DA code [counts]', 1, 32767),
-    Spec('reference_wait_s', 'lockstep: wait for a missing reference (wall) [s]', 0.0, 60.0),
-    Spec('clock_mode', 'lockstep (every sample in order, deep queue) | realtime (the newest '
-         'encoder sample wins)', choices=('lockstep', 'realtime')),
-    Spec('max_bridged_samples', 'encoder samples that may be missing in a row and are bridged by '
-         'the Kalman prediction; a longer gap holds zero output for that sample [samples]', 0, 1000),
-    Spec('adaptation.convergence_time_s', 'tuning rule convergence time T_a [s]', 0.01, 1e4,
-         tunable=True),
-    Spec('adaptation.detune', 'divides all adaptation gains [-]', 1e-3, 1e6, tunable=True),
-    Spec('adaptation.design_velocity_rms_mps', 'RMS speed of the design task [m/s]', 1e-4, 10.0),
-    Spec('adaptation.design_accel_rms_mps2', 'RMS acceleration of the design task [m/s^2]', 1e-4, 100.0),
-    Spec('adaptation.gains', '18 comma-separated Gamma^-1 entries ("" = tuning rule)'),
-    Spec('adaptation.gain', 'diagonal (the rule: one gain per parameter) | covariance (the '
-         'rule with the running regressor covariance)', choices=ADAPTATION_GAINS),
-    Spec('adaptation.covariance_memory_s', 'covariance gain: memory of the regressor '
-         'covariance [s]', 0.01, 1e4),
-    Spec('adaptation.freeze_on_saturation', 'no adaptation while the command saturates',
-         tunable=True),
-    Spec('adaptation.projection', 'project estimates into +-projection_factor*|nominal|',
-         tunable=True),
-    Spec('adaptation.projection_factor', 'projection bound factor [-]', 1.0, 100.0,
-         tunable=True),
-    Spec('adaptation.dead_zone_mps', 'adaptation dead zone on |s| [m/s]', 0.0, 1.0,
-         tunable=True),
-    Spec('adaptation.leakage_per_s', 'sigma-modification leakage [1/s]', 0.0, 100.0,
-         tunable=True),
-    Spec('kalman.model', 'ca | cv', choices=('ca', 'cv')),
-    Spec('kalman.process_noise', 'ca: jerk std [m/s^3]; cv: acceleration std [m/s^2]', 1e-6, 1e7),
-    Spec('kalman.mass_source', 'inertia of the prediction: nominal | adapted (the adapted '
-         'theta_1, theta_2, kept within 0.25..4 x nominal)', choices=KALMAN_MASS_SOURCES),
-    Spec('kalman.input', 'force the prediction takes: commanded | net (commanded less the '
-         'model friction)', choices=KALMAN_INPUTS),
-    Spec('friction_switch', 'direction of the friction model: estimate (sign of the estimated '
-         'velocity) | reference (sign of the reference velocity over the applied interval)',
-         choices=FRICTION_SWITCHES),
-    Spec('safety.following_error_m', '[x, y] following-error trip |q_d - q| (0: off) [m]',
-         0.0, 1.0, tunable=True),
-    Spec('safety.travel_min_m', '[x, y] soft travel limit, lower: trip below it [m]', -1.0,
-         3.0, tunable=True),
-    Spec('safety.travel_max_m', '[x, y] soft travel limit, upper: trip above it [m]', -1.0,
-         3.0, tunable=True),
-] + CALIBRATION_SPECS + _axis_specs('nominal', [
+CONTROLLER_CORE_PARAMS: list[Param] = [
+    SAMPLE_RATE,
+    Param('mode', FROM_YAML, 'pd | fixed | adaptive', choices=MODES),
+    Param('friction_model', FROM_YAML, 'friction model class', choices=MODEL_CLASSES),
+    Param('direction_dependent', FROM_YAML, 'separate + and - friction parameters'),
+    Param('initial_fraction', FROM_YAML, 'initial estimate as a fraction of the nominal model [-]',
+          0.0, 2.0),
+    Param('initial_parameters_file', FROM_YAML, 'YAML with 18 initial parameters ("" = none)'),
+    Param('save_parameters_file', FROM_YAML, 'write the adapted parameters here at shutdown ("" = '
+          'none)'),
+    Param('omega_c_rad_s', FROM_YAML, 'error dynamics bandwidth omega_c [rad/s]',
+          0.1, 1000.0, tunable=True),
+    Param('beta_c', FROM_YAML, 'error dynamics damping beta_c [-]', 0.05, 5.0, tunable=True),
+    Param('da_min', FROM_YAML, 'lowest DA code [counts]', -32768, -1),
+    Param('da_max', FROM_YAML, 'highest DA code [counts]', 1, 32767),
+    Param('reference_wait_s', FROM_YAML, 'lockstep: wait for a missing reference (wall) [s]',
+          0.0, 60.0),
+    Param('clock_mode', FROM_YAML, 'lockstep (every sample in order, deep queue) | realtime (the '
+          'newest encoder sample wins)', choices=('lockstep', 'realtime')),
+    Param('max_bridged_samples', FROM_YAML, 'encoder samples that may be missing in a row and are '
+          'bridged by the Kalman prediction; a longer gap holds zero output for that sample '
+          '[samples]', 0, 1000),
+    Param('adaptation.convergence_time_s', FROM_YAML, 'tuning rule convergence time T_a [s]',
+          0.01, 1e4, tunable=True),
+    Param('adaptation.detune', FROM_YAML, 'divides all adaptation gains [-]',
+          1e-3, 1e6, tunable=True),
+    Param('adaptation.design_velocity_rms_mps', FROM_YAML, 'RMS speed of the design task [m/s]',
+          1e-4, 10.0),
+    Param('adaptation.design_accel_rms_mps2', FROM_YAML, 'RMS acceleration of the design task '
+          '[m/s^2]', 1e-4, 100.0),
+    Param('adaptation.gains', FROM_YAML, '18 comma-separated Gamma^-1 entries ("" = tuning rule)'),
+    Param('adaptation.gain', FROM_YAML, 'diagonal (the rule: one gain per parameter) | covariance '
+          '(the rule with the running regressor covariance)', choices=ADAPTATION_GAINS),
+    Param('adaptation.covariance_memory_s', FROM_YAML, 'covariance gain: memory of the regressor '
+          'covariance [s]', 0.01, 1e4),
+    Param('adaptation.freeze_on_saturation', FROM_YAML, 'no adaptation while the command '
+          'saturates', tunable=True),
+    Param('adaptation.projection', FROM_YAML, 'project estimates into '
+          '+-projection_factor*|nominal|', tunable=True),
+    Param('adaptation.projection_factor', FROM_YAML, 'projection bound factor [-]',
+          1.0, 100.0, tunable=True),
+    Param('adaptation.dead_zone_mps', FROM_YAML, 'adaptation dead zone on |s| [m/s]',
+          0.0, 1.0, tunable=True),
+    Param('adaptation.leakage_per_s', FROM_YAML, 'sigma-modification leakage [1/s]',
+          0.0, 100.0, tunable=True),
+    Param('kalman.model', FROM_YAML, 'ca | cv', choices=('ca', 'cv')),
+    Param('kalman.process_noise', FROM_YAML, 'ca: jerk std [m/s^3]; cv: acceleration std [m/s^2]',
+          1e-6, 1e7),
+    Param('kalman.mass_source', FROM_YAML, 'inertia of the prediction: nominal | adapted (the '
+          'adapted theta_1, theta_2, kept within 0.25..4 x nominal)', choices=KALMAN_MASS_SOURCES),
+    Param('kalman.input', FROM_YAML, 'force the prediction takes: commanded | net (commanded less '
+          'the model friction)', choices=KALMAN_INPUTS),
+    Param('friction_switch', FROM_YAML, 'direction of the friction model: estimate (sign of the '
+          'estimated velocity) | reference (sign of the reference velocity over the applied '
+          'interval)', choices=FRICTION_SWITCHES),
+    Param('safety.following_error_m', FROM_YAML, '[x, y] following-error trip |q_d - q| (0: off) '
+          '[m]', 0.0, 1.0, tunable=True),
+    Param('safety.travel_min_m', FROM_YAML, '[x, y] soft travel limit, lower: trip below it [m]',
+          -1.0, 3.0, tunable=True),
+    Param('safety.travel_max_m', FROM_YAML, '[x, y] soft travel limit, upper: trip above it [m]',
+          -1.0, 3.0, tunable=True),
+] + CALIBRATION_PARAMS + axis_params('nominal', [
     ('mass_kg', 'nominal inertia [kg]', 1e-3, 1e4),
     ('coulomb_pos_n', 'nominal a_c+ [N]', 0.0, 1e4),
     ('coulomb_neg_n', 'nominal a_c- [N]', 0.0, 1e4),
@@ -116,20 +114,20 @@ CONTROLLER_SPECS: list[Spec] = [
     ('periodic_freq_radpm', 'spatial frequency w_p, known [rad/m]', 0.0, 1e5),
 ])
 
-TRAJECTORY_SPECS: list[Spec] = [
-    Spec('sample_rate_hz', 'sample rate [Hz]', SAMPLE_RATE_MIN_HZ, SAMPLE_RATE_MAX_HZ),
-    Spec('center_x_m', 'a [m]', 0.0, 2.0),
-    Spec('center_y_m', 'b [m]', 0.0, 2.0),
-    Spec('radius_m', 'R_d [m]', 1e-3, 0.5),
-    Spec('omega_rad_s', 'omega_d [rad/s]', 1e-3, 50.0),
-    Spec('psi0_rad', 'psi_0 [rad]', -2 * math.pi, 2 * math.pi),
-    Spec('cycle_s', 'cycle duration [s]', 0.01, 600.0),
-    Spec('cycles', 'number of cycles', 1, 1000),
-    Spec('run_in_s', 'run-in duration [s]', 0.05, 60.0),
-    Spec('start_hold_s', 'rest before the run-in [s]', 0.0, 60.0),
-    Spec('end_hold_s', 'rest after the run-out [s]', 0.0, 60.0),
-    Spec('chunk_samples', 'samples per ReferenceChunk', 1, 10000),
-    Spec('lookahead_s', 'published horizon ahead of the rig [s]', 0.05, 600.0),
+TRAJECTORY_CORE_PARAMS: list[Param] = [
+    SAMPLE_RATE,
+    Param('center_x_m', FROM_YAML, 'a [m]', 0.0, 2.0),
+    Param('center_y_m', FROM_YAML, 'b [m]', 0.0, 2.0),
+    Param('radius_m', FROM_YAML, 'R_d [m]', 1e-3, 0.5),
+    Param('omega_rad_s', FROM_YAML, 'omega_d [rad/s]', 1e-3, 50.0),
+    Param('psi0_rad', FROM_YAML, 'psi_0 [rad]', -2 * math.pi, 2 * math.pi),
+    Param('cycle_s', FROM_YAML, 'cycle duration [s]', 0.01, 600.0),
+    Param('cycles', FROM_YAML, 'number of cycles', 1, 1000),
+    Param('run_in_s', FROM_YAML, 'run-in duration [s]', 0.05, 60.0),
+    Param('start_hold_s', FROM_YAML, 'rest before the run-in [s]', 0.0, 60.0),
+    Param('end_hold_s', FROM_YAML, 'rest after the run-out [s]', 0.0, 60.0),
+    Param('chunk_samples', FROM_YAML, 'samples per ReferenceChunk', 1, 10000),
+    Param('lookahead_s', FROM_YAML, 'published horizon ahead of the rig [s]', 0.05, 600.0),
 ]
 
 
@@ -233,7 +231,7 @@ def _per_axis(p: Mapping[str, Any], prefix: str, cls) -> tuple:
 
 
 def calibration_from_params(p: Mapping[str, Any]) -> tuple[AxisCalibration, AxisCalibration]:
-    """``calibration.<axis>.<field>`` (CALIBRATION_SPECS) -> the x and y AxisCalibration."""
+    """``calibration.<axis>.<field>`` (CALIBRATION_PARAMS) -> the x and y AxisCalibration."""
     return _per_axis(p, 'calibration', AxisCalibration)
 
 
@@ -272,7 +270,7 @@ def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
     return cfg
 
 
-# The tunable parameters of the controller (CONTROLLER_SPECS, tunable=True) that are fields of
+# The tunable parameters of the controller (CONTROLLER_CORE_PARAMS, tunable=True) that are fields of
 # ControllerConfig, and their fields; the other tunables are the safety limits (safety.*).
 TUNABLE_CONFIG_FIELDS = {
     'omega_c_rad_s': 'omega_c_rad_s', 'beta_c': 'beta_c',

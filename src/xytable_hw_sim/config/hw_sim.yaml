@@ -7,7 +7,6 @@ xytable_hw_sim:
     sample_rate_hz: 200.0         # sample rate [Hz], 100 .. 2000
     seed: 1                       # torque-ripple generator seed
     ripple_enabled: true          # torque ripple 2 a_n (rand - 0.5) on/off
-    initial_position_m: [0.8445041867912629, 0.6050144175636353]  # [x, y] at rest [m]: start of the default trajectory's run-in
     max_samples: 0                # stop after this many samples (0: run until shut down)
     travel_limits_m: [0.3, 1.3, 0.3, 1.3]   # end stops [x_min, x_max, y_min, y_max] [m]: the 1 x 1 m working area
     setpoint_timeout_s: 0.05      # realtime watchdog: no valid setpoint for this long -> fault [s]

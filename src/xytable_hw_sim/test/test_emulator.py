@@ -5,7 +5,9 @@ import pytest
 
 from xytable_contract.run_gate import SETTLE_S, RunGate
 from xytable_hw_sim.amplifier import AmplifierStage
-from xytable_hw_sim.emulator import Emulator, STATUS_FAULT, STATUS_FINISHED, STATUS_OK
+from xytable_contract.codes import (ENCODER_FAULT as STATUS_FAULT,
+                                   ENCODER_FINISHED as STATUS_FINISHED, ENCODER_OK as STATUS_OK)
+from xytable_hw_sim.emulator import Emulator
 from xytable_hw_sim.plant import RigParams, XYTablePlant
 from xytable_hw_sim.table2 import table2_axes
 

@@ -25,6 +25,7 @@ from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 from xytable_common.scheduling import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
+from xytable_hw_sim.params import REST_POSITION_M
 from xytable_hw_sim.plant import RigParams, WORKING_AREA_M, XYTablePlant
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
@@ -273,7 +274,7 @@ def main(argv=None) -> int:
     ap.add_argument('--no-ripple', action='store_true')
     ap.add_argument('--travel-limits', type=float, nargs=4, default=WORKING_AREA_M,
                     metavar=('X_MIN', 'X_MAX', 'Y_MIN', 'Y_MAX'), help='end stops [m]')
-    ap.add_argument('--initial-position', type=float, nargs=2, default=(0.8445041867912629, 0.6050144175636353))
+    ap.add_argument('--initial-position', type=float, nargs=2, default=REST_POSITION_M)
     ap.add_argument('--lockstep-timeout-s', type=float, default=2.0)
     ap.add_argument('--crc-error-rate', type=float, default=0.0)
     ap.add_argument('--drop-rate', type=float, default=0.0)

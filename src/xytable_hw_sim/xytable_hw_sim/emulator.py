@@ -34,13 +34,13 @@ from __future__ import annotations
 from array import array
 from typing import Callable
 
+from xytable_contract.codes import ENCODER_FAULT, ENCODER_FINISHED, ENCODER_OK
 from xytable_contract.run_gate import RunGate
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.status import hardware_status, timing_stats
 
-STATUS_OK, STATUS_FAULT, STATUS_FINISHED = 0, 1, 2      # xytable_contract.codes.ENCODER_*
 HANDSHAKE_REPEAT_S = 0.2     # lockstep: sample 0 is repeated this often until answered [s]
 # lockstep: a later sample is sent again when its setpoint has not come this long: a message
 # lost on the way (either way) is otherwise repaired only at the writer's next heartbeat,
@@ -108,8 +108,8 @@ class Emulator:
 
     def status(self) -> int:
         if self.finished:
-            return STATUS_FINISHED
-        return STATUS_FAULT if self.amp.fault else STATUS_OK
+            return ENCODER_FINISHED
+        return ENCODER_FAULT if self.amp.fault else ENCODER_OK
 
     def diagnostic_values(self, window: int | None) -> tuple[int, str, dict]:
         """(level, message, values) of the amplifiers' status; timing over the newest

@@ -32,11 +32,16 @@ AXIS_UNITS = {
     'encoder_scale_m_per_count': 'encoder scale fac [m/count]',
 }
 
+# The table at rest where a run starts unless told otherwise: the start of the packaged
+# trajectory's run-in (xytable_control.trajectory.start_position of trajectory.yaml; the
+# emulator cannot import the controller's package, so tests/test_nominal_model.py checks it).
+REST_POSITION_M = (0.8445041867912629, 0.6050144175636353)
 # The emulator's own parameters (the driver accepts the first four and ignores them).
 EMULATOR_PARAMS: list[Param] = [
     Param('seed', 1, 'torque-ripple seed', 0, 2**31 - 1),
     Param('ripple_enabled', True, 'torque ripple 2 a_n (rand - 0.5) on/off'),
-    Param('initial_position_m', [0.8, 0.8], 'initial [x, y] position at rest [m]', -0.5, 2.5),
+    Param('initial_position_m', list(REST_POSITION_M), 'initial [x, y] position at rest [m]',
+          -0.5, 2.5),
     Param('travel_limits_m', list(WORKING_AREA_M), 'end stops [x_min, x_max, y_min, y_max] of '
           'the table [m]: an axis that reaches one stops on it and the amplifiers trip',
           -1.0, 3.0),

@@ -67,7 +67,22 @@ STATS_WINDOW = 1000
 class XYTableSimNode(ManagedHardware):
     """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``), a managed node
     (xytable_common.managed): the parameters are declared at construction, checked and turned
-    into the emulator's core by configure; activate enables the amplifiers."""
+    into the emulator's core by configure; activate enables the amplifiers.
+
+    A hardware kind built on this node (xytable_hw_replay) replaces the table behind the
+    encoders: its own parameters (``extra_params``), its plant (``make_plant``) and whether that
+    plant has a true state to publish on ``table/truth`` (``publishes_truth``)."""
+
+    publishes_truth = True
+
+    def extra_params(self) -> list:
+        """The kind's own parameters, declared with the emulator's (xytable_contract.Param)."""
+        return []
+
+    def make_plant(self, rig, seed: int, initial, params: dict):
+        """The table behind the amplifiers and encoders, from the checked parameters: the
+        emulator's plant (Table 2, the rig's effects, the seeded torque ripple)."""
+        return XYTablePlant(rig, seed, initial)
 
     def __init__(self) -> None:
         super().__init__(HARDWARE_NODE)
@@ -109,7 +124,7 @@ class XYTableSimNode(ManagedHardware):
         """Declare the schema (xytable_hw_sim.params): read-only, checked one by one here;
         configure checks them together."""
         p = declare_schema(self, [*HARDWARE_PARAMS, *EMULATOR_PARAMS, *FAULT_PARAMS,
-                                  *rig_params()])
+                                  *rig_params(), *self.extra_params()])
         try:
             p.update(declare_schema(self, plant_params(p['table2_file'])))
         except (OSError, ValueError) as exc:
@@ -162,7 +177,7 @@ class XYTableSimNode(ManagedHardware):
         """The emulator's core from the checked parameters."""
         try:
             self._rig, init, travel = validate(p)
-            plant = XYTablePlant(self._rig, int(p['seed']), init)
+            plant = self.make_plant(self._rig, int(p['seed']), init, p)
         except ValueError as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
         self._mode = p['clock_mode']
@@ -196,7 +211,8 @@ class XYTableSimNode(ManagedHardware):
         setpoint_qos = qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS
         own = self.own
         self._enc_pub = own(self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos))
-        self._truth_pub = own(self.create_publisher(PlantTruth, contract.TRUTH_TOPIC, qos))
+        self._truth_pub = (own(self.create_publisher(PlantTruth, contract.TRUTH_TOPIC, qos))
+                           if self.publishes_truth else None)
         self._clock_pub = own(self.create_publisher(Clock, contract.CLOCK_TOPIC,
                                                     contract.CLOCK_QOS))
         self._diag_pub = own(self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
@@ -246,7 +262,8 @@ class XYTableSimNode(ManagedHardware):
         if core.lockstep:
             self._clock_pub.publish(conversions.clock_msg(t_ns))
         # record-only stream: packed to CDR directly (conversions.TruthPacker)
-        self._truth_pub.publish(self._truth_packer.pack(core.plant, core.last_step, k, t_ns))
+        if self._truth_pub is not None:
+            self._truth_pub.publish(self._truth_packer.pack(core.plant, core.last_step, k, t_ns))
         if core.mode == 'lockstep' and k and k % self._diag_every == 0 and not core.finished:
             self._publish_diagnostics()
 
