@@ -149,3 +149,93 @@ def test_both_hardware_implementations_report_the_contracts_status_keys():
         wire.FrameParser(), 'realtime', 'pty')
     for values in (emulator, driver):
         assert set(HARDWARE_KEYS) <= set(values), set(HARDWARE_KEYS) - set(values)
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Every project module -> the project modules it imports (at the top or in a function)."""
+    paths = {}
+    for pkg in os.listdir(SRC):
+        top = os.path.join(SRC, pkg, pkg)
+        for folder, _dirs, files in os.walk(top) if os.path.isdir(top) else ():
+            for name in files:
+                if name.endswith('.py'):
+                    rel = os.path.relpath(os.path.join(folder, name[:-3]), os.path.join(SRC, pkg))
+                    paths[rel.replace(os.sep, '.').removesuffix('.__init__')] = \
+                        os.path.join(folder, name)
+    graph = {}
+    for module, path in paths.items():
+        deps = set()
+        for node in ast.walk(ast.parse(open(path, encoding='utf-8').read(), path)):
+            if isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                deps |= {n for n in [node.module, *(f'{node.module}.{a.name}' for a in node.names)]
+                         if n in paths}
+            elif isinstance(node, ast.Import):
+                deps |= {a.name for a in node.names if a.name in paths}
+        graph[module] = deps - {module}
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected sets of more than one module (Tarjan)."""
+    index, low, stack, found = {}, {}, [], []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = stack[stack.index(v):]
+            del stack[stack.index(v):]
+            if len(comp) > 1:
+                found.append(sorted(comp))
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_import_circle():
+    """No two project modules import one another, directly or round a longer circle (a lazy
+    import in a function counts: it is a circle all the same)."""
+    graph = _module_graph()
+    assert len(graph) > 100 and _circles({'a': {'b'}, 'b': {'a'}}) == [['a', 'b']]
+    assert _circles(graph) == []
+
+
+def _private_reads(tree) -> list[tuple[int, str]]:
+    """``x._name``, x not self or cls, in a module where ``_name`` is not its own (an attribute
+    it assigns on self or cls, or a function or class it defines): another module's private
+    state. (What a class inherits, it uses on self: a base class's protected members.)"""
+    own = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            own.add(node.name)
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store) \
+                and isinstance(node.value, ast.Name) and node.value.id in ('self', 'cls'):
+            own.add(node.attr)
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            own.add(node.target.id)             # a dataclass's private field
+    return [(node.lineno, node.attr) for node in ast.walk(tree)
+            if isinstance(node, ast.Attribute) and node.attr.startswith('_')
+            and not node.attr.startswith('__') and node.attr not in own
+            and not (isinstance(node.value, ast.Name) and node.value.id in ('self', 'cls'))]
+
+
+def test_no_private_attribute_of_another_module_is_read():
+    """A module that needs another's state gets it through a public method (the compiled
+    engine takes the cores' constants so), never by reading its private attributes."""
+    assert _private_reads(ast.parse('plant._rng.random()')) == [(1, '_rng')]
+    bad = []
+    for folder, _dirs, files in os.walk(SRC):
+        for name in files:
+            if name.endswith('.py'):
+                path = os.path.join(folder, name)
+                tree = ast.parse(open(path, encoding='utf-8').read(), path)
+                bad += [f'{os.path.relpath(path, SRC)}:{line} .{attr}'
+                        for line, attr in _private_reads(tree)]
+    assert not bad, '\n'.join(bad)

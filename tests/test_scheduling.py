@@ -16,8 +16,7 @@ from xytable_common import scheduling
 @pytest.fixture(autouse=True)
 def _release():
     yield
-    while scheduling._latency_request:
-        os.close(scheduling._latency_request.pop())
+    scheduling.release_cpu_latency()
 
 
 def test_the_request_is_written_and_held_open_until_replaced(tmp_path):
@@ -25,10 +24,10 @@ def test_the_request_is_written_and_held_open_until_replaced(tmp_path):
     dev.write_bytes(b'')
     assert '<= 0 us' in scheduling.request_cpu_latency(0, str(dev))
     assert struct.unpack('i', dev.read_bytes()) == (0,)
-    first = scheduling._latency_request[0]
+    first = scheduling.held_cpu_latency()
     os.fstat(first)                                  # still open: the request holds
     assert scheduling.request_cpu_latency(5, str(dev))
-    assert scheduling._latency_request != [first]    # one request per process
+    assert scheduling.held_cpu_latency() != first    # one request per process
     with pytest.raises(OSError):
         os.fstat(first)
 
@@ -37,7 +36,7 @@ def test_a_refused_request_warns_and_the_process_runs_on(tmp_path, capsys):
     assert scheduling.request_cpu_latency(0, str(tmp_path / 'absent')) == ''
     err = capsys.readouterr().err
     assert 'not opened' in err and 'absent' in err
-    assert not scheduling._latency_request
+    assert scheduling.held_cpu_latency() is None
     with pytest.raises(ValueError, match='>= 0'):
         scheduling.request_cpu_latency(-1, str(tmp_path / 'absent'))
 
@@ -64,7 +63,7 @@ def test_the_kernel_holds_the_bound_while_the_request_is_open():
             return struct.unpack('i', fh.read(4))[0]
     assert scheduling.request_cpu_latency(7)
     assert current() <= 7
-    os.close(scheduling._latency_request.pop())
+    scheduling.release_cpu_latency()
 
 
 def _env(tmp_path, **kw):

@@ -29,7 +29,8 @@ from rclpy.qos import DurabilityPolicy
 
 from rclpy.node import Node
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare_schema, run_node
+from xytable_common.node_utils import ConfigError, declare_schema
+from xytable_common.runner import run_node
 
 from xytable_bag.cdr_peek import encoder_sample, stamp_ns
 from xytable_bag.params import LIVE_PARAMS

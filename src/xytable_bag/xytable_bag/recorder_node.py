@@ -33,7 +33,8 @@ from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 import yaml
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare_schema, log_info, run_node
+from xytable_common.node_utils import ConfigError, declare_schema, log_info
+from xytable_common.runner import run_node
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import UInt64

@@ -15,7 +15,8 @@ from rclpy.node import Node
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare, log_info, run_node
+from xytable_common.node_utils import ConfigError, declare, log_info
+from xytable_common.runner import run_node
 
 from xytable_bag.rig_io import MSG_CLASSES, topic_qos
 

@@ -21,7 +21,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from xytable_common import contract
 from xytable_common.live_params import LiveParameters
-from xytable_common.node_utils import declare, declare_schema, diagnostic_status, run_node
+from xytable_common.node_utils import declare, declare_schema, diagnostic_status
+from xytable_common.runner import run_node
 from xytable_contract.params import Param
 from xytable_msgs.msg import AmplifierSetpoint
 

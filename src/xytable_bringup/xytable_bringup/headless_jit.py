@@ -324,8 +324,8 @@ def pack_plant(plant) -> tuple[np.ndarray, np.ndarray]:
                      ap.periodic_freq_radpm, ap.periodic_phase_pos_rad, ap.periodic_phase_neg_rad,
                      ap.ripple_n, ap.da_gain_counts_per_n, ap.encoder_offset_m,
                      ap.encoder_scale_m_per_count])
-    state = np.array([[plant._x.position_m, plant._x.velocity_mps],
-                      [plant._y.position_m, plant._y.velocity_mps]])
+    (px, py), (vx, vy) = plant.position_m, plant.velocity_mps     # the Appendix plant's
+    state = np.array([[px, vx], [py, vy]])
     return np.array(rows, dtype=np.float64), state
 
 
@@ -335,7 +335,7 @@ def run(ctrl, plant, refs, n: int, pred0) -> dict:
     from xytable_control.controller import ADAPTED_MASS_BAND
     cfg = ctrl.cfg
     pp, state = pack_plant(plant)
-    draws = np.array([plant._rng.random() for _ in range(2 * n)]).reshape(n, 2)
+    draws = np.array(plant.ripple_draws(n)).reshape(n, 2)
     ref_pos = np.array([r.position for r in refs], dtype=np.float64)
     ref_vel = np.array([r.velocity for r in refs], dtype=np.float64)
     ref_acc = np.array([r.acceleration for r in refs], dtype=np.float64)
@@ -346,24 +346,25 @@ def run(ctrl, plant, refs, n: int, pred0) -> dict:
     kn = np.zeros(2, np.int64)
     kmass = np.zeros(2)
     for axis, kf in enumerate(ctrl.filters):
-        nk = kf._n
+        nk, a, b, b_unit, gain, mass = kf.constants()
         kn[axis] = nk
-        ka[axis, :nk, :nk] = np.array(kf._a)
-        kb[axis, :nk] = kf._b
-        kbu[axis, :nk] = kf._b_unit
-        kl[axis, :nk] = kf._l
+        ka[axis, :nk, :nk] = np.array(a)
+        kb[axis, :nk] = b
+        kbu[axis, :nk] = b_unit
+        kl[axis, :nk] = gain
         kx[axis, :nk] = kf.x
-        kmass[axis] = kf._mass
+        kmass[axis] = mass
+    law = ctrl.law_constants()
     lo, hi = ctrl.bounds
     out = {'meas': np.zeros((n, 2)), 'true': np.zeros((n, 2)), 'pred': np.zeros((n, 2)),
            'theta': np.zeros((n, 18)), 'da': np.zeros((n, 2), np.int64)}
     sat = closed_loop(
         n, ref_pos, ref_vel, ref_acc, pp, state, draws, bool(plant.params.ripple_enabled),
         np.array([plant.params.da_min, plant.params.da_max], np.int64),
-        float(plant.params.sample_period_s), cal, np.array(ctrl._kv, dtype=np.float64),
-        np.array(ctrl._freq, dtype=np.float64), float(ctrl._lambda),
+        float(plant.params.sample_period_s), cal, np.array(law['kv'], dtype=np.float64),
+        np.array(law['freq'], dtype=np.float64), float(law['lambda']),
         np.array([cfg.da_min, cfg.da_max], np.int64), ka, kb, kbu, kmass, kl, kn, kx,
-        np.array(ctrl._kalman_mass, dtype=np.float64), bool(ctrl._adapted_mass),
+        np.array(law['kalman_mass'], dtype=np.float64), bool(law['adapted_mass']),
         float(ADAPTED_MASS_BAND[0]), float(ADAPTED_MASS_BAND[1]),
         np.array(ctrl.theta, dtype=np.float64), np.array(ctrl.theta0, dtype=np.float64),
         np.array(ctrl.gains, dtype=np.float64), np.array(lo, dtype=np.float64),
@@ -382,10 +383,10 @@ def _covariance_args(ctrl) -> tuple:
     from xytable_control.adaptation import axis_indices, COVARIANCE_BOUND, NONZERO
     idx = np.array([axis_indices(0), axis_indices(1)], np.int64)
     nz = np.array(NONZERO, np.int64)
-    if not ctrl._covariance:
+    constants = ctrl.covariance_constants()
+    if constants is None:
         return (False, np.zeros((2, 9, 9)), np.zeros((2, 9)), np.zeros(2), 0.0,
                 COVARIANCE_BOUND, idx, nz)
-    return (True, np.array(ctrl.covariance, dtype=np.float64),
-            np.array(ctrl._cov_p0, dtype=np.float64),
-            np.array(ctrl._cov_scale, dtype=np.float64), float(ctrl._cov_forget),
-            float(COVARIANCE_BOUND), idx, nz)
+    p0, scale, forget = constants
+    return (True, np.array(ctrl.covariance, dtype=np.float64), np.array(p0, dtype=np.float64),
+            np.array(scale, dtype=np.float64), float(forget), float(COVARIANCE_BOUND), idx, nz)

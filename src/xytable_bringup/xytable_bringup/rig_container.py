@@ -3,7 +3,7 @@
 
 The Python counterpart of a component container: the recorder, the trajectory, the
 controller and the hardware (a kind of :mod:`hardware_kinds`) are node objects in one rclpy
-context, their sample paths (:class:`xytable_common.node_utils.HotPath`) served together in one
+context, their sample paths (:class:`xytable_common.hot_path.HotPath`) served together in one
 thread, everything else by one SingleThreadedExecutor between samples. The topics, QoS and
 bags are those of the multi-process graph, so an outside ``ros2 topic echo`` or a separate
 recorder sees everything; in lockstep the results are bit-identical to it for the same seed.
@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f'[ERROR] rig_container --nodes {opts.nodes}: {exc}', file=sys.stderr)
         return 2
-    from xytable_common.node_utils import run_nodes
+    from xytable_common.runner import run_nodes
     return run_nodes(classes, [sys.argv[0], *ros])
 
 

@@ -19,12 +19,12 @@ import numpy as np
 
 from xytable_bringup.headless import run_headless
 from xytable_bringup.scenarios import scenario_overrides
+from xytable_bringup.study_report import DIVERGENCE_MARGIN, figures, markdown
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 TA_KEY = 'controller.adaptation.convergence_time_s'
 GAIN_KEY = 'controller.adaptation.gain'
 GAINS = ('diagonal', 'covariance')
-DIVERGENCE_MARGIN = 4.0     # the default T_a at least this factor above any T_a that diverged
 FINER = 16                  # "quantization off": a converter / encoder this much finer
 PAPER_LOOP = {'kalman.input': 'commanded', 'friction_switch': 'estimate'}
 
@@ -174,7 +174,6 @@ def adaptation_summary(adapt: list[dict], floor: list[dict]) -> dict:
 
 def write_report(out: str, abl: list[dict], summary: dict, seeds: int) -> list[str]:
     """report.md, results.json and the figures in ``out``."""
-    from xytable_bringup.study_report import figures, markdown
     os.makedirs(out, exist_ok=True)
     pngs = figures(out, abl, summary)
     with open(os.path.join(out, 'results.json'), 'w', encoding='utf-8') as fh:

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import os
 
-from xytable_bringup.study import DIVERGENCE_MARGIN
 
+DIVERGENCE_MARGIN = 4.0     # the default T_a at least this factor above any T_a that diverged
 FLOOR_TARGET_MM = 0.35       # issue: the floor itself <= 0.35 mm y max at 200 Hz
 RATIO_TARGET = 1.5           # issue: cycle-2 y max from 0 % <= 1.5 x the floor
 

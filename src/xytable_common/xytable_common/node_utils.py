@@ -145,8 +145,3 @@ def make_executor(kind: str | None = None):
         return EventsExecutor()
     return SingleThreadedExecutor()
 
-
-# The sample path and the runners live in their own modules; imported here too, where the
-# nodes have always found them.
-from xytable_common.hot_path import HotPath  # noqa: E402,F401
-from xytable_common.runner import run_node, run_nodes  # noqa: E402,F401

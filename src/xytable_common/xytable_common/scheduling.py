@@ -44,10 +44,20 @@ def request_cpu_latency(us: int, device: str | None = None) -> str:
         print(f'[WARN] XYTABLE_CPU_LATENCY_US={us}: not accepted by {device} ({exc.strerror})',
               file=sys.stderr, flush=True)
         return ''
-    while _latency_request:
-        os.close(_latency_request.pop())
+    release_cpu_latency()
     _latency_request.append(fd)
     return f'CPU wake-up latency <= {us} us ({device})'
+
+
+def held_cpu_latency() -> int | None:
+    """The file descriptor of the request this process holds, None without one."""
+    return _latency_request[0] if _latency_request else None
+
+
+def release_cpu_latency() -> None:
+    """Drop the request (the kernel lets the CPUs idle as before)."""
+    while _latency_request:
+        os.close(_latency_request.pop())
 
 
 def apply_realtime_scheduling() -> str:

@@ -29,8 +29,10 @@ from lifecycle_msgs.msg import State as LifecycleState, TransitionEvent
 from std_msgs.msg import Bool, UInt64
 from xytable_common import contract
 from xytable_common.live_params import LiveParameters
-from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
-                                       log_info, run_node, Throttle)
+from xytable_common.hot_path import HotPath
+from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, log_info,
+                                       Throttle)
+from xytable_common.runner import run_node
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
                               ReferenceChunk)
 

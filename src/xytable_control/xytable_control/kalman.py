@@ -149,6 +149,11 @@ class SteadyStateKalman:
             for i, row in enumerate(a):
                 x[i] = sum(aij * xj for aij, xj in zip(row, old)) + b[i] * force_n
 
+    def constants(self) -> tuple:
+        """(order n, A, B, B for 1 kg, the steady-state gain L, the model's mass): what a
+        compiled copy of :meth:`correct` and :meth:`predict` needs."""
+        return self._n, self._a, self._b, self._b_unit, self._l, self._mass
+
     @property
     def position_m(self) -> float:
         """Predicted position [m]."""

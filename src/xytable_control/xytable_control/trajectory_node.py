@@ -23,7 +23,8 @@ import time
 
 from rclpy.node import Node
 from xytable_common import contract
-from xytable_common.node_utils import ConfigError, declare_schema, run_node
+from xytable_common.node_utils import ConfigError, declare_schema
+from xytable_common.runner import run_node
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from std_msgs.msg import UInt64

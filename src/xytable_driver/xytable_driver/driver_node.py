@@ -30,9 +30,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status, HotPath,
-                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, log_info,
-                                       run_node)
+from xytable_common.hot_path import HotPath
+from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status,
+                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, log_info)
+from xytable_common.runner import run_node
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 from builtin_interfaces.msg import Time

@@ -11,7 +11,7 @@ worked example of a hardware kind (docs/architecture.md).
 """
 from __future__ import annotations
 
-from xytable_common.node_utils import run_node
+from xytable_common.runner import run_node
 from xytable_hw_sim.sim_node import XYTableSimNode
 
 from xytable_hw_replay.params import REPLAY_PARAMS

@@ -79,9 +79,9 @@ def test_backlash_is_a_dead_band_of_the_transmission():
     ax = EffectAxis(Y, e, 0.8, 0.005, 1, 'y')
     for delta in (0.0, 0.5 * band - 1e-9, -0.5 * band + 1e-9):
         ax.zm = ax.zc + delta
-        assert ax._spring() == 0.0
+        assert ax.spring_force() == 0.0
     ax.zm = ax.zc + 0.5 * band + 1e-4
-    assert ax._spring() == pytest.approx(ax.k * 1e-4)
+    assert ax.spring_force() == pytest.approx(ax.k * 1e-4)
     # a small force on the motor side moves it across the band, then the spring takes it up
     # against the carriage's static friction (6.25 N): the carriage does not move
     ax = EffectAxis(Y, e, 0.8, 0.005, 1, 'y')
@@ -117,11 +117,11 @@ def test_coulomb_drift_stays_within_its_bound_and_moves():
     ax = EffectAxis(Y, e, 0.8, 0.005, 7, 'y')
     seen = []
     for _ in range(20000):
-        ax._drift_step()
+        ax.drift_step()
         seen.append(ax.drift)
     assert max(abs(v) for v in seen) <= 0.15 and np.std(seen) > 0.03
     again = EffectAxis(Y, e, 0.8, 0.005, 7, 'y')
-    again._drift_step()
+    again.drift_step()
     assert again.drift == seen[0]                     # seeded, deterministic
 
 

@@ -242,7 +242,7 @@ class EffectAxis:
             v_new = 0.0                             # stops inside the sub-step
         return z + v_new * h, v_new, friction
 
-    def _spring(self) -> float:
+    def spring_force(self) -> float:
         """The transmission's force on the carriage (and minus it on the motor side) [N]."""
         delta = self.zm - self.zc
         half = self._half_band
@@ -258,7 +258,7 @@ class EffectAxis:
         """One sample with the DA force command held (u/K) and the ripple drawn for it."""
         e = self.e
         if e.coulomb_drift > 0.0:
-            self._drift_step()
+            self.drift_step()
         motor_share = 1.0 - self.share
         friction = 0.0
         for _ in range(self.n_sub):
@@ -267,7 +267,7 @@ class EffectAxis:
                 self.zm, self.vm, friction = self._body(self.m_m, self.zm, self.vm, force,
                                                         1.0, True)
                 continue
-            spring = self._spring()
+            spring = self.spring_force()
             zm, vm, fm = self._body(self.m_m, self.zm, self.vm, force - spring, motor_share,
                                     True)
             zc, vc, fc = self._body(self.m_c, self.zc, self.vc, spring, self.share, False)
@@ -277,7 +277,7 @@ class EffectAxis:
             self.zc, self.vc = self.zm, self.vm
         self.friction_n = friction
 
-    def _drift_step(self) -> None:
+    def drift_step(self) -> None:
         """The Coulomb drift's reflected random walk, one sample."""
         a = self.e.coulomb_drift
         d = self.drift + self.e.coulomb_drift_rate_per_s * math.sqrt(self.dt) * \

@@ -43,9 +43,10 @@ from xytable_common.commander_watch import commander_handshake, setpoint_publish
 from xytable_common.managed import ManagedHardware, TransitionRefused
 from xytable_contract.params import HARDWARE_PARAMS
 from xytable_contract.run_gate import RunGate
-from xytable_common.node_utils import (ConfigError, declare_schema, HotPath, diagnostic_status,
-                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, run_node,
-                                       Throttle)
+from xytable_common.hot_path import HotPath
+from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status,
+                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, Throttle)
+from xytable_common.runner import run_node
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
 from xytable_msgs.srv import Step
 from rosgraph_msgs.msg import Clock
