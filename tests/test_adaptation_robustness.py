@@ -7,7 +7,7 @@ beyond any physical value; the robustness options bound them.
 import numpy as np
 import pytest
 from xytable_bringup.headless import run_headless
-from xytable_control.controller import parameter_bounds
+from xytable_control.adaptation import parameter_bounds
 from xytable_control.settings import controller_config_from_params, default_controller_params
 
 POOR_EXCITATION = {'radius_m': 0.002, 'omega_rad_s': 0.5, 'cycles': 20}

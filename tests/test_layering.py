@@ -134,7 +134,8 @@ def test_both_hardware_implementations_report_the_contracts_status_keys():
     from xytable_contract.run_gate import RunGate
     from xytable_driver.board_session import BoardSession
     from xytable_hw_sim.amplifier import AmplifierStage
-    from xytable_hw_sim.plant import RigParams, XYTablePlant
+    from xytable_hw_sim.plant import XYTablePlant
+    from xytable_hw_sim.rig_params import RigParams
     from xytable_hw_sim.emulator import Emulator
     from xytable_hw_sim.table2 import table2_axes
     plant = XYTablePlant(RigParams(*table2_axes(), 0.005), 1, (0.8, 0.8))
@@ -238,4 +239,48 @@ def test_no_private_attribute_of_another_module_is_read():
                 tree = ast.parse(open(path, encoding='utf-8').read(), path)
                 bad += [f'{os.path.relpath(path, SRC)}:{line} .{attr}'
                         for line, attr in _private_reads(tree)]
+    assert not bad, '\n'.join(bad)
+
+
+def _top_level_names(path: str) -> tuple[set[str], set[str]]:
+    """(names a module defines at its top level, names it imports there)."""
+    defined, imported = set(), set()
+    tree = ast.parse(open(path, encoding='utf-8').read(), path)
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.col_offset == 0:
+            defined.add(node.name)
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)) and node.col_offset == 0:
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            defined |= {n.id for t in targets for n in ast.walk(t) if isinstance(n, ast.Name)}
+    for node in tree.body:
+        if isinstance(node, ast.ImportFrom):
+            imported |= {a.asname or a.name for a in node.names}
+    return defined, imported
+
+
+def test_names_are_imported_from_their_home():
+    """``from M import N`` names the module that defines N, never one that only imports it:
+    a re-export is a second home a rename misses."""
+    paths = {}
+    for pkg in os.listdir(SRC):
+        top = os.path.join(SRC, pkg, pkg)
+        for folder, _dirs, files in os.walk(top) if os.path.isdir(top) else ():
+            for name in files:
+                if name.endswith('.py'):
+                    rel = os.path.relpath(os.path.join(folder, name[:-3]), os.path.join(SRC, pkg))
+                    paths[rel.replace(os.sep, '.').removesuffix('.__init__')] = \
+                        os.path.join(folder, name)
+    names = {m: _top_level_names(p) for m, p in paths.items()}
+    bad = []
+    for root in (SRC, os.path.join(ROOT, 'tests')):
+        for folder, _dirs, files in os.walk(root):
+            for name in (n for n in files if n.endswith('.py')):
+                path = os.path.join(folder, name)
+                for node in ast.walk(ast.parse(open(path, encoding='utf-8').read(), path)):
+                    if not (isinstance(node, ast.ImportFrom) and node.module in names):
+                        continue
+                    defined, imported = names[node.module]
+                    bad += [f'{os.path.relpath(path, ROOT)}:{node.lineno} {node.module}.{a.name}'
+                            for a in node.names if a.name in imported - defined
+                            and f'{node.module}.{a.name}' not in paths]
     assert not bad, '\n'.join(bad)

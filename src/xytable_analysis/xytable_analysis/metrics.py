@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 
-from xytable_analysis.bag_io import PHASE_PATH, RunData
+from xytable_analysis.bag_io import RunData
+from xytable_contract.codes import REFERENCE_PATH as PHASE_PATH
 from xytable_contract.codes import CONTROLLER_OK, ENCODER_FAULT, HARDWARE_COUNTERS
 
 PARAMETER_NAMES = ['theta_1_x_kg', 'theta_2_y_kg'] + [

@@ -8,7 +8,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from xytable_analysis.bag_io import PHASE_PATH, RunData  # noqa: E402
+from xytable_analysis.bag_io import RunData
+from xytable_contract.codes import REFERENCE_PATH as PHASE_PATH
 from xytable_analysis.metrics import PARAMETER_NAMES, truth_error  # noqa: E402
 
 

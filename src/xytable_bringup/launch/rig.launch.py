@@ -88,8 +88,10 @@ def _managed_hardware(package: str, executable: str, env: dict, parameters: list
 
 
 def _nodes(context):
-    from xytable_bringup.run import (CONTROLLER_NODE, HARDWARE_NODE, prepare, realtime_env,
-                                     RECORDER_NODE, RunSpec, TRAJECTORY_NODE)
+    from xytable_bringup.run import prepare, realtime_env, RunSpec
+    from xytable_bag.params import RECORDER_NODE
+    from xytable_contract.codes import HARDWARE_NODE
+    from xytable_control.settings import CONTROLLER_NODE, TRAJECTORY_NODE
     from xytable_bringup.run_params import write_param_files
     arg = context.launch_configurations
     hardware = arg['hardware']

@@ -50,7 +50,8 @@ def core_costs() -> dict:
     from xytable_bringup.headless import run_headless
     from xytable_control.controller import XYTableController
     from xytable_control.settings import controller_config_from_params, default_controller_params
-    from xytable_hw_sim.plant import RigParams, XYTablePlant
+    from xytable_hw_sim.plant import XYTablePlant
+    from xytable_hw_sim.rig_params import RigParams
     from xytable_hw_sim.table2 import table2_axes
     x, y = table2_axes()
     plant = XYTablePlant(RigParams(x, y, 0.001), 1, (0.8, 0.8))

@@ -14,9 +14,11 @@ import numpy as np
 from xytable_control.controller import XYTableController
 from xytable_control.settings import (controller_config_from_params, default_controller_params,
                                       default_trajectory_params, trajectory_params_from_params)
-from xytable_control.trajectory import PHASE_PATH, reference_at, start_position, total_samples
+from xytable_control.trajectory import reference_at, start_position, total_samples
+from xytable_contract.codes import REFERENCE_PATH as PHASE_PATH
 from xytable_hw_sim.params import REST_POSITION_M
-from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.plant import XYTablePlant
+from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.table2 import table2_axes
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 

@@ -332,7 +332,7 @@ def pack_plant(plant) -> tuple[np.ndarray, np.ndarray]:
 def run(ctrl, plant, refs, n: int, pred0) -> dict:
     """Run the compiled loop for a reference XYTableController and XYTablePlant (both
     freshly built; they are not advanced). Returns the per-sample arrays."""
-    from xytable_control.controller import ADAPTED_MASS_BAND
+    from xytable_control.controller_config import ADAPTED_MASS_BAND
     cfg = ctrl.cfg
     pp, state = pack_plant(plant)
     draws = np.array(plant.ripple_draws(n)).reshape(n, 2)

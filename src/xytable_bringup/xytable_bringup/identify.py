@@ -13,7 +13,8 @@ from xytable_contract import topics as T
 from xytable_control.identification import total_samples
 from xytable_bag.params import RECORDER_PARAMS
 from xytable_control.identify_settings import (default_identify_params, experiment_from_params,
-                                               IDENTIFY_NODE, identify_schema)
+                                               identify_schema)
+from xytable_contract.codes import IDENTIFY_NODE
 
 from xytable_bringup import run as R
 

@@ -13,8 +13,10 @@ import yaml
 
 from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
 from xytable_bringup.hardware_kinds import HARDWARE_LABEL, hardware_kind
-from xytable_bringup.run import (CONTROLLER_NODE, HARDWARE_NODE, PreparedRun, realtime_env,
-                                 RECORDER_NODE, RunError, RunSpec, TRAJECTORY_NODE)
+from xytable_bringup.run import PreparedRun, realtime_env, RunError, RunSpec
+from xytable_bag.params import RECORDER_NODE
+from xytable_contract.codes import HARDWARE_NODE
+from xytable_control.settings import CONTROLLER_NODE, TRAJECTORY_NODE
 from xytable_bringup.run_params import write_param_files
 
 

@@ -22,8 +22,8 @@ from xytable_control.trajectory import extent, start_position, total_samples
 from xytable_bringup.hardware_kinds import (board_kinds, DEFAULT as DEFAULT_HARDWARE,
                                             HARDWARE_LABEL, hardware_kind)
 from xytable_bringup.run_params import (check_sets, hardware_defaults, hardware_schema,
-                                        HARDWARE_NODE, nominal_overrides, parse_sets,
-                                        validate_hardware)
+                                        nominal_overrides, parse_sets, validate_hardware)
+from xytable_contract.codes import HARDWARE_NODE
 from xytable_bringup.scenarios import default_scenario, scenario_overrides
 
 VERSION = '0.1.0'

@@ -17,8 +17,9 @@ from xytable_contract.codes import HARDWARE_STATUS
 from xytable_bringup.graph import Graph, NodeProcess
 from xytable_bringup.hardware_kinds import HARDWARE_LABEL
 from xytable_bringup.processes import Launch
-from xytable_bringup.run import (CONTROLLER_NODE, EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S,
-                                 HARDWARE_NODE, PreparedRun, RunError)
+from xytable_bringup.run import EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S, PreparedRun, RunError
+from xytable_contract.codes import HARDWARE_NODE
+from xytable_control.settings import CONTROLLER_NODE
 
 
 MONITOR_CLOSE_S = 20.0     # the supervisor's own rclpy teardown, at most [s]

@@ -2,7 +2,8 @@
 import math
 
 import pytest
-from xytable_control.controller import (adaptation_gains, initial_estimate, XYTableController)
+from xytable_control.controller import XYTableController
+from xytable_control.adaptation import adaptation_gains, initial_estimate
 from xytable_control.friction_model import (class_mask, friction_force, friction_index,
                                             nominal_vector, parameter_names)
 from xytable_control.settings import controller_config_from_params, default_controller_params

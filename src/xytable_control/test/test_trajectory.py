@@ -3,8 +3,10 @@ import math
 
 import numpy as np
 import pytest
-from xytable_control.trajectory import (PHASE_HOLD, PHASE_PATH, PHASE_RUN_IN, reference_at,
-                                        start_position, total_samples, TrajectoryParams)
+from xytable_control.trajectory import (reference_at, start_position, total_samples,
+                                        TrajectoryParams)
+from xytable_contract.codes import (REFERENCE_HOLD as PHASE_HOLD, REFERENCE_PATH as PHASE_PATH,
+                                    REFERENCE_RUN_IN as PHASE_RUN_IN)
 
 P = TrajectoryParams()
 

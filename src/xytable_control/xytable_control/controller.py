@@ -29,14 +29,14 @@ from dataclasses import dataclass, field
 import math
 from typing import Sequence
 
-from xytable_control.adaptation import (adaptation_gains, axis_indices,  # noqa: F401
+from xytable_control.adaptation import (adaptation_gains, axis_indices,
                                         covariance_scales, covariance_start, covariance_step,
                                         initial_estimate, NONZERO, parameter_bounds)
 from xytable_control.friction_model import class_mask, friction_index, friction_regressor
 from xytable_control.kalman import (constant_acceleration_model, constant_velocity_model,
                                     SteadyStateKalman)
 
-from xytable_control.controller_config import (ADAPTED_MASS_BAND, ControllerConfig,  # noqa: F401
+from xytable_control.controller_config import (ADAPTED_MASS_BAND, ControllerConfig,
                                                MODE_CODES)
 
 

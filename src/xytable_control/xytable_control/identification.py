@@ -23,12 +23,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
-from xytable_contract.codes import (IDENTIFY_PHASE_BRAKE as PHASE_BRAKE,  # noqa: F401
+from xytable_contract.codes import (IDENTIFY_PHASE_BRAKE as PHASE_BRAKE,
                                     IDENTIFY_PHASE_CRUISE as PHASE_CRUISE,
                                     IDENTIFY_PHASE_FORCE as PHASE_FORCE,
                                     IDENTIFY_PHASE_HOLD as PHASE_HOLD,
-                                    IDENTIFY_PHASE_MOVE as PHASE_MOVE,
-                                    IDENTIFY_PHASE_NAMES as PHASE_NAMES)
+                                    IDENTIFY_PHASE_MOVE as PHASE_MOVE)
 
 from xytable_control.controller_config import AxisCalibration
 AXES = ('x', 'y')

@@ -21,9 +21,11 @@ from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_s
 from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample
 
 from xytable_control import conversions
-from xytable_control.identification import IdentificationCore, PHASE_NAMES
+from xytable_control.identification import IdentificationCore
+from xytable_contract.codes import IDENTIFY_PHASE_NAMES as PHASE_NAMES
 from xytable_control.identify_settings import (experiment_from_params, frf_from_params, frf_schema,
-                                               IDENTIFY_NODE, identify_schema)
+                                               identify_schema)
+from xytable_contract.codes import IDENTIFY_NODE
 from xytable_contract.codes import FRF_NODE
 
 

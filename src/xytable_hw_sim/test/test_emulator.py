@@ -8,7 +8,8 @@ from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_contract.codes import (ENCODER_FAULT as STATUS_FAULT,
                                    ENCODER_FINISHED as STATUS_FINISHED, ENCODER_OK as STATUS_OK)
 from xytable_hw_sim.emulator import Emulator
-from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.plant import XYTablePlant
+from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.table2 import table2_axes
 
 TS = 0.005

@@ -3,8 +3,8 @@ import math
 import random
 
 import pytest
-from xytable_hw_sim.plant import (AxisParams, AxisState, RigParams,
-                                  round_half_away, step_axis, XYTablePlant)
+from xytable_hw_sim.plant import AxisState, round_half_away, step_axis, XYTablePlant
+from xytable_hw_sim.rig_params import AxisParams, RigParams
 from xytable_hw_sim.table2 import table2_axes
 
 X, Y = table2_axes()
@@ -199,7 +199,8 @@ def test_sample_rate_range():
 
 
 def test_end_stops_stop_the_axis_on_the_stop_and_say_so():
-    from xytable_hw_sim.plant import RigParams, WORKING_AREA_M, XYTablePlant
+    from xytable_hw_sim.plant import WORKING_AREA_M, XYTablePlant
+    from xytable_hw_sim.rig_params import RigParams
     from xytable_hw_sim.table2 import table2_axes
     x, y = table2_axes()
     plant = XYTablePlant(RigParams(x, y, 0.005, ripple_enabled=False), 1, (1.29, 0.8))

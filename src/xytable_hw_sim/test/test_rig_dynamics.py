@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.plant import XYTablePlant
+from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.rig_dynamics import AxisEffects, EffectAxis
 from xytable_hw_sim.table2 import table2_axes
 

@@ -7,7 +7,8 @@ import pytest
 from xytable_contract.run_gate import RunGate
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.emulator import Emulator
-from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.plant import XYTablePlant
+from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
 

@@ -4,7 +4,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from xytable_msgs.msg import EncoderSample, PlantTruth
 
 from xytable_hw_sim import conversions
-from xytable_hw_sim.plant import RigParams, XYTablePlant
+from xytable_hw_sim.plant import XYTablePlant
+from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.table2 import table2_axes
 
 

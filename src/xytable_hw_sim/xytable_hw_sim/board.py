@@ -26,7 +26,8 @@ from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 from xytable_common.scheduling import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.params import REST_POSITION_M
-from xytable_hw_sim.plant import RigParams, WORKING_AREA_M, XYTablePlant
+from xytable_hw_sim.plant import WORKING_AREA_M, XYTablePlant
+from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ

@@ -13,7 +13,8 @@ from typing import Any, Mapping
 
 from xytable_contract.params import HARDWARE_PARAMS, Param
 
-from xytable_hw_sim.plant import AxisParams, RigParams, WORKING_AREA_M
+from xytable_hw_sim.plant import WORKING_AREA_M
+from xytable_hw_sim.rig_params import AxisParams, RigParams
 from xytable_hw_sim.rig_dynamics import AxisEffects, EFFECT_FIELDS
 from xytable_hw_sim.table2 import table2_axes
 

@@ -49,7 +49,7 @@ import math
 import random
 
 from xytable_hw_sim.rig_dynamics import EffectAxis
-from xytable_hw_sim.rig_params import AxisParams, RigParams  # noqa: F401 (imported from here)
+from xytable_hw_sim.rig_params import AxisParams, RigParams
 
 
 @dataclass

@@ -10,7 +10,7 @@ from typing import Mapping
 
 import yaml
 
-from xytable_hw_sim.plant import AxisParams
+from xytable_hw_sim.rig_params import AxisParams
 
 MM = 1e-3   # [m/mm]
 MN = 1e-3   # [N/mN]
