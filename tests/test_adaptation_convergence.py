@@ -8,7 +8,7 @@ Table 2 too, checked in tests/test_nominal_model.py).
 """
 import numpy as np
 import pytest
-from xytable_bringup.headless import run_headless
+from xytable_bringup.engine.headless import run_headless
 from xytable_control.friction_model import friction_index, nominal_vector
 from xytable_control.settings import controller_config_from_params, default_controller_params
 

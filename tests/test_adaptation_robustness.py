@@ -6,7 +6,7 @@ beyond any physical value; the robustness options bound them.
 """
 import numpy as np
 import pytest
-from xytable_bringup.headless import run_headless
+from xytable_bringup.engine.headless import run_headless
 from xytable_control.adaptation import parameter_bounds
 from xytable_control.settings import controller_config_from_params, default_controller_params
 

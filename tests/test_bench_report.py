@@ -1,6 +1,6 @@
 """BENCHMARKS.md's realtime study table and its failed-run lines (pure formatting of the
-study's results: xytable_bringup.bench_report)."""
-from xytable_bringup.bench_report import (_failed_line, benchmarks_document, study_document,
+study's results: xytable_bringup.bench.report)."""
+from xytable_bringup.bench.report import (_failed_line, benchmarks_document, study_document,
                                          study_markdown, verdict)
 
 
@@ -79,7 +79,7 @@ def test_results_json_is_strict_and_an_unmeasured_latency_reads_n_a():
                        'seed': s, 'ratio': 1.0, 'encoder_stream': None, 'late_fraction': 0.0,
                        'missing_fraction': 0.0, 'latency_p99_ms': float('nan'),
                        'steal_fraction': 0.0, 'timing': {}} for s in (1, 2)]}
-    from xytable_bringup import bench_report
+    from xytable_bringup.bench import report as bench_report
     safe = bench_report.json_safe(study)
     text = json.dumps(safe, allow_nan=False)
     assert 'NaN' not in text and safe['rows'][0]['latency_p99_ms'] is None

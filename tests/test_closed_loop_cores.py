@@ -1,7 +1,7 @@
 """Closed loop of the pure cores (no ROS): the paper's orders of magnitude."""
 import numpy as np
 import pytest
-from xytable_bringup.headless import run_headless
+from xytable_bringup.engine.headless import run_headless
 
 
 def cycle2(result):

@@ -108,7 +108,7 @@ def test_benchmarks_and_the_realtime_study_are_their_committed_results():
     """BENCHMARKS.md and docs/realtime_study.md are exactly what their generators make of the
     results of one invocation each (docs/bench/*.json): no number or claim without a result."""
     import json
-    from xytable_bringup.bench_report import benchmarks_document, study_document
+    from xytable_bringup.bench.report import benchmarks_document, study_document
     for doc, results, make in (('BENCHMARKS.md', 'bench.json', benchmarks_document),
                                (os.path.join('docs', 'realtime_study.md'), 'realtime_study.json',
                                 study_document)):
@@ -124,9 +124,9 @@ def test_the_committed_reports_are_their_results():
     """docs/reproduction, docs/adaptation and docs/rig: each report.md is what its generator
     makes of the results.json beside it (no hand-typed number)."""
     import json
-    from xytable_bringup.experiments_report import report_md as rig_md
-    from xytable_bringup.reproduce_report import report_md as reproduction_md
-    from xytable_bringup.study_report import markdown as study_md
+    from xytable_bringup.experiments.rig_report import report_md as rig_md
+    from xytable_bringup.experiments.reproduce_report import report_md as reproduction_md
+    from xytable_bringup.experiments.study_report import markdown as study_md
 
     def load(folder):
         docs = os.path.join(ROOT, 'docs', folder)

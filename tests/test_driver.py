@@ -33,7 +33,7 @@ def test_driver_run_matches_the_emulator_bit_for_bit(reference_runs, ros_env, tm
 
 
 def test_driver_over_udp_is_the_pty_path_bit_for_bit(reference_runs, ros_env, tmp_path):
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     board = subprocess.Popen([executable('xytable_hw_sim', 'emulated_board'), '--transport', 'udp',
                               '--port', '0', '--seed', '5'], env=ros_env, stdout=subprocess.PIPE,
                              text=True)

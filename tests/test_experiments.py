@@ -1,7 +1,7 @@
-"""The rig experiments' judgement, on synthetic rows (xytable_bringup.experiments): the
+"""The rig experiments' judgement, on synthetic rows (xytable_bringup.experiments.rig): the
 fastest stable T_a is the smallest from which every slower one is stable, and the
 recommendation is the best configuration at twice its fastest stable T_a."""
-from xytable_bringup.experiments import recommend, recommended_sets, stability_map
+from xytable_bringup.experiments.rig import recommend, recommended_sets, stability_map
 
 
 def _row(gain, robust, ta, seed, diverged=False, sat=0.0, y=1.0):

@@ -101,7 +101,7 @@ def test_malformed_yaml_file_is_refused(ros_env, tmp_path):
 
 
 def test_node_refuses_out_of_range_parameter_at_start(ros_env):
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     proc = subprocess.run([executable('xytable_hw_sim', 'sim_node'), '--ros-args', '-p',
                            'sample_rate_hz:=5000.0'], env=ros_env, capture_output=True,
                           text=True, timeout=60)
@@ -115,7 +115,7 @@ def test_bad_setpoints_are_rejected_counted_and_never_applied(ros_env):
     from diagnostic_msgs.msg import DiagnosticArray
     from xytable_common import contract
     from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     emu = subprocess.Popen([executable('xytable_hw_sim', 'sim_node'), '--ros-args', '-p',
                             'max_samples:=80', '-p', 'required_subscribers:=1',
                             '-p', 'diagnostics_period_s:=0.2'], env=ros_env,
@@ -174,7 +174,7 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
     from xytable_control.trajectory import reference_at, TrajectoryParams
     from xytable_control import conversions
     from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     ctl = subprocess.Popen([executable('xytable_control', 'controller_node')], env=ros_env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
@@ -283,7 +283,7 @@ def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env)
     from xytable_control import conversions
     from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, ReferenceChunk
     from diagnostic_msgs.msg import DiagnosticArray
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     ctl = subprocess.Popen([executable('xytable_control', 'controller_node'), '--ros-args', '-p',
                             'reference_wait_s:=10.0'], env=ros_env, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, text=True)
@@ -348,7 +348,7 @@ def test_controller_does_not_join_the_loop_on_a_reference_for_another_period(ros
     from xytable_control.trajectory import reference_at, TrajectoryParams
     from xytable_control import conversions
     from xytable_msgs.msg import EncoderSample, ReferenceChunk
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     ctl = subprocess.Popen([executable('xytable_control', 'controller_node')], env=ros_env,
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))

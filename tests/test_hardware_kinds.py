@@ -1,4 +1,4 @@
-"""The hardware kinds' registry (xytable_bringup.hardware_kinds): the only place a kind is
+"""The hardware kinds' registry (xytable_bringup.graph.hardware_kinds): the only place a kind is
 named, every entry complete, and the third kind (``recorded``: xytable_hw_replay, added as one
 entry and its package) running the graph in lockstep, processes and composed."""
 import ast
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from helpers.cli import ROOT, xytable
 
-from xytable_bringup import hardware_kinds as HW
+from xytable_bringup.graph import hardware_kinds as HW
 
 SRC = os.path.join(ROOT, 'src')
 REGISTRY = os.path.join(SRC, 'xytable_bringup', 'xytable_bringup', 'hardware_kinds.py')
@@ -59,7 +59,7 @@ def test_the_check_finds_a_kind_name():
 def test_every_entry_resolves(kind):
     """Its package is in the workspace and installs the executable; the node class imports
     and is a hardware node; the schema declares the hardware contract's parameters once."""
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     from xytable_common.managed import ManagedHardware
     from xytable_contract.params import HARDWARE_PARAMS
     assert os.path.isfile(os.path.join(SRC, kind.package, 'package.xml'))

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from xytable_bringup.headless import run_headless
+from xytable_bringup.engine.headless import run_headless
 
 CASES = {
     'adaptive from 0 %': ({'initial_fraction': 0.0}, {}),

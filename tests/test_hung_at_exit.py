@@ -5,8 +5,8 @@ from types import SimpleNamespace
 
 import yaml
 
-from xytable_bringup.graph import Graph, NodeProcess
-from xytable_bringup.supervisor import _hung_at_exit
+from xytable_bringup.graph.nodes import Graph, NodeProcess
+from xytable_bringup.graph.supervisor import _hung_at_exit
 from xytable_contract.codes import RECORDER_PROGRESS_FILE
 
 

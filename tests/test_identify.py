@@ -10,7 +10,7 @@ import yaml
 from helpers.cli import xytable
 
 from xytable_analysis.identify import fit_axis
-from xytable_bringup.headless import identify_headless
+from xytable_bringup.engine.headless import identify_headless
 from xytable_hw_sim.table2 import table2_axes
 
 # The bands of the issue: Coulomb and viscous 5 %, frequency 2 %, amplitude 15 %, inertia 10 %.
@@ -88,7 +88,7 @@ def test_fit_refuses_an_axis_that_did_not_move():
 
 
 def test_nominal_file_errors_name_the_file(tmp_path):
-    from xytable_bringup.run_params import nominal_overrides
+    from xytable_bringup.graph.run_params import nominal_overrides
     with pytest.raises(ValueError, match='does not exist; write one with ./xytable identify'):
         nominal_overrides(str(tmp_path / 'missing.yaml'))
     bad = tmp_path / 'bad.yaml'

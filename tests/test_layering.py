@@ -17,7 +17,7 @@ PURE = [
     'xytable_contract.params', 'xytable_contract.run_gate', 'xytable_hw_sim.emulator',
     'xytable_driver.board_session', 'xytable_hw_sim.params', 'xytable_driver.params',
     'xytable_bag.params', 'xytable_control.settings', 'xytable_control.schemas',
-    'xytable_hw_sim.status', 'xytable_bringup.run_params', 'xytable_bag.cdr_peek',
+    'xytable_hw_sim.status', 'xytable_bringup.graph.run_params', 'xytable_bag.cdr_peek',
     'xytable_hw_sim.rig_params', 'xytable_control.controller_config',
     'xytable_common.scheduling',
     'xytable_hw_sim.plant', 'xytable_hw_sim.amplifier', 'xytable_hw_sim.sample_clock',
@@ -29,13 +29,13 @@ PURE = [
     'xytable_analysis.identify', 'xytable_analysis.identify_report',
     'xytable_analysis.bag_io', 'xytable_analysis.metrics', 'xytable_analysis.fast_decode',
     'xytable_bag.typestore',
-    'xytable_bringup.headless', 'xytable_bringup.headless_jit', 'xytable_bringup.scenarios',
-    'xytable_bringup.sweep',
+    'xytable_bringup.engine.headless', 'xytable_bringup.engine.headless_jit', 'xytable_bringup.graph.scenarios',
+    'xytable_bringup.experiments.sweep',
     'xytable_contract.commander', 'xytable_hw_sim.rig_dynamics', 'xytable_hw_sim.plants',
     'xytable_control.frf_experiment', 'xytable_control.linear_loop', 'xytable_analysis.frf',
-    'xytable_analysis.frf_report', 'xytable_bringup.cluster', 'xytable_bringup.bench_runs',
-    'xytable_bringup.experiments', 'xytable_bringup.experiments_report',
-    'xytable_bringup.hardware_kinds', 'xytable_hw_replay.params', 'xytable_hw_replay.recording',
+    'xytable_analysis.frf_report', 'xytable_bringup.experiments.cluster', 'xytable_bringup.bench.runs',
+    'xytable_bringup.experiments.rig', 'xytable_bringup.experiments.rig_report',
+    'xytable_bringup.graph.hardware_kinds', 'xytable_hw_replay.params', 'xytable_hw_replay.recording',
     'xytable_hw_replay.replay_plant',
 ]
 # package -> packages whose modules it must not import
@@ -283,4 +283,36 @@ def test_names_are_imported_from_their_home():
                     bad += [f'{os.path.relpath(path, ROOT)}:{node.lineno} {node.module}.{a.name}'
                             for a in node.names if a.name in imported - defined
                             and f'{node.module}.{a.name}' not in paths]
+    assert not bad, '\n'.join(bad)
+
+
+# The rooms of xytable_bringup and the rooms each may import (docs/architecture.md).
+ROOM_IMPORTS = {
+    'graph': set(),                              # what a run is, and running it
+    'engine': set(),                             # the cores in closed loop without ROS
+    'experiments': {'graph', 'engine'},
+    'bench': {'graph', 'engine'},
+    'cli': {'graph', 'engine', 'experiments', 'bench'},
+}
+
+
+def test_the_rooms_of_bringup_import_only_the_rooms_below():
+    top = os.path.join(SRC, 'xytable_bringup', 'xytable_bringup')
+    rooms = {name for name in os.listdir(top) if os.path.isdir(os.path.join(top, name))
+             and os.path.isfile(os.path.join(top, name, '__init__.py'))}
+    assert rooms == set(ROOM_IMPORTS), rooms ^ set(ROOM_IMPORTS)
+    loose = [n for n in os.listdir(top) if n.endswith('.py') and n != '__init__.py']
+    assert not loose, f'modules outside the rooms: {loose}'
+    bad = []
+    for room in rooms:
+        for name in (n for n in os.listdir(os.path.join(top, room)) if n.endswith('.py')):
+            path = os.path.join(top, room, name)
+            for node in ast.walk(ast.parse(open(path, encoding='utf-8').read(), path)):
+                mods = ([node.module] if isinstance(node, ast.ImportFrom) and node.module
+                        else [a.name for a in node.names] if isinstance(node, ast.Import) else [])
+                for m in mods:
+                    parts = m.split('.')
+                    if parts[0] == 'xytable_bringup' and len(parts) > 1 and parts[1] != room \
+                            and parts[1] not in ROOM_IMPORTS[room]:
+                        bad.append(f'{room}/{name}:{node.lineno} imports {m}')
     assert not bad, '\n'.join(bad)

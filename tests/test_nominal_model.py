@@ -38,8 +38,7 @@ def test_g_hat_with_nominal_parameters_is_the_plants_friction_law():
 
 
 def test_emulator_default_start_is_the_trajectory_start():
-    from xytable_bringup.run_params import emulator_defaults
-    from xytable_hw_sim.params import REST_POSITION_M
+    from xytable_hw_sim.params import packaged_defaults, REST_POSITION_M
     traj = trajectory_params_from_params(default_trajectory_params())
     assert list(REST_POSITION_M) == pytest.approx(list(start_position(traj)), abs=1e-12)
-    assert emulator_defaults()['initial_position_m'] == list(REST_POSITION_M)
+    assert packaged_defaults()['initial_position_m'] == list(REST_POSITION_M)

@@ -12,7 +12,7 @@ import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
-from xytable_bringup.graph import executable
+from xytable_bringup.graph.nodes import executable
 
 
 def _config(package: str, name: str) -> str:

@@ -223,8 +223,8 @@ def _first_contact(data, at_m):
 def test_supervisor_lets_a_starting_recorder_open_its_bag_before_stopping_it(tmp_path):
     """The cause of the early-death flake, isolated: a recorder process that is still starting
     (no signal handling yet) must not get the SIGINT before it logged that its bag is open."""
-    from xytable_bringup.graph import Graph
-    from xytable_bringup.processes import await_recorder
+    from xytable_bringup.graph.nodes import Graph
+    from xytable_bringup.graph.processes import await_recorder
     log = tmp_path / 'recorder.log'
     marker = tmp_path / 'closed'
     child = subprocess.Popen([sys.executable, '-c', (

@@ -6,7 +6,7 @@ import signal
 import subprocess
 import time
 
-from xytable_bringup.graph import executable
+from xytable_bringup.graph.nodes import executable
 
 
 def _config(package: str, name: str) -> str:

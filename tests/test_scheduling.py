@@ -8,8 +8,8 @@ import struct
 
 import pytest
 
-from xytable_bringup.processes import Launch
-from xytable_bringup.run import prepare, RunError, RunSpec
+from xytable_bringup.graph.processes import Launch
+from xytable_bringup.graph.run import prepare, RunError, RunSpec
 from xytable_common import scheduling
 
 

@@ -53,7 +53,7 @@ def test_schema_checks_type_range_choices_and_names():
 def test_run_checks_sets_with_the_nodes_message_before_starting(ros_env):
     """An int for a float parameter is taken; a bad value is refused by prepare() with the
     message the node itself gives for the same override."""
-    from xytable_bringup.run import prepare, RunError, RunSpec
+    from xytable_bringup.graph.run import prepare, RunError, RunSpec
     prep = prepare(RunSpec(sets=['controller.reference_horizon_s=5', 'hw_sim.seed=7']))
     assert prep.params['xytable_controller']['reference_horizon_s'] == 5.0
     with pytest.raises(RunError) as err:
@@ -64,7 +64,7 @@ def test_run_checks_sets_with_the_nodes_message_before_starting(ros_env):
                         port='/dev/ttyUSB0'))
     emulated = prepare(RunSpec(sets=['hw_sim.plant.x.mass_kg=60'], hardware='driver'))
     assert emulated.params['xytable_hw_sim']['plant.x.mass_kg'] == 60.0   # the board's
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     node = subprocess.run([executable('xytable_hw_sim', 'sim_node'), '--ros-args', '-p',
                            'travel_limits_m:=[0.3, 1.3, 0.3, 9.0]'], env=ros_env,
                           capture_output=True, text=True, timeout=60)
@@ -76,7 +76,7 @@ def test_run_checks_sets_with_the_nodes_message_before_starting(ros_env):
 def test_scenarios_are_data_that_fit_the_controller_schema():
     """One YAML per paper case, installed to share/ (the launch file and ./xytable run read
     the same files); each one's overrides pass the controller's schema."""
-    from xytable_bringup.scenarios import default_scenario, load_scenarios, scenario_dir
+    from xytable_bringup.graph.scenarios import default_scenario, load_scenarios, scenario_dir
     from xytable_control.schemas import controller_schema
     scenarios = load_scenarios()
     assert len(scenarios) == 10 and default_scenario() == 'full-unknown-adaptive'

@@ -1,6 +1,6 @@
 """The adaptation study's choice of the default (study.adaptation_summary) on synthetic rows:
 the divergence margin per gain, stability at every rate, and the smallest worst-seed ratio."""
-from xytable_bringup.study import adaptation_summary, GAIN_KEY, TA_KEY
+from xytable_bringup.experiments.study import adaptation_summary, GAIN_KEY, TA_KEY
 
 
 def _row(gain, rate, ta, seed, c2, diverged=False, last=0.3):

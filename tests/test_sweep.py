@@ -29,7 +29,7 @@ def test_quick_sweep_on_the_embedded_cluster_and_resume(tmp_path):
     assert len(rows) == 4
     # a point is the closed loop it names: the same figure from the pure-Python reference
     # cores (not the compiled engine the sweep runs on), for the scenario spelled out here
-    from xytable_bringup.headless import run_headless
+    from xytable_bringup.engine.headless import run_headless
     r = next(r for r in rows.values()
              if r['controller.adaptation.convergence_time_s'] == 2.0 and r['seed'] == 2)
     ref = run_headless({'mode': 'adaptive', 'friction_model': 'full', 'direction_dependent': True,

@@ -24,8 +24,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'fault_injector = xytable_bringup.fault_injector_node:main',
-            'rig_container = xytable_bringup.rig_container:main',
+            'fault_injector = xytable_bringup.graph.fault_injector_node:main',
+            'rig_container = xytable_bringup.graph.rig_container:main',
         ],
     },
 )

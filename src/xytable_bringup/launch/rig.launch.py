@@ -31,9 +31,9 @@ from launch.events import matches_action
 from launch_ros.actions import LifecycleNode, Node
 from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
-from xytable_bringup.hardware_kinds import (board_kinds, choices_text, DEFAULT as DEFAULT_HARDWARE,
+from xytable_bringup.graph.hardware_kinds import (board_kinds, choices_text, DEFAULT as DEFAULT_HARDWARE,
                                             HARDWARE_LABEL, hardware_kind)
-from xytable_bringup.scenarios import default_scenario, load_scenarios
+from xytable_bringup.graph.scenarios import default_scenario, load_scenarios
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 ARGS = {
@@ -88,11 +88,11 @@ def _managed_hardware(package: str, executable: str, env: dict, parameters: list
 
 
 def _nodes(context):
-    from xytable_bringup.run import prepare, realtime_env, RunSpec
+    from xytable_bringup.graph.run import prepare, realtime_env, RunSpec
     from xytable_bag.params import RECORDER_NODE
     from xytable_contract.codes import HARDWARE_NODE
     from xytable_control.settings import CONTROLLER_NODE, TRAJECTORY_NODE
-    from xytable_bringup.run_params import write_param_files
+    from xytable_bringup.graph.run_params import write_param_files
     arg = context.launch_configurations
     hardware = arg['hardware']
     kind = hardware_kind(hardware)

@@ -117,7 +117,7 @@ def check_overrides(node: str, schema: Iterable[Param], given: Mapping[str, Any]
 FROM_YAML = None
 
 # The sample rate, declared by every node of a run from this one parameter: its range is
-# checked here (Param.check), and a run refuses nodes that disagree (xytable_bringup.run).
+# checked here (Param.check), and a run refuses nodes that disagree (xytable_bringup.graph.run).
 SAMPLE_RATE = Param('sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ,
                     'sample rate, the same in every node of a run [Hz]', SAMPLE_RATE_MIN_HZ,
                     SAMPLE_RATE_MAX_HZ)

@@ -307,7 +307,7 @@ class XYTableController:
 
     def law_constants(self) -> dict:
         """What the law derives from its configuration, for a compiled copy of :meth:`update`
-        (xytable_bringup.headless_jit): K_v and the periodic spatial frequency per axis,
+        (xytable_bringup.engine.headless_jit): K_v and the periodic spatial frequency per axis,
         Lambda, the prediction's nominal masses and whether it takes the adapted ones."""
         return {'kv': self._kv, 'freq': self._freq, 'lambda': self._lambda,
                 'kalman_mass': self._kalman_mass, 'adapted_mass': self._adapted_mass}

@@ -18,7 +18,7 @@ Two models are provided:
 The default is ``ca``: ``cv`` is biased by the friction it does not know and lags the circle's
 acceleration, and raising its noise trades the lag for noise without reaching ``ca``. Compare
 them in the headless closed loop of the cores:
-``xytable_bringup.headless.run_headless({'kalman.model': 'cv', 'kalman.process_noise': 5.0})``.
+``xytable_bringup.engine.headless.run_headless({'kalman.model': 'cv', 'kalman.process_noise': 5.0})``.
 
 Inertia of the prediction (``kalman.mass_source``). B = [dt^2/2, dt, 0] / m needs the axis
 inertia: the nominal (the default), or the adapted estimate theta_1, theta_2 (kept within

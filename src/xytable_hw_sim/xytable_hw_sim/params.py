@@ -147,12 +147,34 @@ def obstacle(p: Mapping[str, Any]) -> tuple[int, float, float] | None:
     return 'xy'.index(axis), float(p['fault.obstacle_position_m']), float(p['fault.obstacle_from_s'])
 
 
+def packaged_defaults() -> dict[str, Any]:
+    """The schema's defaults with the packaged config/hw_sim.yaml over them, as the file says
+    them: what a run's hardware parameters start from."""
+    import os
+    from ament_index_python.packages import get_package_share_directory
+    from xytable_contract.params import defaults
+    path = os.path.join(get_package_share_directory('xytable_hw_sim'), 'config', 'hw_sim.yaml')
+    params = defaults(emulator_schema())
+    params.update(_file_section(path, 'xytable_hw_sim'))
+    return params
+
+
 def load_parameter_file(path: str, node: str = 'xytable_hw_sim') -> dict[str, Any]:
     """The emulator's parameters from a ROS 2 parameter file (its ``node: ros__parameters:``
     section, nested keys as dotted names) over the schema's defaults, checked against the
     schema; ValueError naming the file and the parameter."""
-    import yaml
     from xytable_contract.params import check_overrides, defaults
+    flat = _file_section(path, node)
+    schema = emulator_schema(flat.get('table2_file') or None)
+    known = {p.name for p in schema}
+    p = defaults(schema)
+    p.update(check_overrides(node, schema, {k: v for k, v in flat.items() if k in known}))
+    return p
+
+
+def _file_section(path: str, node: str) -> dict[str, Any]:
+    """A parameter file's ``node: ros__parameters:`` section, nested keys as dotted names."""
+    import yaml
     try:
         with open(path, encoding='utf-8') as fh:
             data = yaml.safe_load(fh) or {}
@@ -170,8 +192,4 @@ def load_parameter_file(path: str, node: str = 'xytable_hw_sim') -> dict[str, An
         else:
             flat[prefix[:-1]] = value
     walk('', section)
-    schema = emulator_schema(flat.get('table2_file') or None)
-    known = {p.name for p in schema}
-    p = defaults(schema)
-    p.update(check_overrides(node, schema, {k: v for k, v in flat.items() if k in known}))
-    return p
+    return flat

@@ -288,7 +288,7 @@ class XYTablePlant:
     def ripple_draws(self, samples: int) -> list[float]:
         """The ripple generator's next 2 x ``samples`` uniform draws, in the order
         :meth:`step` takes them (x then y, a sample after another), for an engine that
-        integrates in the plant's place (xytable_bringup.headless_jit); they are used up."""
+        integrates in the plant's place (xytable_bringup.engine.headless_jit); they are used up."""
         return [self._rng.random() for _ in range(2 * samples)]
 
     def encoder_counts(self) -> tuple[int, int]:

@@ -17,13 +17,13 @@ from xytable_contract.codes import FRF_NODE
 from xytable_control.frf_experiment import total_samples
 from xytable_control.identify_settings import default_frf_params, frf_from_params, frf_schema
 
-from xytable_bringup import run as R
-from xytable_bringup.identify import prepare_experiment
+from xytable_bringup.graph import run as R
+from xytable_bringup.experiments.identify import prepare_experiment
 
 
 def split_controller_sets(sets: list[str]) -> tuple[list[str], dict]:
     """The ``controller.*`` items (the controller the margins are for) and the rest."""
-    from xytable_bringup.run_params import parse_sets
+    from xytable_bringup.graph.run_params import parse_sets
     rest, ctl = [], []
     for item in sets:
         (ctl if item.split('.', 1)[0] in ('controller', R.CONTROLLER_NODE) else rest).append(item)
@@ -45,7 +45,7 @@ def frf(spec: R.RunSpec, axes: str, out_dir: str | None, command: str, say=print
     """Run the experiment, analyse its bag, write the report; the exit code."""
     from xytable_analysis.frf import measure_bag
     from xytable_analysis.frf_report import analyse_axis, configured_plant, write_report
-    from xytable_bringup.supervisor import execute
+    from xytable_bringup.graph.supervisor import execute
     sets, ctl_overrides = split_controller_sets(spec.sets)
     spec.sets = sets
     try:

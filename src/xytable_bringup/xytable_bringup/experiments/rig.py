@@ -50,7 +50,7 @@ SWEEPS = ('rig_stability', 'appendix_stability')
 
 def recommended_sets(rec: dict) -> list[str]:
     """The --set items of a recommendation (gain, T_a, robust option)."""
-    from xytable_bringup.sweep import ROBUST_OPTIONS
+    from xytable_bringup.experiments.sweep import ROBUST_OPTIONS
     items = [f'controller.adaptation.gain={rec["gain"]}',
              f'controller.adaptation.convergence_time_s={rec["T_a"]!r}']
     return items + [f'controller.{k}={str(v).lower() if isinstance(v, bool) else v}'
@@ -81,7 +81,7 @@ def run_metrics(bag: str) -> dict:
     saturation and the oscillation of the command (per cycle), the trip if any."""
     from xytable_analysis.bag_io import load_run
     from xytable_analysis.metrics import cycles_from_encoder, cycles_from_truth
-    from xytable_bringup.results import hardware_fault
+    from xytable_bringup.graph.results import hardware_fault
     run = load_run(bag)
     enc, tru = cycles_from_encoder(run), cycles_from_truth(run)
     per_cycle = []
@@ -186,7 +186,7 @@ def experiments(out: str, seeds: int = 3, rate: float = DEFAULT_SAMPLE_RATE_HZ,
                 jobs: int | None = None, workers: int | None = None, log=print) -> dict:
     """Run the cases and the sweeps, write results.json and report.md into ``out``."""
     from concurrent.futures import ThreadPoolExecutor
-    from xytable_bringup.experiments_report import claims_of, report_md, figures
+    from xytable_bringup.experiments.rig_report import claims_of, report_md, figures
     os.makedirs(out, exist_ok=True)
     root = os.environ.get('XYTABLE_ROOT', os.getcwd())
     plan = [(case, seed) for case in CASES for seed in range(1, seeds + 1)]
@@ -194,7 +194,7 @@ def experiments(out: str, seeds: int = 3, rate: float = DEFAULT_SAMPLE_RATE_HZ,
     base = int(os.environ.get('XYTABLE_REPRODUCE_DOMAIN_BASE', '20'))
     t0 = time.monotonic()
     maps = {}
-    from xytable_bringup.study import ensure_sweep
+    from xytable_bringup.experiments.study import ensure_sweep
     for name in SWEEPS:            # runs/sweeps/<name>, reused while the spec is unchanged
         rows = ensure_sweep(root, name, workers, log)
         maps[name.split('_')[0]] = stability_map(rows)

@@ -175,8 +175,8 @@ def points(spec: dict) -> list[dict]:
 
 def run_point(spec: dict, point: dict) -> dict:
     """One closed loop (runs on a Dask worker); returns the result row."""
-    from xytable_bringup.headless import run_headless
-    from xytable_bringup.scenarios import scenario_overrides
+    from xytable_bringup.engine.headless import run_headless
+    from xytable_bringup.graph.scenarios import scenario_overrides
     ctl = scenario_overrides(spec['scenario'])
     plant, traj = {'plant': spec.get('plant', 'appendix')}, {'cycles': int(spec['cycles'])}
     rate, ripple = float(spec['sample_rate_hz']), True

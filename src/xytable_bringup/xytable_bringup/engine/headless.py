@@ -92,8 +92,8 @@ def plant_for(plant_overrides: dict | None, dt: float, ripple: bool, seed: int, 
     named plant's whole set: ``plant: rig``)."""
     from xytable_hw_sim.params import validate
     from xytable_hw_sim.plants import named_plant
-    from xytable_bringup.run_params import emulator_defaults
-    p = emulator_defaults()
+    from xytable_hw_sim.params import packaged_defaults
+    p = packaged_defaults()
     p.update(sample_rate_hz=1.0 / dt, ripple_enabled=ripple)
     for key, value in (plant_overrides or {}).items():
         if key == 'plant':
@@ -138,7 +138,7 @@ def _run_python(ctrl, plant, refs, n: int, pred) -> HeadlessResult:
 
 def _run_compiled(ctrl, plant, refs, n: int, pred) -> HeadlessResult:
     import copy
-    from xytable_bringup import headless_jit
+    from xytable_bringup.engine import headless_jit
     # compile (or load the cache) first, on copies: the run draws from the plant's generator
     headless_jit.run(copy.deepcopy(ctrl), copy.deepcopy(plant), refs[:3], 2, pred)
     t0 = time.perf_counter()

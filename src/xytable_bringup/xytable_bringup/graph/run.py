@@ -1,6 +1,6 @@
 """``./xytable run``: what one experiment is (:class:`RunSpec`) and every node's merged,
-validated parameters for it (:func:`prepare`). :mod:`xytable_bringup.supervisor` then runs it
-through the real node graph, recorded to a bag; :mod:`xytable_bringup.run_params` holds the
+validated parameters for it (:func:`prepare`). :mod:`xytable_bringup.graph.supervisor` then runs it
+through the real node graph, recorded to a bag; :mod:`xytable_bringup.graph.run_params` holds the
 parameter plumbing (``--set``, schemas, parameter files).
 """
 from __future__ import annotations
@@ -19,12 +19,12 @@ from xytable_control.settings import (CONTROLLER_NODE, controller_config_from_pa
                                       TRAJECTORY_NODE, trajectory_params_from_params)
 from xytable_control.trajectory import extent, start_position, total_samples
 
-from xytable_bringup.hardware_kinds import (board_kinds, DEFAULT as DEFAULT_HARDWARE,
+from xytable_bringup.graph.hardware_kinds import (board_kinds, DEFAULT as DEFAULT_HARDWARE,
                                             HARDWARE_LABEL, hardware_kind)
-from xytable_bringup.run_params import (check_sets, hardware_defaults, hardware_schema,
+from xytable_bringup.graph.run_params import (check_sets, hardware_defaults, hardware_schema,
                                         nominal_overrides, parse_sets, validate_hardware)
 from xytable_contract.codes import HARDWARE_NODE
-from xytable_bringup.scenarios import default_scenario, scenario_overrides
+from xytable_bringup.graph.scenarios import default_scenario, scenario_overrides
 
 VERSION = '0.1.0'
 # The recorder's (and controller's) subscriptions the hardware waits for before sampling.
@@ -63,7 +63,7 @@ class RunSpec:
     ripple: bool = True
     quiet: bool = False
     inject: dict = field(default_factory=dict)   # fault injector parameters (delay_s, ...)
-    hardware: str = DEFAULT_HARDWARE             # a kind of xytable_bringup.hardware_kinds
+    hardware: str = DEFAULT_HARDWARE             # a kind of xytable_bringup.graph.hardware_kinds
     port: str | None = None                      # a board kind's port; None = an emulated board
     board_args: list[str] = field(default_factory=list)   # extra emulated-board options
     stall_timeout_s: float = 10.0                # no hardware progress this long -> stop the run

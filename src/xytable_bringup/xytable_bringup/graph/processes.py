@@ -11,13 +11,13 @@ import time
 
 import yaml
 
-from xytable_bringup.graph import clean_shared_memory, Graph, NodeProcess
-from xytable_bringup.hardware_kinds import HARDWARE_LABEL, hardware_kind
-from xytable_bringup.run import PreparedRun, realtime_env, RunError, RunSpec
+from xytable_bringup.graph.nodes import clean_shared_memory, Graph, NodeProcess
+from xytable_bringup.graph.hardware_kinds import HARDWARE_LABEL, hardware_kind
+from xytable_bringup.graph.run import PreparedRun, realtime_env, RunError, RunSpec
 from xytable_bag.params import RECORDER_NODE
 from xytable_contract.codes import HARDWARE_NODE
 from xytable_control.settings import CONTROLLER_NODE, TRAJECTORY_NODE
-from xytable_bringup.run_params import write_param_files
+from xytable_bringup.graph.run_params import write_param_files
 
 
 def _domain(spec: RunSpec) -> int:

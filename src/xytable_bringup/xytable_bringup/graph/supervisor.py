@@ -1,4 +1,4 @@
-"""Running a prepared experiment (:func:`xytable_bringup.run.prepare`) through the node graph:
+"""Running a prepared experiment (:func:`xytable_bringup.graph.run.prepare`) through the node graph:
 recorder, trajectory, controller and the hardware (a kind of :mod:`hardware_kinds`, with an
 emulated board where it needs one) as separate processes with parameter files, or composed in
 one (``--compose``). The supervisor follows the run, stops everything in order at the end, on
@@ -14,10 +14,10 @@ import time
 
 from xytable_contract.codes import HARDWARE_STATUS
 
-from xytable_bringup.graph import Graph, NodeProcess
-from xytable_bringup.hardware_kinds import HARDWARE_LABEL
-from xytable_bringup.processes import Launch
-from xytable_bringup.run import EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S, PreparedRun, RunError
+from xytable_bringup.graph.nodes import Graph, NodeProcess
+from xytable_bringup.graph.hardware_kinds import HARDWARE_LABEL
+from xytable_bringup.graph.processes import Launch
+from xytable_bringup.graph.run import EXIT_CONFIG, EXIT_FAULT, FINISH_WAIT_S, PreparedRun, RunError
 from xytable_contract.codes import HARDWARE_NODE
 from xytable_control.settings import CONTROLLER_NODE
 

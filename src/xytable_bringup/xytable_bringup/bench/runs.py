@@ -13,7 +13,7 @@ import time
 import yaml
 from xytable_contract.codes import HARDWARE_STATUS
 
-from xytable_bringup.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, HARDWARE_LABEL
+from xytable_bringup.graph.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, HARDWARE_LABEL
 
 _LOG_T = re.compile(r'\[(\d+\.\d+)\]')
 
@@ -101,7 +101,7 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     exited non-zero)."""
     from xytable_analysis.bag_io import load_run
     from xytable_analysis.metrics import cycles_from_truth, cycles_from_encoder
-    from xytable_bringup.results import hardware_fault
+    from xytable_bringup.graph.results import hardware_fault
     bag = os.path.join(out_dir, name)
     cmd = [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', str(cycles),
            '--sample-rate', f'{rate:g}', '--mode', mode, '--bag', bag, '--seed', str(seed),
@@ -167,7 +167,7 @@ def _keep_failed(bag: str) -> tuple[str | None, dict]:
     """A failed run's bag moved out of the bench's temporary directory to
     runs/bench-failed/ (kept for a look: where did the time go), with its run_timing."""
     from xytable_analysis.bag_io import load_run
-    from xytable_bringup.run import repo_root
+    from xytable_bringup.graph.run import repo_root
     if not os.path.isdir(bag):
         return None, {}
     timing: dict = {}

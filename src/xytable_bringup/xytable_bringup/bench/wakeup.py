@@ -1,7 +1,7 @@
 """How late a sleeping real-time thread runs on this machine (a cyclictest in Python): the
 floor under every wake-up of the sample loop.
 
-``python -m xytable_bringup.wakeup N PERIOD_US LATENCY_US PRIORITY`` sleeps to N instants
+``python -m xytable_bringup.bench.wakeup N PERIOD_US LATENCY_US PRIORITY`` sleeps to N instants
 PERIOD_US apart and prints one JSON line: how late it ran [us], p50 / p99 / p99.9 / max.
 LATENCY_US >= 0 holds that CPU wake-up latency request while it measures (-1: none);
 PRIORITY > 0 runs it SCHED_FIFO (0: normal). Where the OS refuses either, the JSON says so.

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from xytable_bringup.run import PreparedRun
+from xytable_bringup.graph.run import PreparedRun
 
 
 def hardware_fault(run) -> str:

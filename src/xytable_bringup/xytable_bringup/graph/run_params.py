@@ -21,24 +21,13 @@ NODE_ALIASES = {'hw_sim': HARDWARE_NODE, 'sim': HARDWARE_NODE, 'hardware': HARDW
                 'frf': FRF_NODE, FRF_NODE: FRF_NODE}
 
 
-def emulator_defaults() -> dict:
-    """The emulator's schema defaults with its packaged hw_sim.yaml over them."""
-    from xytable_control.settings import load_param_file
-    from ament_index_python.packages import get_package_share_directory
-    from xytable_contract.params import defaults
-    from xytable_hw_sim.params import emulator_schema
-    path = os.path.join(get_package_share_directory('xytable_hw_sim'), 'config', 'hw_sim.yaml')
-    params = defaults(emulator_schema())
-    params.update(load_param_file(path, HARDWARE_NODE))
-    return params
-
-
 def hardware_defaults(spec) -> dict:
     """The hardware's parameters before the run's options: the emulator's (one parameter
     file serves every kind: what a kind does not declare it ignores) and the defaults of the
     kind's own parameters."""
     from xytable_contract.params import defaults
-    params = emulator_defaults()
+    from xytable_hw_sim.params import packaged_defaults
+    params = packaged_defaults()
     for name, value in defaults(hardware_schema(spec)).items():
         params.setdefault(name, value)
     return params
@@ -48,7 +37,7 @@ def hardware_schema(spec) -> list:
     """The typed schema of the run's hardware node: its kind's own; a kind with a board
     adds the emulator's sample-clock parameters (which a real board owns), and with an
     emulated board, the emulator's plant and the rig's effects it is started with."""
-    from xytable_bringup.hardware_kinds import hardware_kind
+    from xytable_bringup.graph.hardware_kinds import hardware_kind
     kind = hardware_kind(spec.hardware)
     own = kind.own_schema()
     if not kind.board:
@@ -125,7 +114,7 @@ def validate_hardware(spec, sim: dict) -> None:
     """The checks across the hardware's parameters: the emulator's schema's
     (xytable_hw_sim.params: every kind takes its sample clock, plant and travel limits), then
     the kind's own."""
-    from xytable_bringup.hardware_kinds import hardware_kind
+    from xytable_bringup.graph.hardware_kinds import hardware_kind
     from xytable_hw_sim.params import validate
     validate(sim)
     hardware_kind(spec.hardware).check_params(sim)

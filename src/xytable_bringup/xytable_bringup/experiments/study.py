@@ -17,9 +17,9 @@ import yaml
 
 import numpy as np
 
-from xytable_bringup.headless import run_headless
-from xytable_bringup.scenarios import scenario_overrides
-from xytable_bringup.study_report import DIVERGENCE_MARGIN, figures, markdown
+from xytable_bringup.engine.headless import run_headless
+from xytable_bringup.graph.scenarios import scenario_overrides
+from xytable_bringup.experiments.study_report import DIVERGENCE_MARGIN, figures, markdown
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 TA_KEY = 'controller.adaptation.convergence_time_s'
@@ -36,7 +36,7 @@ def _sweep_dir(root: str, name: str) -> str:
 def ensure_sweep(root: str, name: str, workers: int | None, log) -> list[dict]:
     """The rows of a sweep of sweeps/<name>.yaml (run it, or finish it, if needed)."""
     import pyarrow.parquet as pq
-    from xytable_bringup.sweep import sweep
+    from xytable_bringup.experiments.sweep import sweep
     out = _sweep_dir(root, name)
     path = os.path.join(out, 'results.parquet')
     spec = _spec_path(root, name)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from xytable_bringup import hardware_kinds as HW
+from xytable_bringup.graph import hardware_kinds as HW
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 RATE_HELP = f'sample rate [Hz], {SAMPLE_RATE_MIN_HZ:g}..{SAMPLE_RATE_MAX_HZ:g}'
@@ -19,7 +19,7 @@ CPU_LATENCY_HELP = ('realtime: while the run lasts, keep the CPUs out of idle st
 
 
 def _add_hardware(parser) -> None:
-    """--hardware (the kinds of xytable_bringup.hardware_kinds) and --port."""
+    """--hardware (the kinds of xytable_bringup.graph.hardware_kinds) and --port."""
     parser.add_argument('--hardware', default=HW.DEFAULT, choices=HW.names(),
                         help=HW.help_text().replace('%', '%%'))
     parser.add_argument('--port', help=f'{HW.board_kinds()}: board port (/dev/ttyUSB0, '
@@ -29,7 +29,7 @@ def _add_hardware(parser) -> None:
 
 def add_run(sub, cmd: dict) -> None:
     """./xytable run: one experiment through the node graph."""
-    from xytable_bringup.scenarios import default_scenario
+    from xytable_bringup.graph.scenarios import default_scenario
     r = sub.add_parser('run', help='run one experiment through the node graph and record a bag')
     r.add_argument('--scenario', default=default_scenario(),
                    help='paper case: a file of src/xytable_bringup/scenarios/ (see --list)')

@@ -1,7 +1,7 @@
 """Raw rclpy two-process ping-pong with the rig's own message types: the lockstep ceiling
 (same executor as the nodes, see xytable_common.node_utils.make_executor).
 
-``python -m xytable_bringup.pingpong pong`` answers every EncoderSample on ``bench/ping`` with
+``python -m xytable_bringup.bench.pingpong pong`` answers every EncoderSample on ``bench/ping`` with
 an AmplifierSetpoint on ``bench/pong``; ``... ping N`` sends N pings in lockstep (the next one
 from the reply callback, as the emulator does) after a handshake and prints one JSON line.
 """

@@ -24,7 +24,7 @@ import argparse
 import importlib
 import sys
 
-from xytable_bringup.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, KINDS
+from xytable_bringup.graph.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, KINDS
 
 # label -> 'module:Class'; the hardware's label is its kind's name (hardware_kinds)
 NODES = {

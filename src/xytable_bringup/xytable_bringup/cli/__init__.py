@@ -18,11 +18,11 @@ def _root() -> str:
 
 def cmd_run(args) -> int:
     """./xytable run"""
-    from xytable_bringup.run import prepare, RunError, RunSpec
-    from xytable_bringup.results import print_result
-    from xytable_bringup.supervisor import execute
-    from xytable_bringup.scenarios import load_scenarios
-    from xytable_bringup.cli_args import parse_inject
+    from xytable_bringup.graph.run import prepare, RunError, RunSpec
+    from xytable_bringup.graph.results import print_result
+    from xytable_bringup.graph.supervisor import execute
+    from xytable_bringup.graph.scenarios import load_scenarios
+    from xytable_bringup.cli.args import parse_inject
     if args.list:
         for name, (desc, _) in load_scenarios().items():
             print(f'{name:<24} {desc}')
@@ -66,8 +66,8 @@ def cmd_run(args) -> int:
 def cmd_frf(args) -> int:
     """./xytable frf"""
     from xytable_analysis.bag_io import BagError
-    from xytable_bringup.frf import frf
-    from xytable_bringup.run import RunError, RunSpec
+    from xytable_bringup.experiments.frf import frf
+    from xytable_bringup.graph.run import RunError, RunSpec
     spec = RunSpec(scenario='frf', clock_mode=args.mode, sample_rate_hz=args.sample_rate,
                    seed=args.seed, bag=args.bag, sets=args.set or [], domain_id=args.domain_id,
                    ripple=not args.no_ripple, hardware=args.hardware, port=args.port,
@@ -87,8 +87,8 @@ def cmd_frf(args) -> int:
 def cmd_identify(args) -> int:
     """./xytable identify"""
     from xytable_analysis.bag_io import BagError
-    from xytable_bringup.identify import identify
-    from xytable_bringup.run import RunError, RunSpec
+    from xytable_bringup.experiments.identify import identify
+    from xytable_bringup.graph.run import RunError, RunSpec
     spec = RunSpec(scenario='identify', clock_mode=args.mode, sample_rate_hz=args.sample_rate,
                    seed=args.seed, bag=args.bag, sets=args.set or [], domain_id=args.domain_id,
                    ripple=not args.no_ripple, hardware=args.hardware, port=args.port,
@@ -137,7 +137,7 @@ def cmd_replay(args) -> int:
                      '-p', 'wait_for_subscribers_s:=30.0']
     if args.topics:
         exe_args += ['-p', 'topics:=[' + ','.join(f'"{t}"' for t in args.topics) + ']']
-    from xytable_bringup.graph import executable
+    from xytable_bringup.graph.nodes import executable
     try:
         exe = executable('xytable_bag', 'replay_node')
     except FileNotFoundError as exc:
@@ -148,7 +148,7 @@ def cmd_replay(args) -> int:
 
 def cmd_reproduce(args) -> int:
     """./xytable reproduce [--plant rig]"""
-    from xytable_bringup.reproduce import reproduce
+    from xytable_bringup.experiments.reproduce import reproduce
     if args.plant not in ('appendix', 'rig'):
         print(f'[xytable] reproduce: --plant {args.plant!r}: appendix (the simulation cases) | '
               'rig (the experiments)', file=sys.stderr)
@@ -170,7 +170,7 @@ def cmd_reproduce(args) -> int:
         return 2
     try:
         if args.plant == 'rig':
-            from xytable_bringup.experiments import experiments
+            from xytable_bringup.experiments.rig import experiments
             experiments(out, seeds=args.seeds, rate=args.sample_rate, jobs=args.jobs)
             return 0
         reproduce(out, seeds=args.seeds, rate=args.sample_rate, quick=args.quick, jobs=args.jobs,
@@ -186,7 +186,7 @@ def cmd_bench(args) -> int:
     (--document), print the JSON (--json) or the table. Every run is in the results with its
     status; the exit code is 3 if any run failed or faulted, after everything is written."""
     import json
-    from xytable_bringup import bench_report
+    from xytable_bringup.bench import report as bench_report
     log = (lambda *a: print(*a, file=sys.stderr, flush=True))
     if args.results_json:
         try:
@@ -197,7 +197,7 @@ def cmd_bench(args) -> int:
             return 2
         study = 'rows' in res
     else:
-        from xytable_bringup.bench import bench, realtime_study
+        from xytable_bringup.bench.suite import bench, realtime_study
         study = args.realtime_study
         res = (realtime_study(seeds=tuple(range(1, args.seeds + 1)), log=log) if study
                else bench(quick=args.quick, log=log))
@@ -230,7 +230,7 @@ def cmd_test(args) -> int:
 
 def cmd_sweep(args) -> int:
     """./xytable sweep"""
-    from xytable_bringup.sweep import SpecError, sweep
+    from xytable_bringup.experiments.sweep import SpecError, sweep
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = args.out or os.path.join(_root(), 'runs', 'sweeps', name + ('_quick' if args.quick else ''))
     try:
@@ -252,7 +252,7 @@ def cmd_dask(args) -> int:
     A scheduler unpickles the sweep's tasks and a worker runs them: both import
     xytable_bringup, which a `dask scheduler` started outside the workspace cannot. One worker
     process a core, one thread each (the points are single-threaded), unless told otherwise."""
-    from xytable_bringup.cluster import dask_command
+    from xytable_bringup.experiments.cluster import dask_command
     try:
         cmd = dask_command(args.role, args.address, list(args.dask_args))
     except ValueError as exc:
@@ -265,8 +265,8 @@ def cmd_dask(args) -> int:
 
 def cmd_study(args) -> int:
     """./xytable study"""
-    from xytable_bringup.study import study
-    from xytable_bringup.sweep import SpecError
+    from xytable_bringup.experiments.study import study
+    from xytable_bringup.experiments.sweep import SpecError
     out = args.out or os.path.join(_root(), 'docs', 'adaptation')
     try:
         written = study(_root(), out, workers=args.workers, seeds=args.seeds,
@@ -298,7 +298,7 @@ def cmd_lock(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ./xytable."""
-    from xytable_bringup import cli_args
+    from xytable_bringup.cli import args as cli_args
     p = argparse.ArgumentParser(
         prog='./xytable',
         description='xytable: an emulated XY-table rig (de Jager, adaptive extended friction '

@@ -16,7 +16,7 @@ from xytable_control.identify_settings import (default_identify_params, experime
                                                identify_schema)
 from xytable_contract.codes import IDENTIFY_NODE
 
-from xytable_bringup import run as R
+from xytable_bringup.graph import run as R
 
 # What the hardware waits for before sampling: the recorder's subscriptions (no reference).
 IDENTIFY_READY = {T.absolute(T.TRUTH_TOPIC): 1, T.absolute(T.CONTROLLER_STATE_TOPIC): 1,
@@ -70,7 +70,7 @@ def identify(spec: R.RunSpec, axes: str, out_file: str | None, say=print) -> int
     """Run the experiment, analyse its bag, write FILE and the report; the exit code."""
     from xytable_analysis.identify_report import identify_bag, write_outputs
     prep = prepare_identify(spec, axes)
-    from xytable_bringup.supervisor import execute
+    from xytable_bringup.graph.supervisor import execute
     code = execute(prep)
     if code != 0:
         return code

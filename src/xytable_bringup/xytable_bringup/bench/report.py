@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import math
 
-from xytable_bringup.bench_runs import error_line
-from xytable_bringup.hardware_kinds import DRIVER, EMULATOR, HARDWARE_LABEL
+from xytable_bringup.bench.runs import error_line
+from xytable_bringup.graph.hardware_kinds import DRIVER, EMULATOR, HARDWARE_LABEL
 
 def json_safe(obj):
     """The results with every non-finite number (a figure that could not be measured, such as

@@ -16,7 +16,7 @@ import sys
 import time
 
 import numpy as np
-from xytable_bringup.reproduce_report import claims_of, report_md
+from xytable_bringup.experiments.reproduce_report import claims_of, report_md
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
 
 # case -> (scenario, cycles, label in the paper)

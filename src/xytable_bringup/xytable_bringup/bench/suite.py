@@ -34,8 +34,8 @@ import time
 
 import numpy as np
 
-from xytable_bringup.bench_runs import graph_run, RunLog, tracking_pair
-from xytable_bringup.bench_report import STUDY_TARGETS
+from xytable_bringup.bench.runs import graph_run, RunLog, tracking_pair
+from xytable_bringup.bench.report import STUDY_TARGETS
 
 
 def _per_call_us(fn, n: int) -> float:
@@ -47,7 +47,7 @@ def _per_call_us(fn, n: int) -> float:
 
 def core_costs() -> dict:
     """Per-sample costs of the cores [us] and the headless RTF at 1 kHz."""
-    from xytable_bringup.headless import run_headless
+    from xytable_bringup.engine.headless import run_headless
     from xytable_control.controller import XYTableController
     from xytable_control.settings import controller_config_from_params, default_controller_params
     from xytable_hw_sim.plant import XYTablePlant
@@ -72,7 +72,7 @@ def core_costs() -> dict:
     def update():
         ctrl.update((147833, -22700), (0.8, 0.8), (0.1, -0.1), (0.5, 0.2))
     plant_us = _per_call_us(plant_step, 20000)
-    from xytable_bringup.headless import plant_for as headless_plant
+    from xytable_bringup.engine.headless import plant_for as headless_plant
     rig = headless_plant({'plant': 'rig'}, 0.001, True, 1, (0.8, 0.8))    # every effect on
     j = [0]
 
@@ -106,10 +106,10 @@ def core_costs() -> dict:
 
 def pingpong(env: dict, n: int = 5000) -> dict:
     """The raw two-process rclpy ping-pong rate with the rig's message types."""
-    pong = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.pingpong', 'pong', '120'],
+    pong = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.bench.pingpong', 'pong', '120'],
                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        out = subprocess.run([sys.executable, '-m', 'xytable_bringup.pingpong', 'ping', str(n)],
+        out = subprocess.run([sys.executable, '-m', 'xytable_bringup.bench.pingpong', 'ping', str(n)],
                              env=env, capture_output=True, text=True, timeout=180)
         return json.loads(out.stdout.strip().splitlines()[-1])
     finally:
@@ -170,7 +170,7 @@ def study_row(scenario: str, rate: float, hardware: str, seed: int, pair: dict,
 def provenance(command: str) -> dict:
     """Where results come from: the machine, the date, the command and the commit (with
     '+changes' when tracked files differ from it)."""
-    from xytable_bringup.run import repo_root
+    from xytable_bringup.graph.run import repo_root
     root = repo_root()
 
     def git(*args):
@@ -197,7 +197,7 @@ def wakeup_latency(env: dict, n: int, keys=tuple(WAKEUP_SETTINGS)) -> dict:
     out = {}
     for key in keys:
         latency = WAKEUP_SETTINGS[key]
-        run = subprocess.run([sys.executable, '-m', 'xytable_bringup.wakeup', str(n), '1000',
+        run = subprocess.run([sys.executable, '-m', 'xytable_bringup.bench.wakeup', str(n), '1000',
                               str(latency), '50'], env=env, capture_output=True, text=True,
                              timeout=120, check=True)
         out[key] = json.loads(run.stdout.strip().splitlines()[-1])
