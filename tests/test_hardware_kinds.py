@@ -12,7 +12,7 @@ from helpers.cli import ROOT, xytable
 from xytable_bringup.graph import hardware_kinds as HW
 
 SRC = os.path.join(ROOT, 'src')
-REGISTRY = os.path.join(SRC, 'xytable_bringup', 'xytable_bringup', 'hardware_kinds.py')
+REGISTRY = os.path.join(SRC, 'xytable_bringup', 'xytable_bringup', 'graph', 'hardware_kinds.py')
 
 
 def _sources():
