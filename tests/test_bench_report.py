@@ -1,7 +1,8 @@
 """BENCHMARKS.md's realtime study table and its failed-run lines (pure formatting of the
-study's results: xytable_bringup.bench.report)."""
-from xytable_bringup.bench.report import (_failed_line, benchmarks_document, study_document,
-                                         study_markdown, verdict)
+study's results: xytable_bringup.bench.study_report)."""
+from xytable_bringup.bench.report import benchmarks_document
+from xytable_bringup.bench.study_report import study_document, study_markdown
+from xytable_bringup.bench.verdicts import failed_line, json_safe, verdict
 
 
 def _row(seed, ratio, timing, **extra):
@@ -26,7 +27,7 @@ def test_a_failed_run_says_why_where_its_time_went_and_where_its_bag_is():
                                'take_delay_max_us': 58000.0, 'take_delay_max_at': 801.0},
              error='bench run x failed\n[xytable] the hardware tripped during the run',
              kept_bag='runs/bench-failed/20261217-220000_rt_x')
-    line = _failed_line(r)
+    line = failed_line(r)
     assert line.startswith('[xytable] the hardware tripped during the run')
     assert 'watchdog peak 11 samples at instant 812' in line
     assert 'longest wait of one in its process 58.0 ms (at sample 801)' in line
@@ -79,10 +80,9 @@ def test_results_json_is_strict_and_an_unmeasured_latency_reads_n_a():
                        'seed': s, 'ratio': 1.0, 'encoder_stream': None, 'late_fraction': 0.0,
                        'missing_fraction': 0.0, 'latency_p99_ms': float('nan'),
                        'steal_fraction': 0.0, 'timing': {}} for s in (1, 2)]}
-    from xytable_bringup.bench import report as bench_report
-    safe = bench_report.json_safe(study)
+    safe = json_safe(study)
     text = json.dumps(safe, allow_nan=False)
     assert 'NaN' not in text and safe['rows'][0]['latency_p99_ms'] is None
     for s in (study, json.loads(text)):
-        row = bench_report.study_markdown(s).splitlines()[-1]
+        row = study_markdown(s).splitlines()[-1]
         assert '| n/a |' in row and 'nan' not in row

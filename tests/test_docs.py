@@ -108,7 +108,8 @@ def test_benchmarks_and_the_realtime_study_are_their_committed_results():
     """BENCHMARKS.md and docs/realtime_study.md are exactly what their generators make of the
     results of one invocation each (docs/bench/*.json): no number or claim without a result."""
     import json
-    from xytable_bringup.bench.report import benchmarks_document, study_document
+    from xytable_bringup.bench.report import benchmarks_document
+    from xytable_bringup.bench.study_report import study_document
     for doc, results, make in (('BENCHMARKS.md', 'bench.json', benchmarks_document),
                                (os.path.join('docs', 'realtime_study.md'), 'realtime_study.json',
                                 study_document)):

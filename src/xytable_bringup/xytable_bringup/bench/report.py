@@ -1,75 +1,16 @@
-"""BENCHMARKS.md from the results of one ``./xytable bench`` invocation, and the realtime
-study's own document from one ``./xytable bench --realtime-study``: tables, targets with
-their verdicts, and prose whose every number and claim is computed from those results."""
+"""BENCHMARKS.md from the results of one ``./xytable bench`` invocation: tables, targets with
+their verdicts, and prose whose every number and claim is computed from those results (the
+realtime study's document: :mod:`study_report`)."""
 from __future__ import annotations
 
-import math
-
-from xytable_bringup.bench.runs import error_line
-from xytable_bringup.graph.hardware_kinds import DRIVER, EMULATOR, HARDWARE_LABEL
-
-def json_safe(obj):
-    """The results with every non-finite number (a figure that could not be measured, such as
-    the driver path's latency) as None: strict JSON, which has no NaN."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    return obj
-
-
-# (result key, comparison, bound, what the target is): BENCHMARKS.md's targets
-TARGETS = {
-    'headless_rtf_1khz': ('>=', 100.0, '≥ 100×'),
-    'lockstep_ratio_200hz': ('>=', 0.70, '≥ 0.70 of the ping-pong'),
-    'lockstep_ratio_1khz': ('>=', 0.70, '≥ 0.70 of the ping-pong'),
-    'lockstep_rtf_200hz_composed': ('>=', 10.0, 'RTF ≥ 10'),
-    'lockstep_rtf_1khz_composed': ('>=', 3.0, 'RTF ≥ 3'),
-    'realtime_tracking_ratio_200hz': ('<=', 1.25, '≤ 1.25'),
-    'realtime_tracking_ratio_1khz': ('<=', 1.5, '≤ 1.5'),
-    'realtime_late_fraction_1khz': ('<', 0.001, 'late < 0.1 %'),
-    'analyze_s_60s_1khz': ('<', 2.0, '< 2 s for 60 s'),
-}
-# the realtime study's targets per case (scenario, rate, hardware): the worst seed's ratio
-STUDY_TARGETS = {('full-adaptive', 200.0, EMULATOR.name): 1.25,
-                 ('full-unknown-adaptive', 200.0, EMULATOR.name): 1.25,
-                 ('pd', 200.0, EMULATOR.name): 1.1, ('full-adaptive', 1000.0, EMULATOR.name): 1.5,
-                 ('full-adaptive', 200.0, DRIVER.name): 1.25}
-STUDY_LATE_1KHZ = 0.001
-
-
-def verdict(value, op: str, bound: float) -> str:
-    """'met', 'not met', or 'not measured' (no value: its run failed)."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return 'not measured'
-    ok = {'>=': value >= bound, '<=': value <= bound, '<': value < bound}[op]
-    return 'met' if ok else 'not met'
-
-
-def target(res: dict, key: str) -> str:
-    """'target ≥ 100×: met' for a result key of TARGETS."""
-    op, bound, text = TARGETS[key]
-    return f'target {text}: {verdict(res.get(key), op, bound)}'
-
-
-def _formatter(res: dict):
-    """f(key, fmt): a result formatted, or n/a."""
-    def f(key, fmt='{:.1f}'):
-        v = res.get(key)
-        return 'n/a' if v is None else fmt.format(v)
-    return f
-
-
-def provenance_line(res: dict) -> str:
-    return (f'Machine: {res.get("machine")}; {res.get("date")}; command: '
-            f'`{res.get("command", "./xytable bench")}` on commit `{res.get("commit", "unknown")}`')
+from xytable_bringup.bench.verdicts import (failed_line, formatter, provenance_line, target,
+                                            TARGETS)
+from xytable_bringup.graph.hardware_kinds import HARDWARE_LABEL
 
 
 def markdown(res: dict) -> str:
     """The BENCHMARKS.md table (with its provenance line)."""
-    f = _formatter(res)
+    f = formatter(res)
     rows = _speed_rows(res, f) + _realtime_rows(res, f) + _bag_rows(res, f)
     lines = [provenance_line(res), '', '| measurement | result | note / target |',
              '|---|---|---|']
@@ -182,25 +123,7 @@ def runs_lines(runs: list[dict]) -> list[str]:
     if not bad:
         return [f'All {len(runs)} graph runs of this invocation completed without a fault.']
     return [f'{len(bad)} of {len(runs)} graph runs did not complete cleanly (their figures are '
-            'n/a above):', ''] + [f'- `{r["name"]}` {r["status"]}: {_failed_line(r)}' for r in bad]
-
-
-def _failed_line(r: dict) -> str:
-    """A failed run: why, where its time went, and where its bag was kept."""
-    t = r.get('timing') or {}
-    parts = [error_line(r.get('error') or r.get('why') or '?')]
-    if t.get('setpoint_silence_max') is not None:
-        parts.append(f'watchdog peak {t["setpoint_silence_max"]:.0f} samples at instant '
-                     f'{t["setpoint_silence_max_at"]:.0f}')
-    if t.get('sample_gap_max_us') is not None:
-        parts.append(f'controller: longest gap between encoder samples '
-                     f'{t["sample_gap_max_us"] / 1e3:.1f} ms (at sample '
-                     f'{t["sample_gap_max_at"]:.0f}), longest wait of one in its process '
-                     f'{t["take_delay_max_us"] / 1e3:.1f} ms (at sample '
-                     f'{t["take_delay_max_at"]:.0f})')
-    if r.get('kept_bag'):
-        parts.append(f'bag kept in runs/bench-failed/ ({r["kept_bag"].rsplit("/", 1)[-1]})')
-    return '; '.join(parts)
+            'n/a above):', ''] + [f'- `{r["name"]}` {r["status"]}: {failed_line(r)}' for r in bad]
 
 
 def _stream_sentence(res: dict) -> str:
@@ -223,7 +146,7 @@ def _stream_sentence(res: dict) -> str:
 
 def realtime_prose(res: dict) -> str:
     """BENCHMARKS.md's realtime paragraphs, every number and claim from ``res``."""
-    f = _formatter(res)
+    f = formatter(res)
     r2, r1 = res.get('realtime_tracking_ratio_200hz'), res.get('realtime_tracking_ratio_1khz')
     tolerated = (r1 is not None and r1 <= TARGETS['realtime_tracking_ratio_1khz'][1])
     lines = [
@@ -286,7 +209,7 @@ def _recorder_sentence(res: dict) -> str:
 
 def benchmarks_document(res: dict) -> str:
     """BENCHMARKS.md from one ``./xytable bench`` invocation's results."""
-    g = _formatter(res)
+    g = formatter(res)
     parts = [
         '# Benchmarks', '',
         f'Generated by `./xytable bench --document BENCHMARKS.md` from one invocation '
@@ -333,95 +256,3 @@ def benchmarks_document(res: dict) -> str:
         '(`xytable_analysis/fast_decode.py`).', '',
         _recorder_sentence(res), '']
     return '\n'.join(parts)
-
-
-# ---------------------------------------------------------------------- the realtime study
-def study_markdown(study: dict) -> str:
-    """The realtime study's table (one row per case) with each case's target and verdict."""
-    lines = [provenance_line(study) + f' ({study.get("cycles", 4)} cycles, seeds '
-             f'{sorted({r["seed"] for r in study["rows"]})})', '',
-             '| case | ratio per seed (realtime / lockstep, y max of the last cycle) | worst | '
-             'target | late / missing (worst seed) | latency p99 (worst) | watchdog peak / '
-             'longest sample gap at the controller (worst seed) | CPU stolen by the host '
-             '(realtime runs, per seed) |', '|---|---|---|---|---|---|---|---|']
-    for k, rs in _cases(study).items():
-        ratios = ', '.join('failed' if r['ratio'] is None else f'{r["ratio"]:.2f}' for r in rs)
-        done = [r['ratio'] for r in rs if r['ratio'] is not None]
-        worst = max(done) if len(done) == len(rs) else None
-        late = max((r.get('late_fraction', 0.0) for r in rs), default=0.0)
-        miss = max((r.get('missing_fraction', 0.0) for r in rs), default=0.0)
-        lats = [r['latency_p99_ms'] for r in rs
-                if r.get('latency_p99_ms') is not None and math.isfinite(r['latency_p99_ms'])]
-        lat = f'{max(lats):.2f} ms' if lats else 'n/a'
-        steal = ', '.join(f'{100 * r["steal_fraction"]:.1f} %' if 'steal_fraction' in r
-                          else 'not measured' for r in rs)
-        lines.append(f'| {k[0]}, {k[1]:g} Hz, {k[2]} | {ratios} | '
-                     f'{"n/a" if worst is None else f"{worst:.2f}"} | {_study_target(k, worst, late)} | '
-                     f'{100 * late:.2f} % / {100 * miss:.2f} % | {lat} | '
-                     f'{_peaks(rs, k[1])} | {steal} |')
-    return '\n'.join(lines)
-
-
-def _cases(study: dict) -> dict:
-    out: dict = {}
-    for r in study['rows']:
-        out.setdefault((r['scenario'], r['rate_hz'], r['hardware']), []).append(r)
-    return out
-
-
-def _study_target(case, worst, late) -> str:
-    bound = STUDY_TARGETS.get(case)
-    if bound is None:
-        return '-'
-    text = f'≤ {bound:g}' + (' and late < 0.1 %' if case[1] == 1000.0 else '')
-    if worst is None:
-        return f'{text}: not measured (a run failed)'
-    ok = worst <= bound and (case[1] != 1000.0 or late < STUDY_LATE_1KHZ)
-    return f'{text}: {"met" if ok else "not met"}'
-
-
-def _peaks(rows: list[dict], rate_hz: float) -> str:
-    """The worst watchdog count [samples, ms] and the worst gap between two encoder samples at
-    the controller [ms] over the seeds (bench_runs.run_timing), or 'not measured'."""
-    def worst(key):
-        vals = [(r.get('timing') or {}).get(key) for r in rows]
-        vals = [v for v in vals if v is not None]
-        return max(vals) if vals else None
-    silence, gap = worst('setpoint_silence_max'), worst('sample_gap_max_us')
-    if silence is None and gap is None:
-        return 'not measured'
-    a = 'n/a' if silence is None else f'{silence:.0f} ({1e3 * silence / rate_hz:.0f} ms)'
-    return f'{a} / {"n/a" if gap is None else f"{gap / 1e3:.1f} ms"}'
-
-
-def study_document(study: dict) -> str:
-    """docs/realtime_study.md from one ``./xytable bench --realtime-study`` invocation."""
-    failed = [r for r in study['rows'] if r.get('error')]
-    floor = study.get('wakeup_floor') or []
-    verdicts = [_study_target(k, (max(r['ratio'] for r in rs)
-                                  if all(r['ratio'] is not None for r in rs) else None),
-                              max((r.get('late_fraction', 0.0) for r in rs), default=0.0))
-                for k, rs in _cases(study).items()]
-    met = sum(v.endswith(': met') for v in verdicts)
-    lines = [
-        '# Realtime against lockstep: the study', '',
-        f'Generated by `./xytable bench --realtime-study --document docs/realtime_study.md` '
-        f'from one invocation (`{study.get("command")}`, commit `{study.get("commit")}`). For '
-        'each case and seed the same run goes once on the wall clock and once in lockstep; the '
-        'ratio is the y max of the last cycle, realtime / lockstep (below 1: realtime happened '
-        'to end lower). Targets: the table\'s column; the driver path has no latency figure (the '
-        'driver does not see the board\'s latch times).', '',
-        study_markdown(study), '',
-        f'{met} of {len(verdicts)} cases meet their target.'
-        + (f' {len(failed)} run pair(s) did not complete:' if failed else ' Every run completed.'),
-    ]
-    lines += [f'- {r["scenario"]} {r["rate_hz"]:g} Hz {r["hardware"]} seed {r["seed"]}: '
-              f'{_failed_line(r)}' for r in failed]
-    if floor:
-        lines += ['', 'The host\'s own floor, at the study\'s start and end (a SCHED_FIFO thread '
-                  'sleeping to 1 kHz instants, with the wake-up latency request the runs hold, '
-                  'nothing else running): ' + '; '.join(
-                      f'p50 {w["p50_us"]:.0f} / p99 {w["p99_us"]:.0f} / max {w["max_us"]:.0f} µs'
-                      for w in floor) + '. Each 1 kHz sample takes several such wake-ups in a '
-                  '1 ms period.']
-    return '\n'.join(lines) + '\n'

@@ -35,7 +35,7 @@ import time
 import numpy as np
 
 from xytable_bringup.bench.runs import graph_run, RunLog, tracking_pair
-from xytable_bringup.bench.report import STUDY_TARGETS
+from xytable_bringup.bench.study_report import STUDY_TARGETS
 
 
 def _per_call_us(fn, n: int) -> float:

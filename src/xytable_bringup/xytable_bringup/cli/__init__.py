@@ -186,7 +186,8 @@ def cmd_bench(args) -> int:
     (--document), print the JSON (--json) or the table. Every run is in the results with its
     status; the exit code is 3 if any run failed or faulted, after everything is written."""
     import json
-    from xytable_bringup.bench import report as bench_report
+    from xytable_bringup.bench import report as bench_report, study_report
+    from xytable_bringup.bench.verdicts import json_safe
     log = (lambda *a: print(*a, file=sys.stderr, flush=True))
     if args.results_json:
         try:
@@ -203,13 +204,13 @@ def cmd_bench(args) -> int:
                else bench(quick=args.quick, log=log))
     if args.document:
         with open(args.document, 'w', encoding='utf-8') as fh:
-            fh.write(bench_report.study_document(res) if study
+            fh.write(study_report.study_document(res) if study
                      else bench_report.benchmarks_document(res))
         print(f'[xytable] bench: wrote {args.document}', file=sys.stderr)
     if args.json:
-        print(json.dumps(bench_report.json_safe(res), indent=2, allow_nan=False))
+        print(json.dumps(json_safe(res), indent=2, allow_nan=False))
     else:
-        print(bench_report.study_markdown(res) if study else bench_report.markdown(res))
+        print(study_report.study_markdown(res) if study else bench_report.markdown(res))
     bad = [r for r in res.get('runs', []) if r['status'] != 'ok']
     for r in bad:
         print(f'[xytable] bench: run {r["name"]} {r["status"]}: {r["why"]}', file=sys.stderr)
