@@ -259,8 +259,9 @@ def _top_level_names(path: str) -> tuple[set[str], set[str]]:
 
 
 def test_names_are_imported_from_their_home():
-    """``from M import N`` names the module that defines N, never one that only imports it:
-    a re-export is a second home a rename misses."""
+    """``from M import N`` names the module that defines N: never one that only imports it (a
+    re-export is a second home a rename misses), nor one that has no N at all (the import
+    fails only when the importing node starts)."""
     paths = {}
     for pkg in os.listdir(SRC):
         top = os.path.join(SRC, pkg, pkg)
@@ -281,7 +282,7 @@ def test_names_are_imported_from_their_home():
                         continue
                     defined, imported = names[node.module]
                     bad += [f'{os.path.relpath(path, ROOT)}:{node.lineno} {node.module}.{a.name}'
-                            for a in node.names if a.name in imported - defined
+                            for a in node.names if a.name not in defined
                             and f'{node.module}.{a.name}' not in paths]
     assert not bad, '\n'.join(bad)
 

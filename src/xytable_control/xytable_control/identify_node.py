@@ -16,8 +16,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import UInt64
 from xytable_common import contract
-from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status,
-                                       HotPath, run_node)
+from xytable_common.hot_path import HotPath
+from xytable_common.node_utils import ConfigError, declare_schema, diagnostic_status
+from xytable_common.runner import run_node
 from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample
 
 from xytable_control import conversions

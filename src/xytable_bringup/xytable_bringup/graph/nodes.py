@@ -134,14 +134,19 @@ class Graph:
 
     def stop(self, order: list[str] | None = None, grace_s: float = 5.0,
              kill_rest: bool = True) -> None:
-        """SIGINT in order (waiting for each), SIGKILL what is left after the grace period."""
+        """SIGINT to each in order, then wait for them together; SIGTERM, then SIGKILL, what is
+        left after the grace period. Together, because a node's teardown waits (up to
+        xytable_common.runner.DELIVERY_WAIT_S) for its reliable readers' acknowledgements, and
+        the readers of a node that died acknowledge nothing until its lease ends: one node
+        after another, each would wait out the whole delivery budget in turn."""
         labels = order or [n.label for n in self.nodes]
-        for label in labels:
-            node = self.get(label)
-            if node is None or node.returncode is not None:
-                continue
+        running = [n for n in (self.get(label) for label in labels)
+                   if n is not None and n.returncode is None]
+        for node in running:
             node.signal(signal.SIGINT)
-            if not node.wait(grace_s):
+        deadline = time.monotonic() + grace_s
+        for node in running:
+            if not node.wait(max(0.0, deadline - time.monotonic())):
                 node.signal(signal.SIGTERM)
                 if not node.wait(1.0):
                     # where it hangs, into its log (xytable_common.runner: faulthandler)

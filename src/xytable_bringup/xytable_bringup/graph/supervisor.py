@@ -225,8 +225,9 @@ def _hardware_ended(graph: Graph, monitor: _Monitor, prep: PreparedRun, emu) -> 
     graph.wait_all(['controller', 'trajectory'], timeout_s=5.0)
     graph.wait_all(['recorder'], timeout_s=60.0)    # it ends once its backlog is written
     graph.wait_all(['live'], timeout_s=5.0)         # it serves the end for its linger_s
-    graph.stop(order=['board', 'controller', 'injector', 'trajectory', 'live', 'recorder'],
-               grace_s=15.0)
+    graph.stop(order=['board', 'controller', 'injector', 'trajectory', 'live'], grace_s=15.0,
+               kill_rest=False)
+    graph.stop(order=['recorder'], grace_s=15.0)          # last: it records what they sent
     bad = [n for n in graph.nodes if n.returncode not in (0, None)]
     hung = _hung_at_exit(graph, bad, prep.bag)
     logs = ', '.join(os.path.join(prep.bag, 'xytable', f'{n.label}.log') for n in hung)
