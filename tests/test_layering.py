@@ -152,8 +152,8 @@ def test_both_hardware_implementations_report_the_contracts_status_keys():
         assert set(HARDWARE_KEYS) <= set(values), set(HARDWARE_KEYS) - set(values)
 
 
-def _module_graph() -> dict[str, set[str]]:
-    """Every project module -> the project modules it imports (at the top or in a function)."""
+def _project_modules() -> dict[str, str]:
+    """Every module of the project's packages (dotted name -> file)."""
     paths = {}
     for pkg in os.listdir(SRC):
         top = os.path.join(SRC, pkg, pkg)
@@ -163,6 +163,12 @@ def _module_graph() -> dict[str, set[str]]:
                     rel = os.path.relpath(os.path.join(folder, name[:-3]), os.path.join(SRC, pkg))
                     paths[rel.replace(os.sep, '.').removesuffix('.__init__')] = \
                         os.path.join(folder, name)
+    return paths
+
+
+def _module_graph() -> dict[str, set[str]]:
+    """Every project module -> the project modules it imports (at the top or in a function)."""
+    paths = _project_modules()
     graph = {}
     for module, path in paths.items():
         deps = set()
@@ -262,15 +268,7 @@ def test_names_are_imported_from_their_home():
     """``from M import N`` names the module that defines N: never one that only imports it (a
     re-export is a second home a rename misses), nor one that has no N at all (the import
     fails only when the importing node starts)."""
-    paths = {}
-    for pkg in os.listdir(SRC):
-        top = os.path.join(SRC, pkg, pkg)
-        for folder, _dirs, files in os.walk(top) if os.path.isdir(top) else ():
-            for name in files:
-                if name.endswith('.py'):
-                    rel = os.path.relpath(os.path.join(folder, name[:-3]), os.path.join(SRC, pkg))
-                    paths[rel.replace(os.sep, '.').removesuffix('.__init__')] = \
-                        os.path.join(folder, name)
+    paths = _project_modules()
     names = {m: _top_level_names(p) for m, p in paths.items()}
     bad = []
     for root in (SRC, os.path.join(ROOT, 'tests')):
