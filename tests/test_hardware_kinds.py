@@ -68,7 +68,7 @@ def test_every_entry_resolves(kind):
     names = [p.name for p in kind.own_schema()]
     assert len(names) == len(set(names)), 'a parameter declared twice'
     assert {p.name for p in HARDWARE_PARAMS} <= set(names)
-    assert kind.summary and (not kind.check or callable(HW._resolve(kind.check)))
+    assert kind.summary and (not kind.check or callable(HW.resolve(kind.check)))
 
 
 def test_the_cli_offers_exactly_the_registry():

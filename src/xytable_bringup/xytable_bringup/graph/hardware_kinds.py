@@ -36,19 +36,20 @@ class HardwareKind:
     #                     the parameter and the fix
 
     def load_node_class(self) -> type:
-        return _resolve(self.node_class)
+        return resolve(self.node_class)
 
     def own_schema(self) -> list:
         """The node's own typed parameters (xytable_contract.params.Param)."""
-        return _resolve(self.schema)()
+        return resolve(self.schema)()
 
     def check_params(self, params: dict) -> None:
         """The kind's own checks of its merged parameters (ValueError), if it has any."""
         if self.check:
-            _resolve(self.check)(params)
+            resolve(self.check)(params)
 
 
-def _resolve(target: str):
+def resolve(target: str):
+    """The object a ``'module:name'`` string names (imported on demand)."""
     module, name = target.split(':')
     return getattr(importlib.import_module(module), name)
 

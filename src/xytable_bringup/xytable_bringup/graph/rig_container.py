@@ -21,10 +21,9 @@ current), the recorder last (it writes what the others published and closes the 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 
-from xytable_bringup.graph.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, KINDS
+from xytable_bringup.graph.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, KINDS, resolve
 
 # label -> 'module:Class'; the hardware's label is its kind's name (hardware_kinds)
 NODES = {
@@ -45,11 +44,7 @@ def node_classes(labels: list[str]) -> list:
     if len(hardware) > 1:
         raise ValueError(f'compose one hardware, not {" and ".join(hardware)} (they are the '
                          'same node, xytable_hw_sim)')
-    out = []
-    for label in labels:
-        module, cls = NODES[label].split(':')
-        out.append(getattr(importlib.import_module(module), cls))
-    return out
+    return [resolve(NODES[label]) for label in labels]
 
 
 def main(argv: list[str] | None = None) -> int:
