@@ -42,6 +42,35 @@ def test_same_seed_gives_identical_encoder_streams(reference_runs):
     np.testing.assert_array_equal(np.arange(len(a.encoder_sample)), a.encoder_sample)
 
 
+def _raw_messages(bag: str) -> dict:
+    """Every message's serialized bytes of a bag, per topic, in log order."""
+    from mcap.reader import make_reader
+    out = {}
+    for name in sorted(os.listdir(bag)):
+        if name.endswith('.mcap'):
+            with open(os.path.join(bag, name), 'rb') as fh:
+                for _schema, channel, message in make_reader(fh).iter_messages(log_time_order=True):
+                    out.setdefault(channel.topic, []).append(message.data)
+    return out
+
+
+def test_compiled_and_python_engines_give_identical_bags(reference_runs):
+    """The controller's compiled engine (the default) and its python reference: the same
+    run, message for message and byte for byte, on the sample path and in the record."""
+    a = _raw_messages(reference_runs['adaptive'])
+    b = _raw_messages(reference_runs['adaptive_again'])
+    for topic in ('/table/encoder', '/table/setpoint', '/controller/state', '/table/truth'):
+        assert len(a[topic]) > 1000, topic
+        assert a[topic] == b[topic], topic
+    assert 'engine compiled: first call' in _log(reference_runs['adaptive'], 'controller')
+    assert 'engine compiled' not in _log(reference_runs['adaptive_again'], 'controller')
+
+
+def _log(bag: str, label: str) -> str:
+    with open(os.path.join(bag, 'xytable', f'{label}.log'), encoding='utf-8') as fh:
+        return fh.read()
+
+
 def test_composed_rig_is_bit_identical_to_the_process_graph(reference_runs):
     """`--compose` (every node in one process) gives the same run, message for message, and
     prints the same per-cycle table."""

@@ -36,7 +36,8 @@ PURE = [
     'xytable_analysis.frf_report', 'xytable_bringup.experiments.cluster', 'xytable_bringup.bench.runs',
     'xytable_bringup.experiments.rig', 'xytable_bringup.experiments.rig_report',
     'xytable_bringup.graph.hardware_kinds', 'xytable_hw_replay.params', 'xytable_hw_replay.recording',
-    'xytable_hw_replay.replay_plant',
+    'xytable_hw_replay.replay_plant', 'xytable_control.compiled', 'xytable_control.compiled_kernels',
+    'xytable_control.handling', 'xytable_hw_sim.plant_kernels',
 ]
 # package -> packages whose modules it must not import
 FORBIDDEN = {

@@ -169,3 +169,16 @@ def test_arrival_timing_keeps_the_longest_gap_and_the_longest_wait_with_their_sa
     v = t.values()
     assert (v['sample_gap_max_us'], v['sample_gap_max_at']) == ('52000', 3)
     assert (v['take_delay_max_us'], v['take_delay_max_at']) == ('3000', 4)
+
+
+def test_handling_times_percentiles_are_exact_to_the_microsecond():
+    from xytable_control.handling import HandlingTimes, MAX_US
+    h = HandlingTimes()
+    assert h.values()['handling_p50_us'] == -1
+    for us in [10] * 49 + [20] * 50 + [900]:
+        h.note(us * 1000 + 999)           # truncated to the microsecond
+    v = h.values()
+    assert (v['handling_p50_us'], v['handling_p99_us'], v['handling_max_us'], v['handled']) == \
+        (20, 20, 900, 100)
+    h.note((MAX_US + 5) * 1000)
+    assert h.max_us == MAX_US + 5 and h.percentile_us(100.0) == MAX_US

@@ -122,7 +122,7 @@ def covariance_step(P: list, p0: list, y: list, nz: tuple, forget: float) -> lis
     (times the scale) theta^ moves along.
 
     ``forget`` = Ts / covariance_memory_s. The loop order is fixed: the compiled headless
-    loop (headless_jit) repeats it operation for operation.
+    loop (compiled_kernels.adapt) repeats it operation for operation.
     """
     n = len(y)
     u = [0.0] * n

@@ -304,17 +304,3 @@ class XYTableController:
     def mode_code(self) -> int:
         """ControllerState.MODE_* of the configured mode."""
         return MODE_CODES[self.cfg.mode]
-
-    def law_constants(self) -> dict:
-        """What the law derives from its configuration, for a compiled copy of :meth:`update`
-        (xytable_bringup.engine.headless_jit): K_v and the periodic spatial frequency per axis,
-        Lambda, the prediction's nominal masses and whether it takes the adapted ones."""
-        return {'kv': self._kv, 'freq': self._freq, 'lambda': self._lambda,
-                'kalman_mass': self._kalman_mass, 'adapted_mass': self._adapted_mass}
-
-    def covariance_constants(self) -> tuple | None:
-        """The covariance gain's (P0 per axis, scale per axis, forgetting per sample), None
-        with the diagonal gain: for a compiled copy of the adaptation."""
-        if not self._covariance:
-            return None
-        return self._cov_p0, self._cov_scale, self._cov_forget

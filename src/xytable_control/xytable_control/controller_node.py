@@ -37,8 +37,9 @@ from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
                               ReferenceChunk)
 
 from xytable_control import conversions
-from xytable_control.controller import XYTableController
+from xytable_control.compiled import make_controller
 from xytable_control.friction_model import parameter_names
+from xytable_control.handling import HandlingTimes
 from xytable_control.input_gate import (ArrivalTiming, controller_status, EncoderInput,
                                         InputGate)
 from xytable_control.reference_buffer import ReferenceBuffer
@@ -66,7 +67,7 @@ class ControllerNode(Node):
         self._hw_timeout = params['hardware_timeout_s']
         try:
             self._cfg = controller_config_from_params(params)
-            self._core = XYTableController(self._cfg)
+            self._core = make_controller(self._cfg, params['engine'])
             self._safety = safety_from_params(params)
         except (ValueError, OSError) as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
@@ -88,6 +89,8 @@ class ControllerNode(Node):
                               self._cfg.sample_period_s)
         self._rejoin_pending = False
         self._arrivals = ArrivalTiming()
+        self._handling = HandlingTimes()
+        self._taken_ns = 0                 # when the sample being handled was taken
         self._refs = ReferenceBuffer(
             int(round(params['reference_horizon_s'] / self._cfg.sample_period_s)))
         self._last_setpoint: AmplifierSetpoint | bytes | None = None   # for resends
@@ -111,6 +114,9 @@ class ControllerNode(Node):
         if not self._lockstep:
             self.create_timer(1.0, self._publish_diagnostics, clock=wall)
         self.get_logger().info(describe_controller(self._cfg, params['clock_mode']))
+        if hasattr(self._core, 'first_call_s'):   # paid here, before the first sample
+            self.get_logger().info(f'engine compiled: first call (compile or cache load) '
+                                   f'{self._core.first_call_s:.2f} s')
 
     def _connect(self, clock_mode: str) -> None:
         """Publishers and the sample path's subscriptions (the reference first, so that a
@@ -155,14 +161,19 @@ class ControllerNode(Node):
         # taken as CDR and decoded with struct (conversions.encoder_from_cdr): the rosidl
         # message's Python setters cost more than the rest of taking a sample
         # realtime: a burst after a host stall is handed over whole (batch)
-        handler = ((lambda taken: self._on_burst(self._decoded(taken))) if self._realtime
-                   else (lambda raw, info: self._on_burst(self._decoded([(raw, info)]))))
+        handler = ((lambda taken: self._on_taken(taken)) if self._realtime
+                   else (lambda raw, info: self._on_taken([(raw, info)])))
         self._encoder_sub = self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
                                                     handler, self._encoder_qos, raw=True,
                                                     batch=self._realtime)
         self.get_logger().info(f'reference in (the first {len(self._refs)} of '
                                f'{self._refs.total} samples): subscribed to '
                                f'{contract.ENCODER_TOPIC}')
+
+    def _on_taken(self, taken: list) -> None:
+        """Encoder messages as taken from DDS (their handling time starts here)."""
+        self._taken_ns = time.perf_counter_ns()
+        self._on_burst(self._decoded(taken))
 
     def _decoded(self, taken: list) -> list:
         """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged
@@ -305,6 +316,14 @@ class ControllerNode(Node):
             da = out.da
         self._publish_output(msg.header.stamp, k, da, status, out, ref_now)
 
+    def _send(self, sp) -> None:
+        """Publish a setpoint; one that answers a sample just taken ends its handling time."""
+        self._sp_pub.publish(sp)
+        if self._taken_ns:
+            self._handling.note(time.perf_counter_ns() - self._taken_ns)
+            self._taken_ns = 0
+        self._last_setpoint = sp
+
     def _retune(self, k: int, stamp) -> None:
         """Apply the tunable parameters set since the last sample, from sample ``k`` on."""
         changes = self._live.take()
@@ -319,8 +338,7 @@ class ControllerNode(Node):
     def _publish_output(self, stamp, k: int, da, status: int, out, ref_now) -> None:
         """The setpoint first (what the hardware waits for), then the record-only state."""
         sp = self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]), int(da[1]))
-        self._sp_pub.publish(sp)
-        self._last_setpoint = sp
+        self._send(sp)
         self._core.adapt_deferred()      # the parameter update, out of the setpoint's latency
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # record-only stream: packed to CDR directly (conversions.ControllerStatePacker)
@@ -349,8 +367,7 @@ class ControllerNode(Node):
         sp = AmplifierSetpoint(sample=k + 1, x_da=0, y_da=0)
         sp.header.stamp = Time(sec=msg.header.stamp.sec, nanosec=msg.header.stamp.nanosec)
         sp.header.frame_id = self._frame
-        self._sp_pub.publish(sp)
-        self._last_setpoint = sp
+        self._send(sp)
         self._core.hold()
         self._publish_diagnostics()
         return True
@@ -422,6 +439,7 @@ class ControllerNode(Node):
             self._safety.trip, self._hw_lost,
             self._gate.last)
         values.update(self._arrivals.values())
+        values.update(self._handling.values())
         values.update(cpu_s=f'{time.process_time():.3f}', mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model, buffered_reference=len(self._refs),
                       rejoins=len(self._rejoin.started),

@@ -196,7 +196,7 @@ class ControllerStatePacker:
             da, sat = (0, 0), (False, False)
         return self._layout.pack(sec, nsec, sample, mode, status, direction_dependent, *arrays,
                                  int(da[0]), int(da[1]), bool(sat[0]), bool(sat[1]),
-                                 *[float(v) for v in theta], phase, cycle)
+                                 *_floats(theta), phase, cycle)
 
 
 def controller_state(sample: int, t_ns: int, frame_id: str, mode: int, status: int,
@@ -228,3 +228,10 @@ def controller_state(sample: int, t_ns: int, frame_id: str, mode: int, status: i
         msg.da_command = [int(out.da[0]), int(out.da[1])]
         msg.saturated = [bool(out.saturated[0]), bool(out.saturated[1])]
     return msg
+
+
+def _floats(values) -> list:
+    """A list of floats from a list (engine python) or a numpy array (engine compiled; its
+    tolist() is one call, not one conversion an element)."""
+    to_list = getattr(values, 'tolist', None)
+    return to_list() if to_list is not None else [float(v) for v in values]

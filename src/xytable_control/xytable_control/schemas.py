@@ -8,6 +8,7 @@ from typing import Any, Mapping
 
 from xytable_contract.params import FROM_YAML, Param
 
+from xytable_control.compiled import default_engine, ENGINES
 from xytable_control.settings import (CONTROLLER_CORE_PARAMS, default_controller_params,
                                       default_trajectory_params, TRAJECTORY_CORE_PARAMS)
 
@@ -15,6 +16,9 @@ from xytable_control.settings import (CONTROLLER_CORE_PARAMS, default_controller
 # The controller node's own parameters (beside the core's CONTROLLER_CORE_PARAMS).
 CONTROLLER_NODE_PARAMS: list[Param] = [
     Param('frame_id', 'xytable', 'frame_id of published headers'),
+    Param('engine', default_engine(), 'the per-sample arithmetic: compiled (numba kernels, '
+          'bit-identical to python; the default where numba is present) | python (the '
+          'reference cores)', choices=ENGINES),
     Param('reference_horizon_s', 1.0, 'ask the trajectory for the reference this far ahead [s]',
           0.05, 600.0),
     Param('hardware_timeout_s', 1.0, 'no encoder sample for this long (wall) -> report [s]',

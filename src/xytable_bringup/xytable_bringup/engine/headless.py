@@ -74,15 +74,14 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     traj = trajectory_params_from_params(tp_flat)
     dt = 1.0 / sample_rate_hz
     plant = plant_for(plant_overrides, dt, ripple, seed, start_position(traj))
-    ctrl = XYTableController(cfg)
     n = total_samples(traj, dt)
     refs = [reference_at(traj, k * dt) for k in range(n + 1)]
     if engine == 'numba':
         if not plant.params.appendix:
             raise ValueError('engine numba mirrors the Appendix plant only; the real rig\'s '
                              'effects (rig.*, a named plant) need engine: python')
-        return _run_compiled(ctrl, plant, refs, n, start_position(traj))
-    return _run_python(ctrl, plant, refs, n, start_position(traj))
+        return _run_compiled(cfg, plant, refs, n, start_position(traj))
+    return _run_python(XYTableController(cfg), plant, refs, n, start_position(traj))
 
 
 def plant_for(plant_overrides: dict | None, dt: float, ripple: bool, seed: int, start) -> XYTablePlant:
@@ -136,13 +135,15 @@ def _run_python(ctrl, plant, refs, n: int, pred) -> HeadlessResult:
     return HeadlessResult(cyc, ph, em, et, np.asarray(thetas), np.asarray(das, dtype=int), pe, wall)
 
 
-def _run_compiled(ctrl, plant, refs, n: int, pred) -> HeadlessResult:
+def _run_compiled(cfg, plant, refs, n: int, pred) -> HeadlessResult:
     import copy
     from xytable_bringup.engine import headless_jit
+    from xytable_control.compiled import CompiledController
     # compile (or load the cache) first, on copies: the run draws from the plant's generator
-    headless_jit.run(copy.deepcopy(ctrl), copy.deepcopy(plant), refs[:3], 2, pred)
+    headless_jit.run(CompiledController(copy.deepcopy(cfg)), copy.deepcopy(plant), refs[:3], 2,
+                     pred)
     t0 = time.perf_counter()
-    out = headless_jit.run(ctrl, plant, refs, n, pred)
+    out = headless_jit.run(CompiledController(cfg), plant, refs, n, pred)
     wall = time.perf_counter() - t0
     ref_pos = np.asarray([refs[k].position for k in range(n)])
     cyc = np.asarray([refs[k].cycle for k in range(n)], dtype=int)
