@@ -1,9 +1,15 @@
-"""Raw rclpy two-process ping-pong with the rig's own message types: the lockstep ceiling
-(same executor as the nodes, see xytable_common.node_utils.make_executor).
+"""Raw rclpy ping-pong with the rig's own message types: the lockstep ceilings.
 
-``python -m xytable_bringup.bench.pingpong pong`` answers every EncoderSample on ``bench/ping`` with
-an AmplifierSetpoint on ``bench/pong``; ``... ping N`` sends N pings in lockstep (the next one
-from the reply callback, as the emulator does) after a handshake and prints one JSON line.
+Two processes (the ceiling of the process graph; same executor as the nodes, see
+xytable_common.node_utils.make_executor): ``python -m xytable_bringup.bench.pingpong pong``
+answers every EncoderSample on ``bench/ping`` with an AmplifierSetpoint on ``bench/pong``;
+``... ping N`` sends N pings in lockstep (the next one from the reply callback, as the
+emulator does) after a handshake and prints one JSON line.
+
+One process (the ceiling of the composed rig): ``... inprocess N WAY`` runs both nodes in this
+process, served the way WAY says: ``hotpath`` (one HotPath for both, as the rig container
+serves its nodes) or ``events`` (rclpy's EventsExecutor, always with a timeout: it hangs on
+a wait without one). Prints one JSON line.
 """
 from __future__ import annotations
 
@@ -75,8 +81,75 @@ def ping(n: int, warmup: int = 200) -> dict:
             'rtt_p50_us': float(np.percentile(r, 50)), 'rtt_p99_us': float(np.percentile(r, 99))}
 
 
+INPROCESS_WAYS = ('hotpath', 'events')
+
+
+def ping_inprocess(n: int, way: str, warmup: int = 200) -> dict:
+    """Lockstep round trips between two nodes of this process; rate and latency."""
+    import numpy as np
+    from xytable_common.hot_path import HotPath
+    rclpy.init()
+    pong_node, ping_node = rclpy.create_node('bench_pong'), rclpy.create_node('bench_ping')
+    pong_pub = pong_node.create_publisher(AmplifierSetpoint, 'bench/pong', contract.STREAM_QOS)
+    ping_pub = ping_node.create_publisher(EncoderSample, 'bench/ping', contract.STREAM_QOS)
+    rtts: list[float] = []
+    state = {'k': 0, 't': 0.0, 'done': False, 'started': 0.0, 'end': 0.0}
+
+    def send(k: int) -> None:
+        state['k'], state['t'] = k, time.perf_counter()
+        ping_pub.publish(EncoderSample(sample=k, x_counts=k, y_counts=-k))
+
+    def on_ping(msg, _info=None) -> None:
+        pong_pub.publish(AmplifierSetpoint(sample=msg.sample + 1, x_da=msg.x_counts,
+                                           y_da=msg.y_counts))
+
+    def on_pong(msg, _info=None) -> None:
+        if msg.sample != state['k'] + 1 or state['done']:
+            return
+        rtts.append(time.perf_counter() - state['t'])
+        if len(rtts) == warmup:
+            state['started'] = time.perf_counter()
+        if len(rtts) >= n + warmup:
+            state['done'], state['end'] = True, time.perf_counter()
+            return
+        send(state['k'] + 1)
+    ex = make_executor('events' if way == 'events' else None)
+    ex.add_node(pong_node)
+    ex.add_node(ping_node)
+    if way == 'events':
+        pong_node.create_subscription(EncoderSample, 'bench/ping', on_ping, contract.STREAM_QOS)
+        ping_node.create_subscription(AmplifierSetpoint, 'bench/pong', on_pong,
+                                      contract.STREAM_QOS)
+
+        def spin(timeout_s: float) -> None:
+            ex.spin_once(timeout_sec=timeout_s)
+    else:
+        paths = HotPath(ping_node), HotPath(pong_node)
+        paths[1].subscribe(EncoderSample, 'bench/ping', on_ping, contract.STREAM_QOS)
+        paths[0].subscribe(AmplifierSetpoint, 'bench/pong', on_pong, contract.STREAM_QOS)
+        paths[0].absorb(paths[1])
+
+        def spin(timeout_s: float) -> None:
+            paths[0].spin_once(ex, timeout_s)
+    deadline = time.monotonic() + 30
+    while ping_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        spin(0.05)
+    while not rtts and time.monotonic() < deadline:   # handshake: resend until answered
+        send(0)
+        spin(0.2)
+    while not state['done'] and time.monotonic() < deadline + 120:
+        spin(0.5)
+    rclpy.shutdown()
+    r = np.asarray(rtts[warmup:]) * 1e6
+    return {'way': way, 'round_trips': int(len(r)),
+            'steps_per_s': len(r) / max(state['end'] - state['started'], 1e-9),
+            'rtt_p50_us': float(np.percentile(r, 50)), 'rtt_p99_us': float(np.percentile(r, 99))}
+
+
 if __name__ == '__main__':
-    if sys.argv[1] == 'pong':
+    if sys.argv[1] == 'inprocess':
+        print(json.dumps(ping_inprocess(int(sys.argv[2]), sys.argv[3])))
+    elif sys.argv[1] == 'pong':
         pong(float(sys.argv[2]) if len(sys.argv) > 2 else 60.0)
     else:
         print(json.dumps(ping(int(sys.argv[2]) if len(sys.argv) > 2 else 5000)))

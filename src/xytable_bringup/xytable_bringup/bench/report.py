@@ -27,7 +27,12 @@ def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
          f'{f("plant_substeps_rig_1khz", "{:.0f}")} / {f("plant_substeps_rig_200hz", "{:.0f}")} '
          'sub-steps a sample'),
         ('cores: Kalman correct + predict (both axes)', f('kalman_us', '{:.1f} µs'), ''),
-        ('cores: controller update (Kalman + Slotine–Li + adaptation)', f('controller_update_us', '{:.1f} µs'), ''),
+        ('cores: controller update (Kalman + Slotine–Li + adaptation)', f('controller_update_us', '{:.1f} µs'),
+         'engine python, the reference'),
+        ('cores: controller update, engine compiled (the default)',
+         f('controller_update_us_compiled', '{:.1f} µs'),
+         f'bit-identical; first call (compile or cache load, in the constructor) '
+         f'{f("controller_compiled_first_call_s", "{:.2f}")} s'),
         ('cores: adaptive law alone', f('adaptive_law_us', '{:.1f} µs'), ''),
         ('headless closed loop at 1 kHz (numba engine)', f('headless_rtf_1khz', '{:.0f}× real time'),
          f'{target(res, "headless_rtf_1khz")}; {f("headless_us_per_sample_1khz", "{:.2f}")} µs a '
@@ -36,6 +41,16 @@ def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
          f('headless_rtf_1khz_python', '{:.0f}× real time'), 'the reference the engine is tested against'),
         ('raw rclpy ping-pong (two processes)', f('pingpong_steps_per_s', '{:.0f} steps/s'),
          f'p50 {f("pingpong_rtt_p50_us", "{:.0f}")} µs, p99 {f("pingpong_rtt_p99_us", "{:.0f}")} µs'),
+        ('raw rclpy ping-pong (two nodes in one process)',
+         f('pingpong_inprocess_steps_per_s', '{:.0f} steps/s'),
+         f'the best way: {res.get("pingpong_inprocess_way", "n/a")} (HotPath '
+         f'{f("pingpong_inprocess_steps_per_s_hotpath", "{:.0f}")}, EventsExecutor '
+         f'{f("pingpong_inprocess_steps_per_s_events", "{:.0f}")})'),
+        ('controller handling a sample, take → setpoint publish, p50 (composed lockstep 1 kHz)',
+         f'{f("controller_handling_p50_us_compiled", "{:.0f}")} µs compiled / '
+         f'{f("controller_handling_p50_us_python", "{:.0f}")} µs python',
+         f'ratio {f("controller_handling_ratio", "{:.2f}")} '
+         f'({target(res, "controller_handling_ratio")})'),
         ('lockstep graph 200 Hz (recorder included)', f('lockstep_samples_per_s_200hz', '{:.0f} samples/s'),
          f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.3f}")} '
          f'({target(res, "lockstep_ratio_200hz")})'),
@@ -50,11 +65,16 @@ def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
         ('lockstep composed rig 1 kHz', f('lockstep_samples_per_s_1khz_composed', '{:.0f} samples/s'),
          f'RTF {f("lockstep_rtf_1khz_composed", "{:.2f}")} '
          f'({target(res, "lockstep_rtf_1khz_composed")}); whole command '
-         f'{f("lockstep_command_rtf_1khz_composed", "{:.2f}")}'),
+         f'{f("lockstep_command_rtf_1khz_composed", "{:.2f}")}; ratio to the in-process '
+         f'ping-pong {f("lockstep_inprocess_ratio_1khz_composed", "{:.3f}")} '
+         f'({target(res, "lockstep_inprocess_ratio_1khz_composed")}); engine python '
+         f'{f("lockstep_samples_per_s_1khz_composed_python", "{:.0f}")} samples/s'),
         ('realtime 200 Hz: tracking ratio (full-adaptive, y max last cycle, realtime / lockstep)',
          f('realtime_tracking_ratio_200hz', '{:.2f}'), target(res, 'realtime_tracking_ratio_200hz')),
         ('realtime 1 kHz: tracking ratio', f('realtime_tracking_ratio_1khz', '{:.2f}'),
          target(res, 'realtime_tracking_ratio_1khz')),
+        ('realtime 2 kHz: tracking ratio', f('realtime_tracking_ratio_2khz', '{:.2f}'),
+         target(res, 'realtime_tracking_ratio_2khz')),
     ]
 
 
@@ -75,13 +95,14 @@ def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
             ('latency0', 'with --cpu-latency-us 0', 'what the realtime runs hold'
              + ('' if res.get('wakeup_latency_request_held', True) else
                 ' (REFUSED here: the default idling)')))]
-    for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz')):
+    for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz'), ('2khz', '2 kHz')):
         cpu = res.get(f'realtime_cpu_percent_{key}') or {}
         rows += [
             (f'realtime {label}: late / missing setpoints',
              f'{_pct(res, f"realtime_late_fraction_{key}")} / '
              f'{_pct(res, f"realtime_missing_fraction_{key}")}',
-             target(res, 'realtime_late_fraction_1khz') if key == '1khz' else ''),
+             (f'{target(res, "realtime_late_fraction_1khz")}; '
+              f'{target(res, "realtime_late_missing_fraction_1khz")}') if key == '1khz' else ''),
             (f'realtime {label}: t_k → setpoint k+1 arrival, p50 / p99',
              f'{f(f"realtime_latency_p50_ms_{key}", "{:.3f}")} / '
              f'{f(f"realtime_latency_p99_ms_{key}", "{:.3f}")} ms',
@@ -97,7 +118,9 @@ def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
              _pct(res, f'realtime_steal_fraction_{key}', 1),
              'a VM: stolen time stalls the sample loop, whatever its priority'),
             (f'realtime {label}: CPU per node',
-             ', '.join(f'{k} {v:.0f} %' for k, v in cpu.items()) or 'n/a', ''),
+             ', '.join(f'{k} {v:.0f} %' for k, v in cpu.items()) or 'n/a',
+             f'controller: {target(res, "realtime_controller_cpu_percent_1khz")}'
+             if key == '1khz' else ''),
         ]
     return rows
 

@@ -96,9 +96,9 @@ def steal_s() -> float:
 
 def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode: str,
               scenario: str | None = None, seed: int = 1, hardware: str = DEFAULT_HARDWARE,
-              compose: bool = False) -> dict:
-    """One ./xytable run; its timing, counters, tracking and bag path (RunFailed if it
-    exited non-zero)."""
+              compose: bool = False, sets: tuple = ()) -> dict:
+    """One ./xytable run (``sets``: its --set NODE.PARAM=VALUE); its timing, counters,
+    tracking and bag path (RunFailed if it exited non-zero)."""
     from xytable_analysis.bag_io import load_run
     from xytable_analysis.metrics import cycles_from_truth, cycles_from_encoder
     from xytable_bringup.graph.results import hardware_fault
@@ -106,7 +106,7 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     cmd = [sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', str(cycles),
            '--sample-rate', f'{rate:g}', '--mode', mode, '--bag', bag, '--seed', str(seed),
            '--hardware', hardware] + (['--scenario', scenario] if scenario else []) + (
-               ['--compose'] if compose else [])
+               ['--compose'] if compose else []) + [a for kv in sets for a in ('--set', kv)]
     t0, steal0 = time.perf_counter(), steal_s()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
     command_s = time.perf_counter() - t0
@@ -137,6 +137,9 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
             'latency_over_period': int(hw.get('latency_over_period', 0)),
             'bridged': int(ctl.get('bridged', 0)), 'held': int(ctl.get('held', 0)),
             'stale': int(ctl.get('stale', 0)),
+            # the controller's take -> setpoint publish, per sample (handling.py) [us]
+            'handling_p50_us': float(ctl.get('handling_p50_us', 'nan')),
+            'handling_p99_us': float(ctl.get('handling_p99_us', 'nan')),
             'overruns': int(hw.get('overruns', 0)),
             'lateness_p99_us': float(hw.get('lateness_p99_us', 'nan')),
             'lateness_max_us': float(hw.get('lateness_max_us', 'nan')),

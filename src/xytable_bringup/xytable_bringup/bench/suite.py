@@ -88,6 +88,12 @@ def core_costs() -> dict:
     rig_200_us = _per_call_us(rig_step_200, 2000)
     kalman_us = _per_call_us(kalman, 20000) * 2      # both axes
     update_us = _per_call_us(update, 20000)
+    from xytable_control.compiled import CompiledController
+    fast = CompiledController(controller_config_from_params(p), (0.8, 0.8))
+
+    def update_compiled():
+        fast.update((147833, -22700), (0.8, 0.8), (0.1, -0.1), (0.5, 0.2))
+    update_compiled_us = _per_call_us(update_compiled, 20000)
     r = run_headless({}, {'cycles': 2}, sample_rate_hz=1000.0)
     simulated = len(r.cycle) / 1000.0
     t0 = time.perf_counter()
@@ -97,6 +103,8 @@ def core_costs() -> dict:
             'plant_step_rig_us_200hz': rig_200_us,
             'plant_substeps_rig_1khz': rig.substeps, 'plant_substeps_rig_200hz': rig_200.substeps,
             'kalman_us': kalman_us, 'controller_update_us': update_us,
+            'controller_update_us_compiled': update_compiled_us,
+            'controller_compiled_first_call_s': fast.first_call_s,
             'adaptive_law_us': max(0.0, update_us - kalman_us),
             'headless_rtf_1khz': simulated / rj.wall_s,
             'headless_rtf_1khz_python': simulated / r.wall_s,
@@ -227,8 +235,11 @@ def bench(quick: bool = False, log=print) -> dict:
             res[f'wakeup_{q}_{key}'] = w[q]
     res['wakeup_fifo'] = wake['default']['fifo']
     res['wakeup_latency_request_held'] = wake['latency0']['latency_request']
+    log('[xytable] bench: ping-pong in one process ...')
+    res.update(pingpong_inprocess(env, 2000 if quick else 5000))
     _lockstep(res, env, out_dir, pp, quick, log, runs)
-    for rate, key in ((200.0, '200hz'), (1000.0, '1khz')):
+    _engines(res, env, out_dir, quick, log, runs)
+    for rate, key in ((200.0, '200hz'), (1000.0, '1khz'), (2000.0, '2khz')):
         log(f'[xytable] bench: realtime {key} against lockstep ...')
         pair = tracking_pair(env, out_dir, rate, 2 if quick else 4, 'full-adaptive', 1, runs)
         res[f'realtime_tracking_ratio_{key}'] = pair['ratio']
@@ -255,6 +266,10 @@ def _lockstep(res: dict, env: dict, out_dir: str, pp: dict, quick: bool, log,
             res[f'lockstep_samples_per_s_{k}'] = g['samples_per_s']
             res[f'lockstep_rtf_{k}'] = g['rtf']
             res[f'lockstep_ratio_{k}'] = g['samples_per_s'] / pp['steps_per_s']
+            if compose:        # read against the ceiling of one process
+                res[f'lockstep_inprocess_ratio_{key}{suffix}'] = (
+                    g['samples_per_s'] / res['pingpong_inprocess_steps_per_s'])
+            res[f'lockstep_handling_p50_us_{k}'] = g['handling_p50_us']
             res[f'lockstep_messages_per_s_{k}'] = g['messages_per_s']
             res[f'lockstep_lost_samples_{k}'] = g['lost_encoder_samples']
             res[f'lockstep_cpu_percent_{k}'] = g['cpu_percent']
@@ -262,11 +277,52 @@ def _lockstep(res: dict, env: dict, out_dir: str, pp: dict, quick: bool, log,
             res[f'lockstep_command_rtf_{k}'] = g['samples'] / rate / g['command_s']
 
 
+def pingpong_inprocess(env: dict, n: int) -> dict:
+    """The ping-pong of two nodes in one process, each way rclpy offers it here (bench/
+    pingpong.py INPROCESS_WAYS), and the best: the ceiling of the composed rig."""
+    from xytable_bringup.bench.pingpong import INPROCESS_WAYS
+    out = {}
+    for way in INPROCESS_WAYS:
+        run = subprocess.run([sys.executable, '-m', 'xytable_bringup.bench.pingpong',
+                              'inprocess', str(n), way], env=env, capture_output=True,
+                             text=True, timeout=300, check=True)
+        out[f'pingpong_inprocess_steps_per_s_{way}'] = json.loads(
+            run.stdout.strip().splitlines()[-1])['steps_per_s']
+    best = max(INPROCESS_WAYS, key=lambda w: out[f'pingpong_inprocess_steps_per_s_{w}'])
+    out['pingpong_inprocess_steps_per_s'] = out[f'pingpong_inprocess_steps_per_s_{best}']
+    out['pingpong_inprocess_way'] = best
+    return out
+
+
+def _engines(res: dict, env: dict, out_dir: str, quick: bool, log, runs: RunLog) -> None:
+    """The controller's per-sample handling (take -> setpoint publish, measured in the node)
+    with each engine, in the composed 1 kHz lockstep run: compiled (the default, the run
+    _lockstep made) against python (the reference)."""
+    if 'lockstep_handling_p50_us_1khz_composed' not in res:
+        return
+    log('[xytable] bench: lockstep 1khz composed, engine python ...')
+    name = 'lockstep_1khz_composed_python'
+    g = runs.attempt(name, lambda: graph_run(env, out_dir, name, 1000.0, 1 if quick else 3,
+                                             'lockstep', compose=True,
+                                             sets=('controller.engine=python',)))
+    if g is None:
+        return
+    compiled = res['lockstep_handling_p50_us_1khz_composed']
+    res['controller_handling_p50_us_compiled'] = compiled
+    res['controller_handling_p50_us_python'] = g['handling_p50_us']
+    res['controller_handling_ratio'] = compiled / g['handling_p50_us']
+    res['lockstep_samples_per_s_1khz_composed_python'] = g['samples_per_s']
+
+
 def _realtime(res: dict, key: str, g: dict) -> None:
     """The realtime run's counters, timing and recorder figures into the results."""
     res[f'realtime_duration_s_{key}'] = g['wall_s']
     res[f'realtime_late_fraction_{key}'] = g['late'] / max(g['samples'], 1)
     res[f'realtime_missing_fraction_{key}'] = g['missing'] / max(g['samples'], 1)
+    res[f'realtime_late_missing_fraction_{key}'] = ((g['late'] + g['missing'])
+                                                    / max(g['samples'], 1))
+    res[f'realtime_controller_cpu_percent_{key}'] = g['cpu_percent'].get('controller')
+    res[f'realtime_handling_p50_us_{key}'] = g['handling_p50_us']
     for name in ('overruns', 'lateness_p99_us', 'lateness_max_us', 'jitter_p50_us',
                  'jitter_p99_us', 'jitter_max_us', 'latency_over_period', 'cpu_percent',
                  'steal_fraction'):

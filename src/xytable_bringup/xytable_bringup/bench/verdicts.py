@@ -27,8 +27,13 @@ TARGETS = {
     'lockstep_rtf_200hz_composed': ('>=', 10.0, 'RTF ≥ 10'),
     'lockstep_rtf_1khz_composed': ('>=', 3.0, 'RTF ≥ 3'),
     'realtime_tracking_ratio_200hz': ('<=', 1.25, '≤ 1.25'),
-    'realtime_tracking_ratio_1khz': ('<=', 1.5, '≤ 1.5'),
+    'realtime_tracking_ratio_1khz': ('<=', 1.1, '≤ 1.1'),
     'realtime_late_fraction_1khz': ('<', 0.001, 'late < 0.1 %'),
+    'realtime_late_missing_fraction_1khz': ('<=', 0.003, 'late + missing ≤ 0.3 %'),
+    'realtime_controller_cpu_percent_1khz': ('<=', 20.0, '≤ 20 % of a core'),
+    'realtime_tracking_ratio_2khz': ('<=', 1.5, '≤ 1.5'),
+    'lockstep_inprocess_ratio_1khz_composed': ('>=', 0.5, '≥ 0.5 of the in-process ping-pong'),
+    'controller_handling_ratio': ('<=', 0.3, 'compiled ≤ 0.3 × python'),
     'analyze_s_60s_1khz': ('<', 2.0, '< 2 s for 60 s'),
 }
 

@@ -21,6 +21,7 @@ current), the recorder last (it writes what the others published and closes the 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from xytable_bringup.graph.hardware_kinds import DEFAULT as DEFAULT_HARDWARE, KINDS, resolve
@@ -47,6 +48,10 @@ def node_classes(labels: list[str]) -> list:
     return [resolve(NODES[label]) for label in labels]
 
 
+# set to a file path: the composed run is profiled (cProfile) and its stats written there
+PROFILE_ENV = 'XYTABLE_PROFILE'
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ros2 run xytable_bringup rig_container``."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -62,7 +67,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f'[ERROR] rig_container --nodes {opts.nodes}: {exc}', file=sys.stderr)
         return 2
     from xytable_common.runner import run_nodes
-    return run_nodes(classes, [sys.argv[0], *ros])
+    profile = os.environ.get(PROFILE_ENV)
+    if not profile:
+        return run_nodes(classes, [sys.argv[0], *ros])
+    import cProfile                      # a profile of the whole composed run, for the bench
+    profiler = cProfile.Profile()
+    try:
+        return profiler.runcall(run_nodes, classes, [sys.argv[0], *ros])
+    finally:
+        profiler.dump_stats(profile)
 
 
 if __name__ == '__main__':
