@@ -160,6 +160,7 @@ class CompiledController(XYTableController):
             a['covariance'], a['cov_p0'] = np.zeros((2, 9, 9)), np.zeros((2, 9))
         a.update(self._tunables(k))
         self.ks = KernelState(**a)
+        self._queued = False             # an adaptation step may be in ks.deferred
         # what readers of the reference find on it, now views of the arrays
         self.theta, self.theta0, self.covariance = a['theta'], a['theta0'], a['covariance']
         self.filters = [_FilterView(a['kx'], axis, int(a['kn'][axis])) for axis in (0, 1)]
@@ -204,17 +205,19 @@ class CompiledController(XYTableController):
             setattr(self.ks, name, value)
 
     def adapt_deferred(self) -> None:
-        self.ks.adapt()
+        if self._queued:                 # the kernel's call costs more than a check here
+            self._queued = False
+            self.ks.adapt()
 
     def bridge(self, samples: int) -> None:
-        self.ks.adapt()
+        self.adapt_deferred()
         self.ks.bridge(int(samples))
 
     def _measure(self, axis: int, counts: int) -> float:
         return self.ks.measure_axis(axis, float(int(counts)))
 
     def observe(self, counts) -> None:
-        self.ks.adapt()
+        self.adapt_deferred()
         if self.ks.force[4] == 0.0:
             return
         for axis in (0, 1):
@@ -228,6 +231,7 @@ class CompiledController(XYTableController):
         inp[4], inp[5] = ref_vel
         inp[6], inp[7] = ref_acc
         ok = ks.law_step(bool(adapt))
+        self._queued = True              # (a step the kernel did not queue is skipped there)
         (dx, fx, sx, mx, qx, vx, ex), (dy, fy, sy, my, qy, vy, ey) = ks.out.tolist()
         if not ok:
             return StepOutput((0, 0), (0.0, 0.0), (False, False), (mx, my), (qx, qy),
@@ -236,7 +240,7 @@ class CompiledController(XYTableController):
                           (qx, qy), (vx, vy), (ex, ey))
 
     def hold(self, counts=None) -> StepOutput | None:
-        self.ks.adapt()
+        self.adapt_deferred()
         out = None
         force, kx = self.ks.force, self.ks.kx
         if counts is not None:
