@@ -172,7 +172,7 @@ def test_arrival_timing_keeps_the_longest_gap_and_the_longest_wait_with_their_sa
 
 
 def test_handling_times_percentiles_are_exact_to_the_microsecond():
-    from xytable_control.handling import HandlingTimes, MAX_US
+    from xytable_control.handling import COARSE_US, FINE_US, HandlingTimes, MAX_US
     h = HandlingTimes()
     assert h.values()['handling_p50_us'] == -1
     for us in [10] * 49 + [20] * 50 + [900]:
@@ -180,5 +180,8 @@ def test_handling_times_percentiles_are_exact_to_the_microsecond():
     v = h.values()
     assert (v['handling_p50_us'], v['handling_p99_us'], v['handling_max_us'], v['handled']) == \
         (20, 20, 900, 100)
-    h.note((MAX_US + 5) * 1000)
-    assert h.max_us == MAX_US + 5 and h.percentile_us(100.0) == MAX_US
+    assert h.percentiles_us(100.0) == [900]
+    h.note((FINE_US + 3 * COARSE_US + 7) * 1000)      # a coarse bin: its lower edge
+    assert h.percentiles_us(100.0) == [FINE_US + 3 * COARSE_US]
+    h.note((MAX_US + 5) * 1000)                        # beyond the last bin: in it
+    assert h.max_us == MAX_US + 5 and h.percentiles_us(100.0) == [MAX_US]
