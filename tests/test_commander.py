@@ -76,7 +76,8 @@ def _lifecycle(node, transition, timeout=10.0) -> bool:
 def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_reactivates(
         ros_env, tmp_path, hardware):
     import rclpy
-    from xytable_common import contract
+    from xytable_common.qos import REALTIME_ENCODER_QOS, REALTIME_SETPOINT_QOS
+    from xytable_contract.topics import ENCODER_TOPIC, SETPOINT_TOPIC
     from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
     bag = str(tmp_path / 'rogue')
     run = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--mode',
@@ -93,13 +94,13 @@ def test_a_rogue_publisher_is_named_the_table_stops_and_only_the_commander_react
         assert _wait_for(out, ', running, ', 60), ''.join(out)
         time.sleep(1.5)
         node = rclpy.create_node('xytable_rogue')
-        pub = node.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC,
-                                    contract.REALTIME_SETPOINT_QOS)
+        pub = node.create_publisher(AmplifierSetpoint, SETPOINT_TOPIC,
+                                    REALTIME_SETPOINT_QOS)
 
         def answer(msg):
             pub.publish(AmplifierSetpoint(sample=msg.sample + 2, x_da=0, y_da=ROGUE_DA))
-        sub = node.create_subscription(EncoderSample, contract.ENCODER_TOPIC, answer,
-                                       contract.REALTIME_ENCODER_QOS)
+        sub = node.create_subscription(EncoderSample, ENCODER_TOPIC, answer,
+                                       REALTIME_ENCODER_QOS)
         deadline = time.monotonic() + 30.0      # the hardware's setpoint subscription matched
         while pub.get_subscription_count() < 1:
             rclpy.spin_once(node, timeout_sec=0.01)

@@ -113,7 +113,9 @@ def test_bad_setpoints_are_rejected_counted_and_never_applied(ros_env):
     """A scripted controller sends duplicates, stale, far-future and out-of-range setpoints."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from xytable_common import contract
+    from xytable_common.qos import DIAGNOSTICS_QOS, REFERENCE_QOS, STREAM_QOS
+    from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, ENCODER_TOPIC, REFERENCE_TOPIC,
+                                         SETPOINT_TOPIC, TRUTH_TOPIC)
     from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
     from xytable_bringup.graph.nodes import executable
     emu = subprocess.Popen([executable('xytable_hw_sim', 'sim_node'), '--ros-args', '-p',
@@ -123,7 +125,7 @@ def test_bad_setpoints_are_rejected_counted_and_never_applied(ros_env):
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     try:
         node = rclpy.create_node('bad_controller')
-        pub = node.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC, contract.STREAM_QOS)
+        pub = node.create_publisher(AmplifierSetpoint, SETPOINT_TOPIC, STREAM_QOS)
         applied, diag = [], {}
 
         def sp(sample, x, y):
@@ -143,11 +145,11 @@ def test_bad_setpoints_are_rejected_counted_and_never_applied(ros_env):
                 sp(k + 1, 100, 100)
             else:
                 sp(k + 1, 100, 100)
-        node.create_subscription(EncoderSample, contract.ENCODER_TOPIC, on_enc, contract.STREAM_QOS)
-        node.create_subscription(PlantTruth, contract.TRUTH_TOPIC,
-                                 lambda m: applied.append(tuple(m.da_applied)), contract.STREAM_QOS)
+        node.create_subscription(EncoderSample, ENCODER_TOPIC, on_enc, STREAM_QOS)
+        node.create_subscription(PlantTruth, TRUTH_TOPIC,
+                                 lambda m: applied.append(tuple(m.da_applied)), STREAM_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
-            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), contract.DIAGNOSTICS_QOS)
+            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), DIAGNOSTICS_QOS)
         end = time.monotonic() + 40
         while emu.poll() is None and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -170,7 +172,9 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
     import math
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from xytable_common import contract
+    from xytable_common.qos import DIAGNOSTICS_QOS, REFERENCE_QOS, STREAM_QOS
+    from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, ENCODER_TOPIC, REFERENCE_TOPIC,
+                                         SETPOINT_TOPIC, TRUTH_TOPIC)
     from xytable_control.trajectory import reference_at, TrajectoryParams
     from xytable_control import conversions
     from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
@@ -181,16 +185,16 @@ def test_controller_holds_safe_output_on_jumps_and_missing_or_nan_reference(ros_
     setpoints, diag, states = {}, {}, {}
     try:
         node = rclpy.create_node('scripted_hardware')
-        enc_pub = node.create_publisher(EncoderSample, contract.ENCODER_TOPIC, contract.STREAM_QOS)
-        ref_pub = node.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC, contract.REFERENCE_QOS)
-        node.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC,
+        enc_pub = node.create_publisher(EncoderSample, ENCODER_TOPIC, STREAM_QOS)
+        ref_pub = node.create_publisher(ReferenceChunk, REFERENCE_TOPIC, REFERENCE_QOS)
+        node.create_subscription(AmplifierSetpoint, SETPOINT_TOPIC,
                                  lambda m: setpoints.__setitem__(m.sample, (m.x_da, m.y_da)),
-                                 contract.STREAM_QOS)
-        node.create_subscription(ControllerState, contract.CONTROLLER_STATE_TOPIC,
+                                 STREAM_QOS)
+        node.create_subscription(ControllerState, CONTROLLER_STATE_TOPIC,
                                  lambda m: states.__setitem__(m.sample, m.status),
-                                 contract.STREAM_QOS)
+                                 STREAM_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
-            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), contract.DIAGNOSTICS_QOS)
+            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), DIAGNOSTICS_QOS)
         end = time.monotonic() + 20
         while ref_pub.get_subscription_count() == 0 and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -278,7 +282,9 @@ def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env)
     repeats, as the emulator's handshake sends them, wait for it instead of holding, so
     lockstep stays deterministic."""
     import rclpy
-    from xytable_common import contract
+    from xytable_common.qos import DIAGNOSTICS_QOS, REFERENCE_QOS, STREAM_QOS
+    from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, ENCODER_TOPIC, REFERENCE_TOPIC,
+                                         SETPOINT_TOPIC, TRUTH_TOPIC)
     from xytable_control.trajectory import reference_at, TrajectoryParams
     from xytable_control import conversions
     from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, ReferenceChunk
@@ -291,12 +297,12 @@ def test_lockstep_controller_waits_for_a_late_reference_through_repeats(ros_env)
     setpoints, diag = [], {}
     try:
         node = rclpy.create_node('late_reference')
-        enc_pub = node.create_publisher(EncoderSample, contract.ENCODER_TOPIC, contract.STREAM_QOS)
-        ref_pub = node.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC, contract.REFERENCE_QOS)
-        node.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC,
-                                 lambda m: setpoints.append((m.sample, m.x_da, m.y_da)), contract.STREAM_QOS)
+        enc_pub = node.create_publisher(EncoderSample, ENCODER_TOPIC, STREAM_QOS)
+        ref_pub = node.create_publisher(ReferenceChunk, REFERENCE_TOPIC, REFERENCE_QOS)
+        node.create_subscription(AmplifierSetpoint, SETPOINT_TOPIC,
+                                 lambda m: setpoints.append((m.sample, m.x_da, m.y_da)), STREAM_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diag.update(
-            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), contract.DIAGNOSTICS_QOS)
+            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), DIAGNOSTICS_QOS)
 
         def spin(seconds, until=lambda: False):
             end = time.monotonic() + seconds
@@ -344,7 +350,9 @@ def test_controller_does_not_join_the_loop_on_a_reference_for_another_period(ros
     """A reference generated for 1 kHz reaches a 200 Hz controller: it never subscribes to
     the encoder (so the hardware does not start on it) and says why, naming the parameter."""
     import rclpy
-    from xytable_common import contract
+    from xytable_common.qos import DIAGNOSTICS_QOS, REFERENCE_QOS, STREAM_QOS
+    from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, ENCODER_TOPIC, REFERENCE_TOPIC,
+                                         SETPOINT_TOPIC, TRUTH_TOPIC)
     from xytable_control.trajectory import reference_at, TrajectoryParams
     from xytable_control import conversions
     from xytable_msgs.msg import EncoderSample, ReferenceChunk
@@ -354,8 +362,8 @@ def test_controller_does_not_join_the_loop_on_a_reference_for_another_period(ros
     rclpy.init(domain_id=int(ros_env['ROS_DOMAIN_ID']))
     try:
         node = rclpy.create_node('wrong_period_reference')
-        enc_pub = node.create_publisher(EncoderSample, contract.ENCODER_TOPIC, contract.STREAM_QOS)
-        ref_pub = node.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC, contract.REFERENCE_QOS)
+        enc_pub = node.create_publisher(EncoderSample, ENCODER_TOPIC, STREAM_QOS)
+        ref_pub = node.create_publisher(ReferenceChunk, REFERENCE_TOPIC, REFERENCE_QOS)
         end = time.monotonic() + 20
         while ref_pub.get_subscription_count() == 0 and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)

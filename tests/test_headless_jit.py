@@ -60,7 +60,7 @@ def test_non_finite_output_is_the_same_safe_stop(tmp_path):
     """A parameter vector so large that the force overflows: both engines command zero
     current with NaN estimates, from the same samples on."""
     from xytable_control.friction_model import parameter_names
-    from xytable_control.settings import save_parameter_vector
+    from xytable_control.param_files import save_parameter_vector
     path = str(tmp_path / 'huge.yaml')
     save_parameter_vector(path, [1e308] * 18, parameter_names(), {})
     kw = dict(controller_overrides={'initial_parameters_file': path, 'mode': 'fixed'},

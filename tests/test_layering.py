@@ -37,7 +37,10 @@ PURE = [
     'xytable_bringup.experiments.rig', 'xytable_bringup.experiments.rig_report',
     'xytable_bringup.graph.hardware_kinds', 'xytable_hw_replay.params', 'xytable_hw_replay.recording',
     'xytable_hw_replay.replay_plant', 'xytable_control.compiled', 'xytable_control.compiled_kernels',
-    'xytable_control.handling', 'xytable_hw_sim.plant_kernels',
+    'xytable_control.handling', 'xytable_hw_sim.plant_kernels', 'xytable_hw_sim.emulator_control',
+    'xytable_control.identification_config', 'xytable_hw_sim.appendix_axis',
+    'xytable_hw_sim.rig_effects', 'xytable_control.param_files',
+    'xytable_bringup.experiments.sweep_spec',
 ]
 # package -> packages whose modules it must not import
 FORBIDDEN = {

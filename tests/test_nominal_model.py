@@ -5,7 +5,7 @@ from xytable_control.friction_model import friction_force, nominal_vector
 from xytable_control.settings import (controller_config_from_params, default_controller_params,
                                       default_trajectory_params, trajectory_params_from_params)
 from xytable_control.trajectory import start_position
-from xytable_hw_sim.plant import AxisState, step_axis
+from xytable_hw_sim.appendix_axis import AxisState, step_axis
 from xytable_hw_sim.table2 import table2_axes
 
 

@@ -77,7 +77,8 @@ def _stall_at_samples(run, exe: bytes, env, first: int, every: int, count: int,
     node stopped during its shutdown once left the run waiting for over a minute."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from xytable_common import contract
+    from xytable_common.qos import REALTIME_ENCODER_QOS
+    from xytable_contract.topics import ENCODER_TOPIC
     from xytable_msgs.msg import EncoderSample
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(env['ROS_DOMAIN_ID']))
@@ -85,8 +86,8 @@ def _stall_at_samples(run, exe: bytes, env, first: int, every: int, count: int,
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     seen: list = []
-    node.create_subscription(EncoderSample, contract.ENCODER_TOPIC,
-                             lambda m: seen.append(m), contract.REALTIME_ENCODER_QOS)
+    node.create_subscription(EncoderSample, ENCODER_TOPIC,
+                             lambda m: seen.append(m), REALTIME_ENCODER_QOS)
     pid, stalled = None, []
     try:
         deadline = time.monotonic() + 120.0

@@ -56,7 +56,8 @@ def test_replay_publishes_the_bag_with_clock(ros_env):
     import rclpy
     from rosgraph_msgs.msg import Clock
     from xytable_msgs.msg import EncoderSample
-    from xytable_common import contract
+    from xytable_common.qos import CLOCK_QOS, STREAM_QOS
+    from xytable_contract.topics import ENCODER_TOPIC
     proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'replay', REF,
                              '--rate', '20', '--topics', '/table/encoder', '/clock',
                              '--wait-for-subscribers', '1'],
@@ -66,10 +67,10 @@ def test_replay_publishes_the_bag_with_clock(ros_env):
     try:
         node = rclpy.create_node('replay_probe')
         got, clocks = [], []
-        node.create_subscription(EncoderSample, contract.ENCODER_TOPIC,
-                                 lambda m: got.append(m.sample), contract.STREAM_QOS)
+        node.create_subscription(EncoderSample, ENCODER_TOPIC,
+                                 lambda m: got.append(m.sample), STREAM_QOS)
         node.create_subscription(Clock, '/clock', lambda m: clocks.append(m.clock.sec * 1e9 + m.clock.nanosec),
-                                 contract.CLOCK_QOS)
+                                 CLOCK_QOS)
         end = time.monotonic() + 60
         while proc.poll() is None and time.monotonic() < end:
             rclpy.spin_once(node, timeout_sec=0.05)

@@ -11,7 +11,7 @@ from xytable_contract.params import check_overrides, Param
 
 def _packaged(package, name, node):
     from ament_index_python.packages import get_package_share_directory
-    from xytable_control.settings import load_param_file
+    from xytable_control.param_files import load_param_file
     return load_param_file(os.path.join(get_package_share_directory(package), 'config', name), node)
 
 

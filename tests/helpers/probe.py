@@ -8,7 +8,8 @@ class Probe:
     def __init__(self, env):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
-        from xytable_common import contract
+        from xytable_common.qos import STREAM_QOS
+        from xytable_contract.topics import CONTROLLER_STATE_TOPIC
         from xytable_msgs.msg import ControllerState
         rclpy.init(domain_id=int(env['ROS_DOMAIN_ID']))
         self.node = rclpy.create_node('live_probe')
@@ -16,7 +17,7 @@ class Probe:
         self.executor.add_node(self.node)
         self.newest = -1
         self._state = self.node.create_subscription(
-            ControllerState, contract.CONTROLLER_STATE_TOPIC, self._on_state, contract.STREAM_QOS)
+            ControllerState, CONTROLLER_STATE_TOPIC, self._on_state, STREAM_QOS)
 
     def wait_matched(self, timeout=60.0) -> None:
         """Until the controller's state publisher is matched: its messages from then on reach

@@ -163,15 +163,20 @@ def markdown(analyses: list[dict], meta: dict, figures: list[str]) -> str:
                          f'{100 * check["resonance_error"]:+.1f} %, damping ratio '
                          f'{100 * check["damping_error"]:+.1f} % (target within '
                          f'{100 * RESONANCE_REL:g} % and {100 * DAMPING_REL:g} %: {check["verdict"]}).')
-        lines += ['', '| controller | m^ in the loop | crossover | phase margin | modulus margin |',
-                  '|---|---|---:|---:|---:|']
-        for label, m in a['margins'].items():
-            lines.append(f'| {label} | {m["inertia"]} | {_fmt(m["crossover_hz"], "{:.2f} Hz")} | '
-                         f'{_fmt(m["phase_margin_deg"], "{:.1f}°")} | '
-                         f'{_fmt(m["modulus_margin"], "{:.2f}")} at '
-                         f'{_fmt(m["modulus_margin_hz"], "{:.1f} Hz")} |')
-        lines.append('')
+        lines += _margins_table(a['margins'])
     return '\n'.join(lines)
+
+
+def _margins_table(margins: dict) -> list[str]:
+    """Per controller: the inertia in its loop, crossover, phase and modulus margins."""
+    lines = ['', '| controller | m^ in the loop | crossover | phase margin | modulus margin |',
+             '|---|---|---:|---:|---:|']
+    for label, m in margins.items():
+        lines.append(f'| {label} | {m["inertia"]} | {_fmt(m["crossover_hz"], "{:.2f} Hz")} | '
+                     f'{_fmt(m["phase_margin_deg"], "{:.1f}°")} | '
+                     f'{_fmt(m["modulus_margin"], "{:.2f}")} at '
+                     f'{_fmt(m["modulus_margin_hz"], "{:.1f} Hz")} |')
+    return lines + ['']
 
 
 def write_report(analyses: list[dict], meta: dict, results: list[FrfResult], out_dir: str

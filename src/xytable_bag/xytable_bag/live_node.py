@@ -28,7 +28,7 @@ import time
 from rclpy.qos import DurabilityPolicy
 
 from rclpy.node import Node
-from xytable_common import contract
+from xytable_contract.topics import CLOCK_TOPIC, ENCODER_TOPIC
 from xytable_common.node_utils import ConfigError, declare_schema
 from xytable_common.runner import run_node
 
@@ -146,10 +146,10 @@ class LiveViewNode(Node):
         except OSError as exc:
             raise ConfigError(f'{self.get_name()}: cannot serve on {p["host"]}:{p["port"]} '
                               f'({exc}); choose another port (--live PORT, -p port:=...)') from None
-        encoder = absolute(contract.ENCODER_TOPIC)
+        encoder = absolute(ENCODER_TOPIC)
         for topic in topics:
             self.create_subscription(MSG_CLASSES[RIG_TOPICS[topic]], topic,
-                                     self._forwarder(topic, topic == contract.CLOCK_TOPIC,
+                                     self._forwarder(topic, topic == CLOCK_TOPIC,
                                                      topic == encoder),
                                      topic_qos(topic), raw=True)
         self.create_timer(0.1, self._watch)

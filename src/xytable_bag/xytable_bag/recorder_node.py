@@ -1,8 +1,5 @@
-"""ROS 2 node recording every topic of the rig into one rosbag2 bag (MCAP storage, version 9).
-
-``ros2 run xytable_bag recorder_node --ros-args -p bag_path:=runs/x``
-
-Messages are taken from raw subscriptions (CDR bytes, never deserialised) and written with
+"""ROS 2 node recording every topic of the rig into one rosbag2 bag (MCAP storage, version 9):
+``ros2 run xytable_bag recorder_node --ros-args -p bag_path:=runs/x``. Messages are taken from raw subscriptions (CDR bytes, never deserialised) and written with
 ``rosbags.rosbag2.Writer``: metadata.yaml version 9, ros2msg schemas, cdr encoding, offered
 QoS profiles and RIHS01 type hashes, as ``ros2 bag record`` writes them.
 
@@ -32,7 +29,9 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 import yaml
-from xytable_common import contract
+from xytable_common.qos import STREAM_QOS
+from xytable_contract.topics import (CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC,
+                                     ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC)
 from xytable_common.node_utils import ConfigError, declare_schema, log_info
 from xytable_common.runner import run_node
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
@@ -76,13 +75,13 @@ class RecorderNode(Node):
                          start_parameter_services=False, enable_rosout=False)
         # Lockstep flow control: the emulator does not run more than its recorder_lag_limit
         # samples ahead of this progress report, so no subscription queue overflows.
-        self._progress_pub = self.create_publisher(UInt64, contract.RECORDER_PROGRESS_TOPIC,
-                                                   contract.STREAM_QOS)
+        self._progress_pub = self.create_publisher(UInt64, RECORDER_PROGRESS_TOPIC,
+                                                   STREAM_QOS)
         self._subscribe(topics)
         self._span_ns = [None, None]       # first and last log time written [ns]
         self._last_flush = time.monotonic()
-        self._subs_encoder = self._subs.get(absolute(contract.ENCODER_TOPIC))
-        self._subs_state = self._subs.get(absolute(contract.CONTROLLER_STATE_TOPIC))
+        self._subs_encoder = self._subs.get(absolute(ENCODER_TOPIC))
+        self._subs_state = self._subs.get(absolute(CONTROLLER_STATE_TOPIC))
         self._hw_seen, self._hw_gone_at = False, None
         from rclpy.clock import Clock as RclClock, ClockType
         wall = RclClock(clock_type=ClockType.STEADY_TIME)
@@ -149,10 +148,10 @@ class RecorderNode(Node):
         batch.sort(key=lambda item: item[0])
         self._last_msg_at = time.monotonic()
         write, conns, counts = self._writer.write, self._conns, self.counts
-        encoder = absolute(contract.ENCODER_TOPIC)
+        encoder = absolute(ENCODER_TOPIC)
         newest = self._last_progress
         for received_ns, topic, data in batch:
-            if topic == contract.CLOCK_TOPIC:
+            if topic == CLOCK_TOPIC:
                 self._clock_ns = stamp_ns(data)
             elif topic == encoder:
                 sample, status = encoder_sample(data)
@@ -167,7 +166,7 @@ class RecorderNode(Node):
                 self._span_ns[0] = log_ns
             write(conns[topic], log_ns, data)
             counts[topic] += 1
-            if topic == contract.DIAGNOSTICS_TOPIC and self._finished_at is None:
+            if topic == DIAGNOSTICS_TOPIC and self._finished_at is None:
                 for st in deserialize_message(data, DiagnosticArray).status:
                     if st.name == HARDWARE_STATUS and st.message == 'finished':
                         self._finished_at = time.monotonic()
@@ -183,7 +182,7 @@ class RecorderNode(Node):
 
     def _on_timer(self) -> None:
         now = time.monotonic()
-        if not self._ready or self.counts.get(absolute(contract.ENCODER_TOPIC), 0) == 0:
+        if not self._ready or self.counts.get(absolute(ENCODER_TOPIC), 0) == 0:
             # Ready once every expected topic has a matched publisher; said (as progress 0)
             # until the first encoder sample arrives, so the emulator cannot miss it.
             self._ready = self._ready or all(
@@ -220,7 +219,7 @@ class RecorderNode(Node):
                         f'the rest after {FINAL_WAIT_S:g} s')
                 elif controller:
                     self.get_logger().warn(
-                        f'{contract.CONTROLLER_STATE_TOPIC} still has a publisher '
+                        f'{CONTROLLER_STATE_TOPIC} still has a publisher '
                         f'{FINAL_WAIT_S:g} s after the hardware finished; closing the bag')
                 self.done = True
 
@@ -237,7 +236,7 @@ class RecorderNode(Node):
         self._hw_gone_at = self._hw_gone_at or now
         if now - self._hw_gone_at >= HARDWARE_GONE_S:
             self.get_logger().warn(
-                f'the hardware left {contract.ENCODER_TOPIC} {HARDWARE_GONE_S:g} s ago without a '
+                f'the hardware left {ENCODER_TOPIC} {HARDWARE_GONE_S:g} s ago without a '
                 f'FINISHED sample here (last encoder sample recorded: {self._last_progress}); '
                 'closing the bag')
             self._finished_at = now - self._linger

@@ -14,7 +14,8 @@ import time
 from rclpy.node import Node
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
-from xytable_common import contract
+from xytable_common.qos import CLOCK_QOS
+from xytable_contract.topics import CLOCK_TOPIC
 from xytable_common.node_utils import ConfigError, declare, log_info
 from xytable_common.runner import run_node
 
@@ -57,9 +58,9 @@ class ReplayNode(Node):
             if c.topic not in self._pubs:
                 self._pubs[c.topic] = self.create_publisher(MSG_CLASSES[c.msgtype], c.topic,
                                                             topic_qos(c.topic))
-        self._has_clock = any(c.topic == contract.CLOCK_TOPIC for c in self._conns)
+        self._has_clock = any(c.topic == CLOCK_TOPIC for c in self._conns)
         self._clock_pub = None if self._has_clock else self.create_publisher(
-            Clock, contract.CLOCK_TOPIC, contract.CLOCK_QOS)
+            Clock, CLOCK_TOPIC, CLOCK_QOS)
         self.published = 0
         self._start = time.monotonic()
         from rclpy.clock import Clock as RclClock, ClockType

@@ -10,7 +10,10 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt64
-from xytable_common import contract
+from xytable_common.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, PARAMETER_CHANGES_QOS, REFERENCE_QOS,
+                                RUN_END_QOS, STREAM_QOS)
+from xytable_contract.topics import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, PARAMETER_CHANGES_TOPIC,
+                                     PATH_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC)
 from xytable_common.node_utils import ConfigError
 from xytable_contract.topics import absolute
 from xytable_msgs.msg import (AmplifierSetpoint, ControllerState, EncoderSample,
@@ -38,17 +41,17 @@ def rosbags_qos(profile) -> Qos:
 
 def topic_qos(topic: str):
     """The QoS the rig's publishers offer on a topic (the contract)."""
-    if topic == absolute(contract.REFERENCE_TOPIC):
-        return contract.REFERENCE_QOS
-    if topic == contract.DIAGNOSTICS_TOPIC:
-        return contract.DIAGNOSTICS_QOS
-    if topic == contract.CLOCK_TOPIC:
-        return contract.CLOCK_QOS
-    if topic in (absolute(contract.RUN_END_TOPIC), absolute(contract.PATH_TOPIC)):
-        return contract.RUN_END_QOS
-    if topic == absolute(contract.PARAMETER_CHANGES_TOPIC):
-        return contract.PARAMETER_CHANGES_QOS
-    return contract.STREAM_QOS
+    if topic == absolute(REFERENCE_TOPIC):
+        return REFERENCE_QOS
+    if topic == DIAGNOSTICS_TOPIC:
+        return DIAGNOSTICS_QOS
+    if topic == CLOCK_TOPIC:
+        return CLOCK_QOS
+    if topic in (absolute(RUN_END_TOPIC), absolute(PATH_TOPIC)):
+        return RUN_END_QOS
+    if topic == absolute(PARAMETER_CHANGES_TOPIC):
+        return PARAMETER_CHANGES_QOS
+    return STREAM_QOS
 
 
 def parse_expect(entries) -> dict:

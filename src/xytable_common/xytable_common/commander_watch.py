@@ -2,7 +2,7 @@
 the driver: the setpoint publishers from the graph, and the handshake of a re-activation."""
 from __future__ import annotations
 
-from xytable_common import contract
+from xytable_contract.topics import SETPOINT_TOPIC
 from xytable_common.managed import TransitionRefused
 from xytable_contract.commander import CommanderGuard, Endpoint, endpoint
 
@@ -10,7 +10,7 @@ from xytable_contract.commander import CommanderGuard, Endpoint, endpoint
 def setpoint_publishers(node) -> list[Endpoint]:
     """Every publisher on the node's setpoint topic (node name and GID), from the graph."""
     return [endpoint(i.node_namespace, i.node_name, i.endpoint_gid)
-            for i in node.get_publishers_info_by_topic(contract.SETPOINT_TOPIC)]
+            for i in node.get_publishers_info_by_topic(SETPOINT_TOPIC)]
 
 
 def commander_handshake(node, guard: CommanderGuard) -> str:

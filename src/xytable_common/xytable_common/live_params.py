@@ -25,7 +25,8 @@ from rclpy.node import Node
 from xytable_contract.params import Param
 from xytable_msgs.msg import ParameterChange
 
-from xytable_common import contract
+from xytable_common.qos import PARAMETER_CHANGES_QOS
+from xytable_contract.topics import PARAMETER_CHANGES_TOPIC
 from xytable_common.node_utils import plain_value
 
 
@@ -51,8 +52,8 @@ class LiveParameters:
         self._validate = validate
         self.pending = False           # a change is queued (the node's per-sample check)
         self.applied_count = 0
-        self._pub = node.create_publisher(ParameterChange, contract.PARAMETER_CHANGES_TOPIC,
-                                          contract.PARAMETER_CHANGES_QOS)
+        self._pub = node.create_publisher(ParameterChange, PARAMETER_CHANGES_TOPIC,
+                                          PARAMETER_CHANGES_QOS)
         node.add_on_set_parameters_callback(self._on_set)
 
     @property

@@ -1,16 +1,6 @@
-"""QoS profiles of the xytable hardware contract, and its topic names (from xytable_contract).
-
-Names are relative so that a namespace (``__ns:=/rig2``) moves a whole rig; /clock and
-/diagnostics are global by ROS convention.
-"""
+"""The QoS profiles of the xytable hardware contract (they need rclpy; the contract's topic
+names, codes and protocol are the pure package ``xytable_contract``)."""
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-from xytable_contract.topics import (  # noqa: F401 - the names, re-exported beside the QoS
-    CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
-    HARDWARE_TRANSITION_TOPIC, JOINT_STATES_TOPIC,
-    PARAMETER_CHANGES_TOPIC, PATH_TOPIC, PAUSED_TOPIC, POSITION_TOPIC, RECORDER_PROGRESS_TOPIC,
-    REFERENCE_DONE, REFERENCE_POINT_TOPIC, REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC,
-    RUN_END_TOPIC, SETPOINT_TOPIC, STANDARD_TOPICS, TRUTH_TOPIC)
 
 # Per-sample streams: reliable and deep. A reader starved of CPU can drop samples at the
 # transport; the writer repairs them from its history only if they are still in it when the

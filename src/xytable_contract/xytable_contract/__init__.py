@@ -7,5 +7,5 @@
 
 The emulator (xytable_hw_sim), the driver (xytable_driver), the controller (xytable_control),
 the bag tools and the analysis import it; none of those imports another's internals. The QoS
-profiles need rclpy and live beside it in ``xytable_common.contract``.
+profiles need rclpy and live beside it in ``xytable_common.qos``.
 """

@@ -11,9 +11,10 @@ from xytable_control.compiled import (CompiledController, default_engine, ENGINE
                                       make_controller, numba_available)
 from xytable_control.controller import XYTableController
 from xytable_control.friction_model import parameter_names
+from xytable_control.param_files import save_parameter_vector
 from xytable_control.settings import (controller_config_from_params, default_controller_params,
                                       default_trajectory_params, retuned, safety_from_params,
-                                      save_parameter_vector, trajectory_params_from_params)
+                                      trajectory_params_from_params)
 from xytable_control.trajectory import reference_at, start_position
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason='numba is not installed')

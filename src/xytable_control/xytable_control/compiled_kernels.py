@@ -109,7 +109,11 @@ def bridge(samples, kx, kn, ka, kb, kbu, kmass, law, flags, theta, force):
 def law_step(inp, adapt_now, cal, kx, kn, ka, kb, kbu, kl, kmass, law, flags, theta, force,
              deferred, out):
     """One sample of the law for both axes: fills ``out``, queues the adaptation steps in
-    ``deferred``; False (and zero force, NaN estimates in ``out``) on a non-finite result."""
+    ``deferred``; False (and zero force, NaN estimates in ``out``) on a non-finite result.
+
+    Over the house's 50 lines on purpose: it is ``XYTableController._step`` written out in
+    its order, so that a reader checks one against the other line by line and numba compiles
+    the sample without further calls; split, the mirror would match no reference function."""
     lam = law[L_LAMBDA]
     for axis in range(2):
         z = measure_axis(axis, inp[axis], cal, kx, kn, ka, kb, kbu, kl, kmass, law, flags,

@@ -16,9 +16,8 @@ Pure core, no ROS. Per sample k the controller (``XYTableController.update``)
    velocity, inertia shared);
 4. converts f to DA counts, f * K, rounds, and saturates to the converter range.
 
-Modes: ``pd`` (theta^ = 0, Gamma^-1 = 0), ``fixed`` (Gamma^-1 = 0), ``adaptive``.
-
-Adaptation gains: the convergence-time rule of :mod:`adaptation` (``convergence_time_s``).
+Modes: ``pd`` (theta^ = 0, Gamma^-1 = 0), ``fixed`` (Gamma^-1 = 0), ``adaptive``. Adaptation
+gains: the convergence-time rule of :mod:`adaptation` (``convergence_time_s``).
 
 Robustness options (all off by default): projection of theta^ into bounds, a dead zone on
 |s|, and leakage (sigma-modification) towards the initial estimate.
@@ -33,8 +32,7 @@ from xytable_control.adaptation import (adaptation_gains, axis_indices,
                                         covariance_scales, covariance_start, covariance_step,
                                         initial_estimate, NONZERO, parameter_bounds)
 from xytable_control.friction_model import class_mask, friction_index, friction_regressor
-from xytable_control.kalman import (constant_acceleration_model, constant_velocity_model,
-                                    SteadyStateKalman)
+from xytable_control.kalman import axis_filters
 
 from xytable_control.controller_config import (ADAPTED_MASS_BAND, ControllerConfig,
                                                MODE_CODES)
@@ -77,14 +75,10 @@ class XYTableController:
         masses = cfg.kalman_mass_kg or (cfg.nominal[0].mass_kg, cfg.nominal[1].mass_kg)
         self._kalman_mass = tuple(masses)
         self._adapted_mass = cfg.kalman_mass_source == 'adapted' and cfg.kalman_mass_kg is None
-        self.filters = []
-        for axis in (0, 1):
-            cal = cfg.calibration[axis]
-            meas = cal.encoder_scale_m_per_count / math.sqrt(12.0)   # quantization noise std
-            build = constant_acceleration_model if cfg.kalman_model == 'ca' else constant_velocity_model
-            model = build(cfg.sample_period_s, masses[axis], cfg.kalman_process_noise, meas)
-            start = 0.0 if self.initial_position_m is None else self.initial_position_m[axis]
-            self.filters.append(SteadyStateKalman(model, start))
+        self.filters = axis_filters(
+            cfg.kalman_model, cfg.sample_period_s, masses, cfg.kalman_process_noise,
+            [c.encoder_scale_m_per_count for c in cfg.calibration],
+            self.initial_position_m or (0.0, 0.0))
         self._applied_force = [0.0, 0.0]      # force commanded for [t_k, t_(k+1)) [N]
         self._model_friction = [0.0, 0.0]     # kalman_input net: model friction over it [N]
         self._net_input = cfg.kalman_input == 'net'

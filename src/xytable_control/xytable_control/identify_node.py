@@ -15,7 +15,9 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from std_msgs.msg import UInt64
-from xytable_common import contract
+from xytable_common.qos import DIAGNOSTICS_QOS, REALTIME_ENCODER_QOS, RUN_END_QOS, STREAM_QOS
+from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
+                                     RUN_END_TOPIC, SETPOINT_TOPIC)
 from xytable_common.hot_path import HotPath
 from xytable_common.node_utils import ConfigError, declare_schema, diagnostic_status
 from xytable_common.runner import run_node
@@ -64,21 +66,21 @@ class IdentifyNode(Node):
         self._segment = 0
         self._last_stamp = conversions.stamp(0)
         self.counts = {'samples': 0, 'missing': 0, 'saturated': 0, 'period_mismatch': 0}
-        qos = contract.STREAM_QOS
-        encoder_qos = (contract.REALTIME_ENCODER_QOS if params['clock_mode'] == 'realtime'
+        qos = STREAM_QOS
+        encoder_qos = (REALTIME_ENCODER_QOS if params['clock_mode'] == 'realtime'
                        else qos)
-        self._sp_pub = self.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC, qos)
-        self._state_pub = self.create_publisher(ControllerState, contract.CONTROLLER_STATE_TOPIC,
+        self._sp_pub = self.create_publisher(AmplifierSetpoint, SETPOINT_TOPIC, qos)
+        self._state_pub = self.create_publisher(ControllerState, CONTROLLER_STATE_TOPIC,
                                                 qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                               contract.DIAGNOSTICS_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                               DIAGNOSTICS_QOS)
         # the experiment's length, to the hardware (the contract's run end; kept for late joiners)
-        self._end_pub = self.create_publisher(UInt64, contract.RUN_END_TOPIC, contract.RUN_END_QOS)
+        self._end_pub = self.create_publisher(UInt64, RUN_END_TOPIC, RUN_END_QOS)
         self._end_pub.publish(UInt64(data=int(self._core.total)))
         self.hot_path = HotPath(self)
         # realtime: a burst after a host stall is handed over whole, and the newest acted on
         # (the older ones count as missing)
-        self.hot_path.subscribe(EncoderSample, contract.ENCODER_TOPIC,
+        self.hot_path.subscribe(EncoderSample, ENCODER_TOPIC,
                                 lambda taken: self._on_encoder(taken[-1][0]), encoder_qos,
                                 batch=True)
         from rclpy.clock import Clock as RclClock, ClockType

@@ -7,9 +7,9 @@ from typing import Any, Mapping
 from xytable_contract.codes import IDENTIFY_NODE
 from xytable_contract.params import FROM_YAML, Param, SAMPLE_RATE
 
-from xytable_control.identification import AXES, AxisExperiment, ExperimentConfig
-from xytable_control.settings import (axis_params, CALIBRATION_PARAMS, calibration_from_params,
-                                      load_param_file, package_config)
+from xytable_control.identification_config import AXES, AxisExperiment, ExperimentConfig
+from xytable_control.param_files import load_param_file, package_config
+from xytable_control.settings import axis_params, CALIBRATION_PARAMS, calibration_from_params
 
 AXIS_CHOICES = ('x', 'y', 'both')
 

@@ -38,6 +38,7 @@ discrete algebraic Riccati equation.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -163,3 +164,13 @@ class SteadyStateKalman:
     def velocity_mps(self) -> float:
         """Predicted velocity [m/s]."""
         return self.x[1]
+
+
+def axis_filters(model: str, dt_s: float, masses_kg, process_noise: float,
+                 encoder_scales_m, start_m) -> list[SteadyStateKalman]:
+    """One filter per axis: the ``ca`` or ``cv`` model with the axis' mass, the process noise
+    and the encoder's quantisation as the measurement noise (std = scale / sqrt(12)), at rest
+    at ``start_m`` [m]."""
+    build = constant_acceleration_model if model == 'ca' else constant_velocity_model
+    return [SteadyStateKalman(build(dt_s, mass, process_noise, scale / math.sqrt(12.0)), start)
+            for mass, scale, start in zip(masses_kg, encoder_scales_m, start_m)]

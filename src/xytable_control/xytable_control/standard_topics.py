@@ -11,7 +11,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from xytable_common import contract
+from xytable_common.qos import STREAM_QOS
+from xytable_contract.topics import JOINT_STATES_TOPIC, POSITION_TOPIC, REFERENCE_POINT_TOPIC
 
 AXES = ['x', 'y']
 
@@ -27,13 +28,13 @@ class StandardTopics:
     """The three decimated publishers; :meth:`publish` is called with every sample's output."""
 
     def __init__(self, node: Node, frame: str, every: int, da_gains: tuple[float, float]) -> None:
-        qos = contract.STREAM_QOS
+        qos = STREAM_QOS
         self.every = every
         self._frame = frame
         self._gains = da_gains                  # [DA counts / N] per axis
-        self._joints = node.create_publisher(JointState, contract.JOINT_STATES_TOPIC, qos)
-        self._position = node.create_publisher(PointStamped, contract.POSITION_TOPIC, qos)
-        self._reference = node.create_publisher(PointStamped, contract.REFERENCE_POINT_TOPIC,
+        self._joints = node.create_publisher(JointState, JOINT_STATES_TOPIC, qos)
+        self._position = node.create_publisher(PointStamped, POSITION_TOPIC, qos)
+        self._reference = node.create_publisher(PointStamped, REFERENCE_POINT_TOPIC,
                                                 qos)
 
     def due(self, k: int) -> bool:

@@ -22,7 +22,9 @@ from __future__ import annotations
 import time
 
 from rclpy.node import Node
-from xytable_common import contract
+from xytable_common.qos import REFERENCE_QOS, RUN_END_QOS, STREAM_QOS
+from xytable_contract.topics import (PATH_TOPIC, REFERENCE_DONE, REFERENCE_REQUEST_TOPIC,
+                                     REFERENCE_TOPIC)
 from xytable_common.node_utils import ConfigError, declare_schema
 from xytable_common.runner import run_node
 from geometry_msgs.msg import PoseStamped
@@ -56,12 +58,12 @@ class TrajectoryNode(Node):
         self._lookahead = int(round(p['lookahead_s'] / self._dt))
         self._total = total_samples(self._traj, self._dt)
         self._next = 0
-        self._pub = self.create_publisher(ReferenceChunk, contract.REFERENCE_TOPIC,
-                                          contract.REFERENCE_QOS)
-        self._req_sub = self.create_subscription(UInt64, contract.REFERENCE_REQUEST_TOPIC,
-                                                 self._on_request, contract.STREAM_QOS)
+        self._pub = self.create_publisher(ReferenceChunk, REFERENCE_TOPIC,
+                                          REFERENCE_QOS)
+        self._req_sub = self.create_subscription(UInt64, REFERENCE_REQUEST_TOPIC,
+                                                 self._on_request, STREAM_QOS)
         self._publish_until(self._lookahead)
-        self._path_pub = self.create_publisher(Path, contract.PATH_TOPIC, contract.RUN_END_QOS)
+        self._path_pub = self.create_publisher(Path, PATH_TOPIC, RUN_END_QOS)
         self._path_pub.publish(self._path(p['frame_id'], int(p['path_poses_max'])))
         self.get_logger().info(
             f'{self._traj.cycles} cycles of {self._traj.cycle_s:g} s, {self._total} samples at '
@@ -98,7 +100,7 @@ class TrajectoryNode(Node):
         newest = first
         handle = self._req_sub.handle
         with handle:
-            while newest != contract.REFERENCE_DONE:
+            while newest != REFERENCE_DONE:
                 taken = handle.take_message(UInt64, False)
                 if taken is None:
                     break
@@ -107,7 +109,7 @@ class TrajectoryNode(Node):
 
     def _on_request(self, msg: UInt64) -> None:
         request = self._queued_requests(int(msg.data))
-        if request == contract.REFERENCE_DONE:
+        if request == REFERENCE_DONE:
             # A writer that goes away drops what its readers have not acknowledged: a recorder
             # behind on a loaded machine lost the last chunks (750 of 6,251 samples at 1 kHz).
             # Waited in short slices, so that a SIGINT of the supervisor is not held up (one

@@ -20,6 +20,9 @@ A managed node (xytable_common.managed): configure opens the port and waits for 
 HELLO (``handshake_timeout_s``); activate arms the board once the graph is ready (ARM); deactivate
 sends STOP (zero current, sampling stops); activate after a fault is the reset: the commander
 handshake, then ARM, and the board resumes at the next sample with the fault cleared.
+
+The start, the watch on the board and the commander, the run's end and /diagnostics are
+:mod:`driver_watch`.
 """
 from __future__ import annotations
 
@@ -29,33 +32,29 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
-from xytable_common import contract
+from xytable_common.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, REALTIME_SETPOINT_QOS, RUN_END_QOS,
+                                STREAM_QOS)
+from xytable_contract.topics import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
+                                     RECORDER_PROGRESS_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC)
 from xytable_common.hot_path import HotPath
-from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status,
-                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, log_info)
+from xytable_common.node_utils import (ConfigError, declare_schema, parse_subscriber_waits,
+                                       EXIT_RUNTIME_FAULT, log_info)
 from xytable_common.runner import run_node
 from std_msgs.msg import UInt64
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
-from builtin_interfaces.msg import Time
 
 from xytable_contract import wire as P
-from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
+from xytable_contract.codes import HARDWARE_NODE
 from xytable_contract.commander import CommanderGuard
 from xytable_common.commander_watch import commander_handshake, setpoint_publishers
 from xytable_common.managed import ManagedHardware, TransitionRefused
 from xytable_contract.run_gate import RunGate
 from xytable_driver.board_session import BoardSession
+from xytable_driver.driver_watch import DriverWatch, stamp
 from xytable_driver.params import driver_schema
 from xytable_driver.transport import open_transport
 
-PROBE_PERIOD_S = 0.2     # STOP frames to a board not yet seen (a UDP board learns its peer)
-
-
-def _stamp(t_ns: int) -> Time:
-    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-class DriverNode(ManagedHardware):
+class DriverNode(DriverWatch, ManagedHardware):
     """Bridges the board's wire protocol and the rig's ROS topics."""
 
     def __init__(self) -> None:
@@ -63,7 +62,7 @@ class DriverNode(ManagedHardware):
         self._done = False
         self._failed = False
         self.session: BoardSession | None = None     # built by configure
-        self.guard = CommanderGuard(contract.SETPOINT_TOPIC)
+        self.guard = CommanderGuard(SETPOINT_TOPIC)
         self._unarmed = ''
         self._reader = None
         self._link = None
@@ -106,19 +105,6 @@ class DriverNode(ManagedHardware):
         return (f'driver on {self._port}: board boot id {boot_id:#x}, {self._mode} at '
                 f'{rate:g} Hz')
 
-    def _board_handshake(self, timeout_s: float) -> int:
-        """STOP until the board answers with HELLO (a UDP board learns its peer from the
-        first datagram; STOP is harmless to an idle board); its boot id."""
-        deadline = time.monotonic() + timeout_s
-        while self.session.boot_id is None:
-            if time.monotonic() > deadline:
-                raise ConfigError(f'no HELLO from the board on {self._port} within {timeout_s:g} '
-                                  's (handshake_timeout_s): is it powered and connected, and '
-                                  'is the port right?')
-            self._send(P.STOP)
-            time.sleep(PROBE_PERIOD_S / 4)
-        return self.session.boot_id
-
     def activate_hw(self) -> str:
         """The amplifiers enabled: the board is armed once the graph is ready; after a
         deactivate (a fault's reset) only through the commander handshake, at once."""
@@ -129,7 +115,7 @@ class DriverNode(ManagedHardware):
             s.active = True
             s.gate.created_s = time.monotonic()
             return (f'amplifiers enabled: the board is armed when the graph is ready '
-                    f'({self._required} subscriber(s) on {contract.ENCODER_TOPIC})')
+                    f'({self._required} subscriber(s) on {ENCODER_TOPIC})')
         handshake = commander_handshake(self, self.guard)
         s.active = True
         cleared = s.fault or s.board_fault
@@ -183,20 +169,20 @@ class DriverNode(ManagedHardware):
 
     def _connect(self) -> None:
         """Publishers, the sample path's subscriptions."""
-        qos = contract.STREAM_QOS
+        qos = STREAM_QOS
         own = self.own
-        self._enc_pub = own(self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos))
-        self._clock_pub = own(self.create_publisher(Clock, contract.CLOCK_TOPIC,
-                                                    contract.CLOCK_QOS))
-        self._diag_pub = own(self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                                   contract.DIAGNOSTICS_QOS))
+        self._enc_pub = own(self.create_publisher(EncoderSample, ENCODER_TOPIC, qos))
+        self._clock_pub = own(self.create_publisher(Clock, CLOCK_TOPIC,
+                                                    CLOCK_QOS))
+        self._diag_pub = own(self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                   DIAGNOSTICS_QOS))
         hot = self.hot_path
-        own(hot.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
-                          qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS))
-        own(hot.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
+        own(hot.subscribe(AmplifierSetpoint, SETPOINT_TOPIC, self._on_setpoint,
+                          qos if self._mode == 'lockstep' else REALTIME_SETPOINT_QOS))
+        own(hot.subscribe(UInt64, RECORDER_PROGRESS_TOPIC,
                           lambda msg, _info: self._on_progress(msg), qos))
-        own(hot.subscribe(UInt64, contract.RUN_END_TOPIC,
-                          lambda msg, _info: self._on_run_end(msg), contract.RUN_END_QOS))
+        own(hot.subscribe(UInt64, RUN_END_TOPIC,
+                          lambda msg, _info: self._on_run_end(msg), RUN_END_QOS))
 
     # ------------------------------------------------------------------------ the wire
     def _send(self, ftype: int, *fields) -> None:
@@ -245,11 +231,11 @@ class DriverNode(ManagedHardware):
         t_ns = k * self._period_ns
         msg = EncoderSample(sample=k, sample_period_ns=self._period_ns, x_counts=cx, y_counts=cy,
                             status=status)
-        msg.header.stamp = _stamp(t_ns)
+        msg.header.stamp = stamp(t_ns)
         msg.header.frame_id = self._frame_id
         self._enc_pub.publish(msg)
         if self._mode == 'lockstep':
-            self._clock_pub.publish(Clock(clock=_stamp(t_ns)))
+            self._clock_pub.publish(Clock(clock=stamp(t_ns)))
 
     def _publish_fault_sample(self) -> None:
         s = self.session
@@ -288,96 +274,6 @@ class DriverNode(ManagedHardware):
         self.session.held = None
         self._send(P.SETPOINT, int(msg.sample) & 0xFFFFFFFF, int(msg.x_da), int(msg.y_da))
         self.session.counts['setpoints_sent'] += 1
-
-    def _intrusion(self, reason: str) -> None:
-        """A fault naming the intruder: zero current from the next sample on (the host sends
-        it), encoder FAULT, /diagnostics ERROR, a non-zero exit."""
-        if self.session.intrusion(reason):
-            self._fault(f'{reason}; zero current, fault latched')
-            self._offer(AmplifierSetpoint(sample=self.session.last_k + 1, x_da=0, y_da=0))
-        else:                      # latched already: an intruder named once its name is known
-            self.get_logger().error(reason)
-
-    def _arm(self) -> None:
-        mode = P.MODE_LOCKSTEP if self._mode == 'lockstep' else P.MODE_REALTIME
-        self._send(P.ARM, self._period_ns // 1000, mode, self._watchdog_samples)
-        self.session.armed_now(time.monotonic())
-
-    def _on_poll(self) -> None:
-        now = time.monotonic()
-        s = self.session
-        if s.finished:
-            # stay until the recorder has written the FINISHED sample (bounded)
-            self._done = s.gate.exit_check(now, s.last_k) != 'stay'
-            return
-        if s.held is not None and s.gate.recorder_given_up(now):
-            self.get_logger().error(f'recorder silent for {s.gate.recorder_timeout_s} s at sample '
-                                    f'{s.last_k}; continuing without waiting for it')
-            self._forward(s.held)
-        if s.boot_id is None and now - self._last_probe > PROBE_PERIOD_S:
-            # Announce ourselves (a UDP board learns its peer from the first datagram); STOP
-            # is harmless to an idle board.
-            self._send(P.STOP)
-            self._last_probe = now
-        if not s.active:                 # inactive: nothing to start, nothing to watch
-            return
-        if not s.started and not s.fault:
-            self._poll_start(now)
-            return
-        message = s.board_silent(now)
-        if message:
-            self._fault(message + '; not commanding')
-        if s.armed and not s.finished:
-            intrusion = self.guard.check_graph(setpoint_publishers(self))
-            if intrusion:
-                self._intrusion(intrusion)
-
-    def _poll_start(self, now: float) -> None:
-        s = self.session
-        ready = (s.boot_id is not None
-                 and self._enc_pub.get_subscription_count() >= self._required
-                 and all(self.count_subscribers(t) >= c for t, c in self._extra_waits))
-        self._unarmed = ''
-        if ready and self._required:     # the commander handshake (xytable_contract.commander)
-            self._unarmed = self.guard.handshake(setpoint_publishers(self)) or ''
-            ready = not self._unarmed
-        verdict = s.gate.start_check(now, ready)
-        if verdict == 'start':
-            self._arm()
-            log_info(self, f'board armed for the commander {self.guard.commander}: sampling '
-                           'started')
-        elif verdict == 'timeout':
-            why = ('no HELLO from the board' if s.boot_id is None else
-                   self._unarmed or 'too few subscribers')
-            self.get_logger().error(f'not started after {s.gate.start_timeout_s} s: {why}')
-            self._failed = True
-            self._done = True
-
-    def _finish(self) -> None:
-        s = self.session
-        s.finish(time.monotonic())
-        self._send(P.STOP)
-        self._publish_sample(s.last_k, *s.last_counts, EncoderSample.STATUS_FINISHED)
-        self._publish_diagnostics()
-        log_info(self, f'finished after {s.last_k} samples ({s.gate.end_reason()})')
-
-    def _on_run_end(self, msg: UInt64) -> None:
-        """The controller said the run's length (the contract's run end); the board's next
-        sample at or past it finishes the run."""
-        if self.session.gate.set_run_end(int(msg.data)):
-            self.get_logger().info(f'the run ends at sample {self.session.gate.end}')
-
-    def _publish_diagnostics(self) -> None:
-        level, message, values = self.session.status(self._parser, self._mode, self._port)
-        values['commander'] = str(self.guard.commander or self.guard.commander_node or '')
-        values['intrusions'] = self.guard.intrusions
-        values['intruders'] = ', '.join(f'{n} (gid {g})' for g, n in self.guard.intruders.items())
-        values['lifecycle_refused'] = self.lifecycle_refused
-        arr = DiagnosticArray()
-        arr.header.stamp = _stamp(max(self.session.last_k, 0) * self._period_ns)
-        arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame_id, level,
-                                        message, values)]
-        self._diag_pub.publish(arr)
 
     def safe_stop(self) -> None:
         """Zero current on every way out: STOP to the board, close the port."""

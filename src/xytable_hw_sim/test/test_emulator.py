@@ -67,7 +67,7 @@ def test_an_overdue_setpoint_repeats_the_sample_and_counts_it():
     """Lockstep: sample 0 is repeated every 0.2 s until answered, a later sample after 0.5 s
     without its setpoint; each repeat is counted (diagnostics ``resent``), so a bag's message
     count can be checked against what was sent."""
-    from xytable_hw_sim.emulator import HANDSHAKE_REPEAT_S, RESEND_S
+    from xytable_hw_sim.emulator_control import HANDSHAKE_REPEAT_S, RESEND_S
     emu, clock, out, _logs, _ = _emulator(lockstep_timeout_s=5.0)
     _started(emu, clock)
     clock.t += HANDSHAKE_REPEAT_S + 0.01

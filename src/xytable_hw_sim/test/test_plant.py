@@ -3,7 +3,8 @@ import math
 import random
 
 import pytest
-from xytable_hw_sim.plant import AxisState, round_half_away, step_axis, XYTablePlant
+from xytable_hw_sim.appendix_axis import AxisState, round_half_away, step_axis
+from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.rig_params import AxisParams, RigParams
 from xytable_hw_sim.table2 import table2_axes
 

@@ -10,7 +10,8 @@ import pytest
 
 from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.rig_params import RigParams
-from xytable_hw_sim.rig_dynamics import AxisEffects, EffectAxis
+from xytable_hw_sim.rig_dynamics import EffectAxis
+from xytable_hw_sim.rig_effects import AxisEffects
 from xytable_hw_sim.table2 import table2_axes
 
 X, Y = table2_axes()

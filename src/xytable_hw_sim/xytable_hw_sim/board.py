@@ -12,63 +12,23 @@ them, ``--reset-at-sample N`` reboots the board (new boot id, idle, zero current
 from __future__ import annotations
 
 import argparse
-import os
 import random
 import select
-import socket
 import sys
 import time
-import tty
 
 from xytable_contract import wire as P
 from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
 
 from xytable_common.scheduling import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
+from xytable_hw_sim.board_link import Link
 from xytable_hw_sim.params import REST_POSITION_M
 from xytable_hw_sim.plant import WORKING_AREA_M, XYTablePlant
 from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
-
-
-class Link:
-    """The board's end of the wire: a pty master or a UDP socket."""
-
-    def __init__(self, kind: str, port: int) -> None:
-        self.kind = kind
-        self.peer = None
-        if kind == 'pty':
-            self.fd, slave = os.openpty()
-            tty.setraw(slave)
-            self.path = os.ttyname(slave)
-            self._slave = slave
-            os.set_blocking(self.fd, False)
-        else:
-            self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self.sock.bind(('127.0.0.1', port))
-            self.sock.setblocking(False)
-            self.fd = self.sock.fileno()
-            self.path = f'udp:127.0.0.1:{self.sock.getsockname()[1]}'
-
-    def send(self, data: bytes) -> None:
-        try:
-            if self.kind == 'pty':
-                os.write(self.fd, data)
-            elif self.peer is not None:
-                self.sock.sendto(data, self.peer)
-        except (BlockingIOError, OSError):
-            pass
-
-    def recv(self) -> bytes:
-        try:
-            if self.kind == 'pty':
-                return os.read(self.fd, 4096)
-            data, self.peer = self.sock.recvfrom(2048)
-            return data
-        except (BlockingIOError, OSError):
-            return b''
 
 
 class Board:

@@ -15,7 +15,7 @@ from xytable_contract.params import HARDWARE_PARAMS, Param
 
 from xytable_hw_sim.plant import WORKING_AREA_M
 from xytable_hw_sim.rig_params import AxisParams, RigParams
-from xytable_hw_sim.rig_dynamics import AxisEffects, EFFECT_FIELDS
+from xytable_hw_sim.rig_effects import AxisEffects, EFFECT_FIELDS
 from xytable_hw_sim.table2 import table2_axes
 
 AXIS_FIELDS = list(AxisParams.__dataclass_fields__)

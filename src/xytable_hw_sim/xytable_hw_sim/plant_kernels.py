@@ -1,7 +1,8 @@
 """The Appendix plant's sample step in numba kernels: the ``compiled`` engine of the plant.
 
-The reference is :mod:`xytable_hw_sim.plant` (``step_axis``, ``XYTablePlant.step`` and
-``encoder_counts`` for the Appendix plant, without the real rig's effects). Each kernel
+The reference is :mod:`xytable_hw_sim.appendix_axis` (``step_axis``) with
+:mod:`xytable_hw_sim.plant` (``XYTablePlant.step`` and ``encoder_counts`` for the Appendix
+plant, without the real rig's effects). Each kernel
 repeats its arithmetic operation for operation, in the same order, in nopython mode without
 fast-math (the same libm ``sin``, ``expm1`` and ``log1p``), so the results are bit-identical
 (``tests/test_headless_jit.py``).
@@ -37,7 +38,7 @@ def pack_plant(plant) -> tuple[np.ndarray, np.ndarray]:
 
 @njit(cache=True)
 def _level(p, z, direction):
-    """plant.coulomb_periodic_level: Coulomb + periodic friction level [N]."""
+    """appendix_axis.coulomb_periodic_level: Coulomb + periodic friction level [N]."""
     if direction > 0.0:
         a_c, b_p, phi = p[P_COULOMB_POS], p[P_PERIODIC_POS], p[P_PHASE_POS]
     elif direction < 0.0:
@@ -51,7 +52,7 @@ def _level(p, z, direction):
 
 @njit(cache=True)
 def _advance(m, a_v, force, z, v, t):
-    """plant._advance: (z, v) after t under a constant net force and viscous friction."""
+    """appendix_axis._advance: (z, v) after t under a constant net force and viscous friction."""
     if a_v > 0.0:
         tau = m / a_v
         v_ss = force / a_v
@@ -63,7 +64,7 @@ def _advance(m, a_v, force, z, v, t):
 
 @njit(cache=True)
 def _time_to_stop(m, a_v, force, v):
-    """plant._time_to_stop: when the velocity reaches zero (inf: it does not) [s]."""
+    """appendix_axis._time_to_stop: when the velocity reaches zero (inf: it does not) [s]."""
     if v == 0.0:
         return math.inf
     if a_v > 0.0:
@@ -84,7 +85,7 @@ def _sgn(v):
 
 @njit(cache=True)
 def step_axis(p, state, axis, force_n, dt_s):
-    """plant.step_axis: one axis over dt_s under the held force (state in place); returns
+    """appendix_axis.step_axis: one axis over dt_s under the held force (state in place); returns
     the friction force at the end of the sample [N]."""
     t_left = dt_s
     z, v = state[axis, 0], state[axis, 1]
@@ -118,7 +119,7 @@ def step_axis(p, state, axis, force_n, dt_s):
 
 @njit(cache=True)
 def round_half_away(x):
-    """plant.round_half_away."""
+    """appendix_axis.round_half_away."""
     return int(math.floor(x + 0.5)) if x >= 0.0 else -int(math.floor(-x + 0.5))
 
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import math
 
 from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
-from xytable_hw_sim.rig_dynamics import AxisEffects
+from xytable_hw_sim.rig_effects import AxisEffects
 
 
 @dataclass(frozen=True)
@@ -58,7 +58,7 @@ class AxisParams:
 @dataclass(frozen=True)
 class RigParams:
     """The whole emulated rig: two axes, the DA converter, the ripple switch, and the real
-    rig's effects beyond the Appendix (rig_dynamics.AxisEffects per axis, and the DA codes'
+    rig's effects beyond the Appendix (rig_effects.AxisEffects per axis, and the DA codes'
     transport delay), all off by default."""
 
     x: AxisParams

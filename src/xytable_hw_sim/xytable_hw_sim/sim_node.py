@@ -22,11 +22,8 @@ realtime
     setpoint counts as arrived at its DDS reception time, so the latch of instant k takes only
     setpoints received by t_k (late ones are applied at the next instant and counted).
 
-Pause and step (lockstep): services ``~/pause`` and ``~/resume`` (std_srvs/Trigger) and
-``~/step`` (xytable_msgs/Step, N samples) hold and release the sample clock (emulator.py);
-``start_paused`` holds it from sample 0. The state is on ``table/paused`` (std_msgs/Bool,
-transient local), so the controller and ``./xytable run`` do not take the pause for a lost
-hardware, and in the /diagnostics key ``paused``.
+The start (the graph's readiness, the commander's handshake, the watch for intruders) and the
+pause services are :mod:`sim_watch`.
 """
 from __future__ import annotations
 
@@ -36,16 +33,20 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Bool, UInt64
 from std_srvs.srv import Trigger
-from xytable_common import contract
-from xytable_contract.codes import HARDWARE_NODE, HARDWARE_STATUS
+from xytable_common.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, REALTIME_SETPOINT_QOS, RUN_END_QOS,
+                                STREAM_QOS)
+from xytable_contract.topics import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC, PAUSED_TOPIC,
+                                     RECORDER_PROGRESS_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC,
+                                     TRUTH_TOPIC)
+from xytable_contract.codes import HARDWARE_NODE
 from xytable_contract.commander import CommanderGuard
 from xytable_common.commander_watch import commander_handshake, setpoint_publishers
 from xytable_common.managed import ManagedHardware, TransitionRefused
 from xytable_contract.params import HARDWARE_PARAMS
 from xytable_contract.run_gate import RunGate
 from xytable_common.hot_path import HotPath
-from xytable_common.node_utils import (ConfigError, declare_schema, diagnostic_status,
-                                       parse_subscriber_waits, EXIT_RUNTIME_FAULT, Throttle)
+from xytable_common.node_utils import (ConfigError, declare_schema, parse_subscriber_waits,
+                                       EXIT_RUNTIME_FAULT, Throttle)
 from xytable_common.runner import run_node
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
 from xytable_msgs.srv import Step
@@ -58,14 +59,9 @@ from xytable_hw_sim.params import (EMULATOR_PARAMS, FAULT_PARAMS, obstacle, plan
                                    rig_params, validate)
 from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.sample_clock import warm_up
+from xytable_hw_sim.sim_watch import SimWatch
 
-# Periodic diagnostics summarise the newest samples only: their percentiles cost about 0.5 ms
-# over 5000 samples, 0.15 ms over 1000, and run between two samples. The final report at the
-# end of the run covers all of them.
-STATS_WINDOW = 1000
-
-
-class XYTableSimNode(ManagedHardware):
+class XYTableSimNode(SimWatch, ManagedHardware):
     """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``), a managed node
     (xytable_common.managed): the parameters are declared at construction, checked and turned
     into the emulator's core by configure; activate enables the amplifiers.
@@ -89,7 +85,7 @@ class XYTableSimNode(ManagedHardware):
         super().__init__(HARDWARE_NODE)
         self._failed = False                 # it could not start
         self.core: Emulator | None = None    # built by configure
-        self.guard = CommanderGuard(contract.SETPOINT_TOPIC)
+        self.guard = CommanderGuard(SETPOINT_TOPIC)
         self._wall_offset_s = time.time() - time.monotonic()   # DDS stamps are system time
         self._warn_rejected = Throttle(1.0)
         self._unarmed = ''                   # why the commander handshake failed, if it did
@@ -160,7 +156,7 @@ class XYTableSimNode(ManagedHardware):
         self._publish_held()
         if not core.started:
             return (f'{said}; waiting for {self._required} subscriber(s) on '
-                    f'{contract.ENCODER_TOPIC}')
+                    f'{ENCODER_TOPIC}')
         return said + handshake
 
     def deactivate_hw(self) -> str:
@@ -208,50 +204,33 @@ class XYTableSimNode(ManagedHardware):
 
     def _connect(self) -> None:
         """Publishers, the sample path's subscriptions and deadline, the services."""
-        qos = contract.STREAM_QOS
-        setpoint_qos = qos if self._mode == 'lockstep' else contract.REALTIME_SETPOINT_QOS
+        qos = STREAM_QOS
+        setpoint_qos = qos if self._mode == 'lockstep' else REALTIME_SETPOINT_QOS
         own = self.own
-        self._enc_pub = own(self.create_publisher(EncoderSample, contract.ENCODER_TOPIC, qos))
-        self._truth_pub = (own(self.create_publisher(PlantTruth, contract.TRUTH_TOPIC, qos))
+        self._enc_pub = own(self.create_publisher(EncoderSample, ENCODER_TOPIC, qos))
+        self._truth_pub = (own(self.create_publisher(PlantTruth, TRUTH_TOPIC, qos))
                            if self.publishes_truth else None)
-        self._clock_pub = own(self.create_publisher(Clock, contract.CLOCK_TOPIC,
-                                                    contract.CLOCK_QOS))
-        self._diag_pub = own(self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                                   contract.DIAGNOSTICS_QOS))
+        self._clock_pub = own(self.create_publisher(Clock, CLOCK_TOPIC,
+                                                    CLOCK_QOS))
+        self._diag_pub = own(self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                                   DIAGNOSTICS_QOS))
         core = self.core
         hot = self.hot_path
-        own(hot.subscribe(AmplifierSetpoint, contract.SETPOINT_TOPIC, self._on_setpoint,
+        own(hot.subscribe(AmplifierSetpoint, SETPOINT_TOPIC, self._on_setpoint,
                           setpoint_qos, raw=True))
-        own(hot.subscribe(UInt64, contract.RECORDER_PROGRESS_TOPIC,
+        own(hot.subscribe(UInt64, RECORDER_PROGRESS_TOPIC,
                           lambda msg, _info: core.progress(int(msg.data)), qos))
-        own(hot.subscribe(UInt64, contract.RUN_END_TOPIC,
-                          lambda msg, _info: core.run_end(int(msg.data)), contract.RUN_END_QOS))
+        own(hot.subscribe(UInt64, RUN_END_TOPIC,
+                          lambda msg, _info: core.run_end(int(msg.data)), RUN_END_QOS))
         hot.set_deadline(core.next_instant, core.tick)
-        self._paused_pub = own(self.create_publisher(Bool, contract.PAUSED_TOPIC,
-                                                     contract.RUN_END_QOS))
+        self._paused_pub = own(self.create_publisher(Bool, PAUSED_TOPIC,
+                                                     RUN_END_QOS))
         self._publish_held()
         own(self.create_service(Trigger, '~/pause', lambda _req, res: self._clock_service(
             res, *core.pause())))
         own(self.create_service(Trigger, '~/resume', lambda _req, res: self._clock_service(
             res, *core.resume())))
         own(self.create_service(Step, '~/step', self._on_step))
-
-    def _publish_held(self) -> None:
-        """table/paused: the sample clock is held (~/pause, ~/step, or the node inactive), so
-        the controller and ./xytable run take the silence for no lost hardware."""
-        self._paused_pub.publish(Bool(data=self.core.paused or not self.core.active))
-
-    def _clock_service(self, res, success: bool, message: str):
-        """A pause/resume/step answered: the new state out at once (table/paused, a report)."""
-        res.success, res.message = success, message
-        if success:
-            self._publish_held()
-            self._publish_diagnostics()
-        return res
-
-    def _on_step(self, req, res):
-        success, message, res.sample = self.core.step(int(req.samples))
-        return self._clock_service(res, success, message)
 
     # ------------------------------------------------------------------------ publishing
     def _publish_sample(self) -> None:
@@ -275,92 +254,11 @@ class XYTableSimNode(ManagedHardware):
         self._enc_pub.publish(self._encoder_packer.pack(core.plant, core.k, core.t_ns(core.k),
                                                         core.period_ns, core.status()))
 
-    def _publish_diagnostics(self) -> None:
-        level, message, values = self.core.diagnostic_values(STATS_WINDOW)
-        values['cpu_s'] = f'{time.process_time():.3f}'
-        values['commander'] = str(self.guard.commander or self.guard.commander_node or '')
-        values['intrusions'] = self.guard.intrusions
-        values['paused'] = self.core.paused
-        values['lifecycle_refused'] = self.lifecycle_refused
-        values['intruders'] = ', '.join(f'{n} (gid {g})' for g, n in self.guard.intruders.items())
-        arr = DiagnosticArray()
-        arr.header.stamp = conversions.stamp(self.core.t_ns(self.core.k))   # the sample clock
-        arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame, level, message, values)]
-        self._diag_pub.publish(arr)
-
-    def _log(self, level: str, text: str) -> None:
-        # one call site per severity: rclpy refuses a call site whose severity changes
-        if level == 'error':
-            self.get_logger().error(text)
-        elif level == 'warn':
-            self.get_logger().warning(text)
-        else:
-            self.get_logger().info(text)
-
-    # ------------------------------------------------------------------------- callbacks
-    def _on_poll(self) -> None:
-        core = self.core
-        if not core.active and not core.started:
-            core.poll(False)              # configured, not activated: waits for activate
-            return
-        if core.started or core.finished:
-            if core.started and not core.finished:
-                self._check_commander()
-            core.poll(False)
-            return
-        subs = self._enc_pub.get_subscription_count()
-        verdict = core.poll(self._graph_ready(subs))
-        if verdict == 'start':
-            self._wall_offset_s = time.time() - time.monotonic()
-            self.get_logger().info(f'armed for the commander {self.guard.commander}')
-        elif verdict == 'timeout':
-            self.get_logger().error(
-                f'only {subs} of {self._required} subscribers on {contract.ENCODER_TOPIC} after '
-                f'{core.gate.start_timeout_s} s; is the controller running?'
-                + (f' ({self._unarmed})' if self._unarmed else ''))
-            self._failed = True
-        elif verdict == 'wait' and not core.gate.settling:
-            self._log_waiting(subs)
-
-    def _check_commander(self) -> None:
-        """While sampling: nobody beside the commander on table/setpoint (a node that joins
-        without a commander, with required_subscribers 0, arms on the first that comes)."""
-        pubs = setpoint_publishers(self)
-        if not self.guard.armed and not self.guard.commander_node:
-            if pubs and self.guard.handshake(pubs) is None:
-                self.get_logger().info(f'armed for the commander {self.guard.commander}')
-            return
-        reason = self.guard.check_graph(pubs)
-        if reason:
-            self.core.intrusion(reason)
-
-    def _graph_ready(self, subs: int) -> bool:
-        """Both modes: the commander's setpoint publisher is matched, alone (a realtime run
-        must not lose its first setpoints to discovery; xytable_contract.commander), and every
-        wait_for_subscribers entry is; the gate adds the recorder's readiness."""
-        self._unarmed = ''
-        if subs < self._required or not all(
-                self.count_subscribers(t) >= c for t, c in self._extra_waits):
-            return False
-        if self._required == 0:
-            return True
-        self._unarmed = self.guard.handshake(setpoint_publishers(self)) or ''
-        return not self._unarmed
-
-    def _log_waiting(self, subs: int) -> None:
-        self.get_logger().info(
-            f'waiting: {subs}/{self._required} subscribers on {contract.ENCODER_TOPIC}, '
-            f'{self.count_publishers(contract.SETPOINT_TOPIC)} setpoint publisher(s), '
-            + ', '.join(f'{t} {self.count_subscribers(t)}/{c}' for t, c in self._extra_waits)
-            + ('' if self.core.gate.recorder_ready else ', recorder not ready')
-            + (f'; not armed: {self._unarmed}' if self._unarmed else ''),
-            throttle_duration_sec=0.5)
-
     def _on_setpoint(self, raw: bytes, info=None) -> None:
         try:
             sample, x_da, y_da = conversions.setpoint_from_cdr(raw)
         except ValueError as exc:            # never applied: the instant is missing
-            self.get_logger().error(f'{contract.SETPOINT_TOPIC}: {exc}; dropped',
+            self.get_logger().error(f'{SETPOINT_TOPIC}: {exc}; dropped',
                                     throttle_duration_sec=5.0)
             return
         if self.core.started:

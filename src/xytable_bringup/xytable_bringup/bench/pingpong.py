@@ -18,7 +18,7 @@ import sys
 import time
 
 import rclpy
-from xytable_common import contract
+from xytable_common.qos import STREAM_QOS
 from xytable_common.node_utils import make_executor
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
 
@@ -27,11 +27,11 @@ def pong(seconds: float) -> None:
     """Answer pings for at most ``seconds``."""
     rclpy.init()
     node = rclpy.create_node('bench_pong')
-    pub = node.create_publisher(AmplifierSetpoint, 'bench/pong', contract.STREAM_QOS)
+    pub = node.create_publisher(AmplifierSetpoint, 'bench/pong', STREAM_QOS)
 
     def on_ping(msg: EncoderSample) -> None:
         pub.publish(AmplifierSetpoint(sample=msg.sample + 1, x_da=msg.x_counts, y_da=msg.y_counts))
-    node.create_subscription(EncoderSample, 'bench/ping', on_ping, contract.STREAM_QOS)
+    node.create_subscription(EncoderSample, 'bench/ping', on_ping, STREAM_QOS)
     ex = make_executor()
     ex.add_node(node)
     end = time.monotonic() + seconds
@@ -44,7 +44,7 @@ def ping(n: int, warmup: int = 200) -> dict:
     """Lockstep round trips; returns rate and latency percentiles."""
     rclpy.init()
     node = rclpy.create_node('bench_ping')
-    pub = node.create_publisher(EncoderSample, 'bench/ping', contract.STREAM_QOS)
+    pub = node.create_publisher(EncoderSample, 'bench/ping', STREAM_QOS)
     rtts: list[float] = []
     state = {'k': 0, 't': 0.0, 'done': False, 'started': None}
 
@@ -63,7 +63,7 @@ def ping(n: int, warmup: int = 200) -> dict:
             state['end'] = time.perf_counter()
             return
         send(state['k'] + 1)
-    node.create_subscription(AmplifierSetpoint, 'bench/pong', on_pong, contract.STREAM_QOS)
+    node.create_subscription(AmplifierSetpoint, 'bench/pong', on_pong, STREAM_QOS)
     ex = make_executor()
     ex.add_node(node)
     deadline = time.monotonic() + 30
@@ -84,14 +84,31 @@ def ping(n: int, warmup: int = 200) -> dict:
 INPROCESS_WAYS = ('hotpath', 'events')
 
 
+def _serve(way: str, ping_node, pong_node, on_ping, on_pong):
+    """The two nodes' subscriptions, served the way ``way`` says; returns spin(timeout_s)."""
+    from xytable_common.hot_path import HotPath
+    ex = make_executor('events' if way == 'events' else None)
+    ex.add_node(pong_node)
+    ex.add_node(ping_node)
+    if way == 'events':
+        pong_node.create_subscription(EncoderSample, 'bench/ping', on_ping, STREAM_QOS)
+        ping_node.create_subscription(AmplifierSetpoint, 'bench/pong', on_pong,
+                                      STREAM_QOS)
+        return lambda timeout_s: ex.spin_once(timeout_sec=timeout_s)
+    paths = HotPath(ping_node), HotPath(pong_node)
+    paths[1].subscribe(EncoderSample, 'bench/ping', on_ping, STREAM_QOS)
+    paths[0].subscribe(AmplifierSetpoint, 'bench/pong', on_pong, STREAM_QOS)
+    paths[0].absorb(paths[1])
+    return lambda timeout_s: paths[0].spin_once(ex, timeout_s)
+
+
 def ping_inprocess(n: int, way: str, warmup: int = 200) -> dict:
     """Lockstep round trips between two nodes of this process; rate and latency."""
     import numpy as np
-    from xytable_common.hot_path import HotPath
     rclpy.init()
     pong_node, ping_node = rclpy.create_node('bench_pong'), rclpy.create_node('bench_ping')
-    pong_pub = pong_node.create_publisher(AmplifierSetpoint, 'bench/pong', contract.STREAM_QOS)
-    ping_pub = ping_node.create_publisher(EncoderSample, 'bench/ping', contract.STREAM_QOS)
+    pong_pub = pong_node.create_publisher(AmplifierSetpoint, 'bench/pong', STREAM_QOS)
+    ping_pub = ping_node.create_publisher(EncoderSample, 'bench/ping', STREAM_QOS)
     rtts: list[float] = []
     state = {'k': 0, 't': 0.0, 'done': False, 'started': 0.0, 'end': 0.0}
 
@@ -113,24 +130,7 @@ def ping_inprocess(n: int, way: str, warmup: int = 200) -> dict:
             state['done'], state['end'] = True, time.perf_counter()
             return
         send(state['k'] + 1)
-    ex = make_executor('events' if way == 'events' else None)
-    ex.add_node(pong_node)
-    ex.add_node(ping_node)
-    if way == 'events':
-        pong_node.create_subscription(EncoderSample, 'bench/ping', on_ping, contract.STREAM_QOS)
-        ping_node.create_subscription(AmplifierSetpoint, 'bench/pong', on_pong,
-                                      contract.STREAM_QOS)
-
-        def spin(timeout_s: float) -> None:
-            ex.spin_once(timeout_sec=timeout_s)
-    else:
-        paths = HotPath(ping_node), HotPath(pong_node)
-        paths[1].subscribe(EncoderSample, 'bench/ping', on_ping, contract.STREAM_QOS)
-        paths[0].subscribe(AmplifierSetpoint, 'bench/pong', on_pong, contract.STREAM_QOS)
-        paths[0].absorb(paths[1])
-
-        def spin(timeout_s: float) -> None:
-            paths[0].spin_once(ex, timeout_s)
+    spin = _serve(way, ping_node, pong_node, on_ping, on_pong)
     deadline = time.monotonic() + 30
     while ping_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         spin(0.05)

@@ -19,7 +19,7 @@ def markdown(res: dict) -> str:
 
 
 def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
-    """Cores, headless, ping-pong, lockstep and the realtime tracking ratios."""
+    """Cores and headless, then the graph's rows."""
     return [
         ('cores: plant step (both axes)', f('plant_step_us', '{:.1f} µs'), 'the Appendix model, exact'),
         ('cores: plant step with every rig effect on (--plant rig), 1 kHz / 200 Hz',
@@ -39,6 +39,12 @@ def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
          f'sample; first call (compile or cache) {f("headless_numba_first_call_s", "{:.1f}")} s'),
         ('headless closed loop at 1 kHz (Python reference cores)',
          f('headless_rtf_1khz_python', '{:.0f}× real time'), 'the reference the engine is tested against'),
+    ] + _graph_rows(res, f)
+
+
+def _graph_rows(res: dict, f) -> list[tuple[str, str, str]]:
+    """The ping-pongs, the controller's handling, lockstep and the realtime tracking."""
+    return [
         ('raw rclpy ping-pong (two processes)', f('pingpong_steps_per_s', '{:.0f} steps/s'),
          f'p50 {f("pingpong_rtt_p50_us", "{:.0f}")} µs, p99 {f("pingpong_rtt_p99_us", "{:.0f}")} µs'),
         ('raw rclpy ping-pong (two nodes in one process)',

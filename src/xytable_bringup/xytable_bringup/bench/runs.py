@@ -122,7 +122,8 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     samples = int(hw.get('sample', len(run.encoder_sample)))
     total_msgs = sum(run.topics.values())
     rows = cycles_from_truth(run) or cycles_from_encoder(run)
-    return {'bag': bag, 'samples': samples, 'wall_s': window, 'samples_per_s': samples / window,
+    return {**_counters(hw, ctl), 'bag': bag, 'samples': samples, 'wall_s': window,
+            'samples_per_s': samples / window,
             'rtf': samples / rate / window, 'messages': total_msgs, 'command_s': command_s,
             # the hypervisor's share of the run (all cores x command_s is what there was)
             'steal_fraction': stolen / ((os.cpu_count() or 1) * command_s),
@@ -132,7 +133,14 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
             'encoder_counts': run.encoder_counts, 'encoder_sample': run.encoder_sample,
             'last_cycle_y_max_mm': (rows[-1].get('y_max_mm') if rows else None),
             'faulted': any(r.get('faulted') for r in rows), 'fault': hardware_fault(run),
-            'late': int(hw.get('late', 0)), 'missing': int(hw.get('missing', 0)),
+            'timing': run_timing(hw, ctl),
+            'cpu_s': cpu, 'cpu_percent': {k: 100.0 * v / window for k, v in cpu.items()}}
+
+
+def _counters(hw: dict, ctl: dict) -> dict:
+    """A run's counters and timing from the final /diagnostics of its hardware and its
+    controller."""
+    return {'late': int(hw.get('late', 0)), 'missing': int(hw.get('missing', 0)),
             'on_time': int(hw.get('on_time', 0)),
             'latency_over_period': int(hw.get('latency_over_period', 0)),
             'bridged': int(ctl.get('bridged', 0)), 'held': int(ctl.get('held', 0)),
@@ -147,9 +155,7 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
             'jitter_p99_us': float(hw.get('period_jitter_p99_us', 'nan')),
             'jitter_max_us': float(hw.get('period_jitter_max_us', 'nan')),
             'latency_p50_us': float(hw.get('latency_p50_us', 'nan')),
-            'latency_p99_us': float(hw.get('latency_p99_us', 'nan')),
-            'timing': run_timing(hw, ctl),
-            'cpu_s': cpu, 'cpu_percent': {k: 100.0 * v / window for k, v in cpu.items()}}
+            'latency_p99_us': float(hw.get('latency_p99_us', 'nan'))}
 
 
 def run_timing(hw: dict, ctl: dict) -> dict:

@@ -2,20 +2,23 @@
 
 Measures (and prints as a BENCHMARKS.md-ready table):
 
-* cores: per-sample cost of the plant step, the Kalman filter and the controller update (the
-  adaptive law is the update minus the two filters), and the headless closed loop (cores only)
-  in simulated seconds per wall second at 1 kHz;
+* cores (:mod:`cores`): per-sample cost of the plant step, the Kalman filter and the
+  controller update with each engine, and the headless closed loop in simulated seconds per
+  wall second at 1 kHz;
+* the machine (:mod:`machine`): the raw rclpy ping-pong between two processes and between two
+  nodes of one process (the ceilings of the process graph and of the composed rig), and a
+  SCHED_FIFO thread's wake-up latency;
 * lockstep: closed-loop samples per second through the full graph (recorder included) at
-  200 Hz and 1 kHz, the real-time factor, and the ratio to a raw rclpy two-process ping-pong
-  measured in the same run (the figure of merit);
+  200 Hz and 1 kHz, four processes and composed, the real-time factor, and the ratios to the
+  ping-pongs measured in the same run (the figures of merit); the controller's handling of a
+  sample (take -> setpoint publish, measured in the node) with each engine;
 * realtime, judged as its user judges it: full-adaptive on the wall clock against the same
-  run in lockstep (same seed), at 200 Hz and 1 kHz — the tracking ratio (y max of the last
-  cycle, realtime / lockstep), late and missing setpoints, the latency from the sample instant
-  t_k to the arrival of setpoint k+1 (p50/p99), checked against the counters: every instant
-  without an on-time setpoint is either a setpoint that arrived after its instant
+  run in lockstep (same seed), at 200 Hz, 1 kHz and 2 kHz: the tracking ratio (y max of the
+  last cycle, realtime / lockstep), late and missing setpoints, the latency from the sample
+  instant t_k to the arrival of setpoint k+1 (p50/p99), checked against the counters: every
+  instant without an on-time setpoint is either a setpoint that arrived after its instant
   (latency > Ts) or one the controller never sent (a sample it bridged, or superseded by a
-  newer one in a burst: stale);
-  sample-timer jitter, sampling lateness, CPU per node;
+  newer one in a burst: stale); sample-timer jitter, sampling lateness, CPU per node;
 * ``--realtime-study``: the same ratio for several scenarios, seeds and the driver path;
 * bags: recorder messages per second with no loss; ``analyze`` time of the 60 s 1 kHz bag.
 
@@ -23,106 +26,16 @@ Targets are reported, never asserted.
 """
 from __future__ import annotations
 
-import json
 import os
-import platform
 import shutil
-import subprocess
-import sys
 import tempfile
 import time
 
-import numpy as np
-
+from xytable_bringup.bench.cores import core_costs
+from xytable_bringup.bench.machine import (pingpong, pingpong_inprocess, provenance,
+                                           wakeup_latency)
 from xytable_bringup.bench.runs import graph_run, RunLog, tracking_pair
 from xytable_bringup.bench.study_report import STUDY_TARGETS
-
-
-def _per_call_us(fn, n: int) -> float:
-    t0 = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return (time.perf_counter() - t0) / n * 1e6
-
-
-def core_costs() -> dict:
-    """Per-sample costs of the cores [us] and the headless RTF at 1 kHz."""
-    from xytable_bringup.engine.headless import run_headless
-    from xytable_control.controller import XYTableController
-    from xytable_control.settings import controller_config_from_params, default_controller_params
-    from xytable_hw_sim.plant import XYTablePlant
-    from xytable_hw_sim.rig_params import RigParams
-    from xytable_hw_sim.table2 import table2_axes
-    x, y = table2_axes()
-    plant = XYTablePlant(RigParams(x, y, 0.001), 1, (0.8, 0.8))
-    k = [0]
-
-    def plant_step():
-        k[0] += 1
-        plant.step(int(800 * np.sin(0.01 * k[0])), int(300 * np.cos(0.013 * k[0])))
-    p = default_controller_params()
-    p['sample_rate_hz'] = 1000.0
-    ctrl = XYTableController(controller_config_from_params(p), (0.8, 0.8))
-    kf = ctrl.filters[0]
-
-    def kalman():
-        kf.correct(0.8)
-        kf.predict(1.0)
-
-    def update():
-        ctrl.update((147833, -22700), (0.8, 0.8), (0.1, -0.1), (0.5, 0.2))
-    plant_us = _per_call_us(plant_step, 20000)
-    from xytable_bringup.engine.headless import plant_for as headless_plant
-    rig = headless_plant({'plant': 'rig'}, 0.001, True, 1, (0.8, 0.8))    # every effect on
-    j = [0]
-
-    def rig_step():
-        j[0] += 1
-        rig.step(int(800 * np.sin(0.01 * j[0])), int(300 * np.cos(0.013 * j[0])))
-    rig_us = _per_call_us(rig_step, 5000)
-    rig_200 = headless_plant({'plant': 'rig'}, 0.005, True, 1, (0.8, 0.8))
-
-    def rig_step_200():
-        j[0] += 1
-        rig_200.step(int(800 * np.sin(0.05 * j[0])), int(300 * np.cos(0.065 * j[0])))
-    rig_200_us = _per_call_us(rig_step_200, 2000)
-    kalman_us = _per_call_us(kalman, 20000) * 2      # both axes
-    update_us = _per_call_us(update, 20000)
-    from xytable_control.compiled import CompiledController
-    fast = CompiledController(controller_config_from_params(p), (0.8, 0.8))
-
-    def update_compiled():
-        fast.update((147833, -22700), (0.8, 0.8), (0.1, -0.1), (0.5, 0.2))
-    update_compiled_us = _per_call_us(update_compiled, 20000)
-    r = run_headless({}, {'cycles': 2}, sample_rate_hz=1000.0)
-    simulated = len(r.cycle) / 1000.0
-    t0 = time.perf_counter()
-    rj = run_headless({}, {'cycles': 2}, sample_rate_hz=1000.0, engine='numba')
-    first_call_s = time.perf_counter() - t0        # numba: compile, or load the cache
-    return {'plant_step_us': plant_us, 'plant_step_rig_us_1khz': rig_us,
-            'plant_step_rig_us_200hz': rig_200_us,
-            'plant_substeps_rig_1khz': rig.substeps, 'plant_substeps_rig_200hz': rig_200.substeps,
-            'kalman_us': kalman_us, 'controller_update_us': update_us,
-            'controller_update_us_compiled': update_compiled_us,
-            'controller_compiled_first_call_s': fast.first_call_s,
-            'adaptive_law_us': max(0.0, update_us - kalman_us),
-            'headless_rtf_1khz': simulated / rj.wall_s,
-            'headless_rtf_1khz_python': simulated / r.wall_s,
-            'headless_us_per_sample_1khz': rj.wall_s / len(rj.cycle) * 1e6,
-            'headless_numba_first_call_s': first_call_s}
-
-
-def pingpong(env: dict, n: int = 5000) -> dict:
-    """The raw two-process rclpy ping-pong rate with the rig's message types."""
-    pong = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.bench.pingpong', 'pong', '120'],
-                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        out = subprocess.run([sys.executable, '-m', 'xytable_bringup.bench.pingpong', 'ping', str(n)],
-                             env=env, capture_output=True, text=True, timeout=180)
-        return json.loads(out.stdout.strip().splitlines()[-1])
-    finally:
-        pong.kill()
-        pong.wait()
 
 
 def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
@@ -173,43 +86,6 @@ def study_row(scenario: str, rate: float, hardware: str, seed: int, pair: dict,
                     'latency_p99_ms': rt['latency_p99_us'] / 1e3, 'timing': rt['timing'],
                     'steal_fraction': rt['steal_fraction']})
     return row
-
-
-def provenance(command: str) -> dict:
-    """Where results come from: the machine, the date, the command and the commit (with
-    '+changes' when tracked files differ from it)."""
-    from xytable_bringup.graph.run import repo_root
-    root = repo_root()
-
-    def git(*args):
-        try:
-            return subprocess.run(['git', '-C', root, *args], capture_output=True, text=True,
-                                  timeout=30).stdout.strip()
-        except (OSError, subprocess.SubprocessError):
-            return ''
-    commit = git('rev-parse', '--short=12', 'HEAD') or 'unknown'
-    if git('status', '--porcelain', '--untracked-files=no'):
-        commit += '+changes'
-    return {'machine': f'{platform.node()} {platform.machine()}, {os.cpu_count()} cores, '
-                       f'Python {platform.python_version()}',
-            'date': time.strftime('%Y-%m-%d %H:%M'), 'command': command, 'commit': commit}
-
-
-# the wake-up measurements: the OS's idling (-1) and the request the realtime runs hold (0)
-WAKEUP_SETTINGS = {'default': -1, 'latency0': 0}
-
-
-def wakeup_latency(env: dict, n: int, keys=tuple(WAKEUP_SETTINGS)) -> dict:
-    """A SCHED_FIFO thread sleeping to 1 kHz instants: how late it runs, for each of ``keys``
-    (WAKEUP_SETTINGS: without and with the CPU wake-up latency request, --cpu-latency-us)."""
-    out = {}
-    for key in keys:
-        latency = WAKEUP_SETTINGS[key]
-        run = subprocess.run([sys.executable, '-m', 'xytable_bringup.bench.wakeup', str(n), '1000',
-                              str(latency), '50'], env=env, capture_output=True, text=True,
-                             timeout=120, check=True)
-        out[key] = json.loads(run.stdout.strip().splitlines()[-1])
-    return out
 
 
 def bench(quick: bool = False, log=print) -> dict:
@@ -275,23 +151,6 @@ def _lockstep(res: dict, env: dict, out_dir: str, pp: dict, quick: bool, log,
             res[f'lockstep_cpu_percent_{k}'] = g['cpu_percent']
             # the whole command, start-up, end and the printed analysis included
             res[f'lockstep_command_rtf_{k}'] = g['samples'] / rate / g['command_s']
-
-
-def pingpong_inprocess(env: dict, n: int) -> dict:
-    """The ping-pong of two nodes in one process, each way rclpy offers it here (bench/
-    pingpong.py INPROCESS_WAYS), and the best: the ceiling of the composed rig."""
-    from xytable_bringup.bench.pingpong import INPROCESS_WAYS
-    out = {}
-    for way in INPROCESS_WAYS:
-        run = subprocess.run([sys.executable, '-m', 'xytable_bringup.bench.pingpong',
-                              'inprocess', str(n), way], env=env, capture_output=True,
-                             text=True, timeout=300, check=True)
-        out[f'pingpong_inprocess_steps_per_s_{way}'] = json.loads(
-            run.stdout.strip().splitlines()[-1])['steps_per_s']
-    best = max(INPROCESS_WAYS, key=lambda w: out[f'pingpong_inprocess_steps_per_s_{w}'])
-    out['pingpong_inprocess_steps_per_s'] = out[f'pingpong_inprocess_steps_per_s_{best}']
-    out['pingpong_inprocess_way'] = best
-    return out
 
 
 def _engines(res: dict, env: dict, out_dir: str, quick: bool, log, runs: RunLog) -> None:

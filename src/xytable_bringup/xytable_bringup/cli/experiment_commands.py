@@ -81,7 +81,8 @@ def cmd_bench(args) -> int:
 
 def cmd_sweep(args) -> int:
     """./xytable sweep"""
-    from xytable_bringup.experiments.sweep import SpecError, sweep
+    from xytable_bringup.experiments.sweep import sweep
+    from xytable_bringup.experiments.sweep_spec import SpecError
     name = os.path.splitext(os.path.basename(args.spec))[0]
     out = args.out or os.path.join(repo_root(), 'runs', 'sweeps', name + ('_quick' if args.quick else ''))
     try:
@@ -117,7 +118,7 @@ def cmd_dask(args) -> int:
 def cmd_study(args) -> int:
     """./xytable study"""
     from xytable_bringup.experiments.study import study
-    from xytable_bringup.experiments.sweep import SpecError
+    from xytable_bringup.experiments.sweep_spec import SpecError
     out = args.out or os.path.join(repo_root(), 'docs', 'adaptation')
     try:
         written = study(repo_root(), out, workers=args.workers, seeds=args.seeds,

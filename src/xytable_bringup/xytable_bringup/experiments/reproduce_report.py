@@ -136,33 +136,38 @@ def report_md(res: dict) -> str:
               '|---|---|---|---|']
     for c in res['claims']:
         lines.append(f'| {c["claim"]} | {c["paper"]} | {c["measured"]} | **{c["verdict"]}** |')
-    lines += ['', '## Where and why the emulation differs', '',
-              '- The paper does not state its sample rate; we use 200 Hz. The one-sample '
-              'computation delay, the Kalman prediction and the Coulomb switching all scale '
-              'with it.',
-              '- The paper\'s Niemeyer-Slotine gains are not printed; our gains come from the '
-              'documented convergence-time rule (xytable_control/adaptation.py) with T_a = '
-              f'{_default("adaptation.convergence_time_s"):g} s and the '
-              f'`{_default("adaptation.gain")}` gain'
-              + (' (the rule with the running regressor covariance, so that correlated '
-                 'parameters converge with T_a too)'
-                 if _default('adaptation.gain') == 'covariance' else '')
-              + ', chosen by the adaptation study (docs/adaptation/report.md). Faster or slower '
-              'adaptation moves the adaptive rows, not the fixed ones.',
-              '- The loop is not exactly the paper\'s: the Kalman prediction takes '
-              f'`kalman.input: {_default("kalman.input")}` and the friction model\'s direction '
-              f'comes from `friction_switch: {_default("friction_switch")}` (the paper\'s: '
-              '`commanded`, `estimate`). docs/adaptation/report.md measures what each costs; '
-              'they lower the fixed and the adaptive rows, which is why the factors of the '
-              'periodic and the 80 % claims exceed the paper\'s.',
-              '- Kalman filter: the paper gives no model; ours is a constant-acceleration-'
-              'disturbance model chosen by measurement (kalman.py).',
-              f'- Convergence from 0 %: {_convergence_sentence(res)}', '']
+    lines += _differences_section(res)
     lines += _targets_section(cases) + ['## Figures', '']
     for f in res['figures']:
         lines.append(f'![{os.path.basename(f)}]({f})')
     lines.append('')
     return '\n'.join(lines)
+
+
+def _differences_section(res: dict) -> list[str]:
+    """Where and why the emulation differs from the paper's simulation."""
+    return ['', '## Where and why the emulation differs', '',
+            '- The paper does not state its sample rate; we use 200 Hz. The one-sample '
+            'computation delay, the Kalman prediction and the Coulomb switching all scale '
+            'with it.',
+            '- The paper\'s Niemeyer-Slotine gains are not printed; our gains come from the '
+            'documented convergence-time rule (xytable_control/adaptation.py) with T_a = '
+            f'{_default("adaptation.convergence_time_s"):g} s and the '
+            f'`{_default("adaptation.gain")}` gain'
+            + (' (the rule with the running regressor covariance, so that correlated '
+               'parameters converge with T_a too)'
+               if _default('adaptation.gain') == 'covariance' else '')
+            + ', chosen by the adaptation study (docs/adaptation/report.md). Faster or slower '
+            'adaptation moves the adaptive rows, not the fixed ones.',
+            '- The loop is not exactly the paper\'s: the Kalman prediction takes '
+            f'`kalman.input: {_default("kalman.input")}` and the friction model\'s direction '
+            f'comes from `friction_switch: {_default("friction_switch")}` (the paper\'s: '
+            '`commanded`, `estimate`). docs/adaptation/report.md measures what each costs; '
+            'they lower the fixed and the adaptive rows, which is why the factors of the '
+            'periodic and the 80 % claims exceed the paper\'s.',
+            '- Kalman filter: the paper gives no model; ours is a constant-acceleration-'
+            'disturbance model chosen by measurement (kalman.py).',
+            f'- Convergence from 0 %: {_convergence_sentence(res)}', '']
 
 
 FLOOR_TARGET_MM = 0.35      # issue 17: the fixed-nominal floor, cycle-2 y max at 200 Hz

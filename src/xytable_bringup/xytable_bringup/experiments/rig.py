@@ -50,7 +50,7 @@ SWEEPS = ('rig_stability', 'appendix_stability')
 
 def recommended_sets(rec: dict) -> list[str]:
     """The --set items of a recommendation (gain, T_a, robust option)."""
-    from xytable_bringup.experiments.sweep import ROBUST_OPTIONS
+    from xytable_bringup.experiments.sweep_spec import ROBUST_OPTIONS
     items = [f'controller.adaptation.gain={rec["gain"]}',
              f'controller.adaptation.convergence_time_s={rec["T_a"]!r}']
     return items + [f'controller.{k}={str(v).lower() if isinstance(v, bool) else v}'

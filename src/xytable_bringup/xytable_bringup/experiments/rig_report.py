@@ -196,14 +196,20 @@ def report_md(result: dict) -> str:
         r = result['stability']['rig'][key]['fastest_stable_T_a']
         lines.append(f'| {key} | {a if a is not None else "none"} s | '
                      f'{r if r is not None else "none"} s |')
-    rec = result['recommendation']
-    if rec:
-        lines += ['', f'**Recommended for a real rig** (from the rig\'s map: the lowest mean '
-                  f'last-cycle error among the configurations run at {rec["margin"]:g}x their '
-                  f'fastest stable T_a, the margin the paper\'s detuning stands for): gain '
-                  f'`{rec["gain"]}`, robust option `{rec["robust"]}`, T_a = {rec["T_a"]:g} s '
-                  f'(fastest stable {rec["fastest_stable_T_a"]:g} s; last-cycle y max '
-                  f'{rec["last_encoder_y_max_mm"]:.2f} mm there). Set it with `'
-                  + ' '.join(f'--set {x}' for x in result['recommended_sets']) + '`.']
+    lines += _recommendation(result)
     lines += ['', '## Figures', ''] + [f'![{os.path.basename(f)}]({f})' for f in result['figures']]
     return '\n'.join(lines) + '\n'
+
+
+def _recommendation(result: dict) -> list[str]:
+    """The configuration recommended for a real rig, from the rig's stability map."""
+    rec = result['recommendation']
+    if not rec:
+        return []
+    return ['', f'**Recommended for a real rig** (from the rig\'s map: the lowest mean '
+            f'last-cycle error among the configurations run at {rec["margin"]:g}x their '
+            f'fastest stable T_a, the margin the paper\'s detuning stands for): gain '
+            f'`{rec["gain"]}`, robust option `{rec["robust"]}`, T_a = {rec["T_a"]:g} s '
+            f'(fastest stable {rec["fastest_stable_T_a"]:g} s; last-cycle y max '
+            f'{rec["last_encoder_y_max_mm"]:.2f} mm there). Set it with `'
+            + ' '.join(f'--set {x}' for x in result['recommended_sets']) + '`.']

@@ -19,7 +19,8 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from xytable_common import contract
+from xytable_common.qos import DIAGNOSTICS_QOS, STREAM_QOS
+from xytable_contract.topics import DIAGNOSTICS_TOPIC, SETPOINT_TOPIC
 from xytable_common.live_params import LiveParameters
 from xytable_common.node_utils import declare, declare_schema, diagnostic_status
 from xytable_common.runner import run_node
@@ -47,12 +48,12 @@ class FaultInjectorNode(Node):
         self._queue: list = []
         self._n = 0
         self.counts = {'relayed': 0, 'dropped': 0}
-        self._pub = self.create_publisher(AmplifierSetpoint, contract.SETPOINT_TOPIC,
-                                          contract.STREAM_QOS)
-        self._diag = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
-                                           contract.DIAGNOSTICS_QOS)
-        self.create_subscription(AmplifierSetpoint, contract.SETPOINT_TOPIC + '_raw', self._on_sp,
-                                 contract.STREAM_QOS)
+        self._pub = self.create_publisher(AmplifierSetpoint, SETPOINT_TOPIC,
+                                          STREAM_QOS)
+        self._diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                           DIAGNOSTICS_QOS)
+        self.create_subscription(AmplifierSetpoint, SETPOINT_TOPIC + '_raw', self._on_sp,
+                                 STREAM_QOS)
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.0002, self._release, clock=wall)
         self.create_timer(1.0, self._report, clock=wall)

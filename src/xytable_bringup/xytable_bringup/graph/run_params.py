@@ -87,7 +87,7 @@ def nominal_overrides(path: str) -> dict:
     """The controller's ``nominal.<axis>.<key>`` parameters from a file of ./xytable identify
     (``nominal: {x: {...}, y: {...}}``; an axis it lacks keeps the packaged nominal)."""
     from xytable_control.friction_model import AxisNominal
-    from xytable_control.settings import read_yaml
+    from xytable_control.param_files import read_yaml
     try:
         data = read_yaml(path, '--nominal', '; write one with ./xytable identify --out FILE')
     except FileNotFoundError as exc:

@@ -31,7 +31,8 @@ class _Monitor:
     def __init__(self, domain_id: int) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from xytable_common import contract
+        from xytable_common.qos import DIAGNOSTICS_QOS
+        from xytable_contract.topics import DIAGNOSTICS_TOPIC
         self._rclpy = rclpy
         self.context = rclpy.Context()
         from rclpy.signals import SignalHandlerOptions
@@ -42,8 +43,8 @@ class _Monitor:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.last: dict[str, dict] = {}
-        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, self._on_diag,
-                                      contract.DIAGNOSTICS_QOS)
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, self._on_diag,
+                                      DIAGNOSTICS_QOS)
 
     def _on_diag(self, msg) -> None:
         for st in msg.status:

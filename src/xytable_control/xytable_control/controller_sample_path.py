@@ -1,0 +1,95 @@
+"""The controller node's sample-path wiring (a mixin of
+:class:`controller_node.ControllerNode`): its publishers, the HotPath that serves the encoder
+and reference subscriptions without the executor, the encoder subscription made once the
+first reference chunk is in, and the decoding of the encoder's CDR as it is taken."""
+from __future__ import annotations
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from lifecycle_msgs.msg import TransitionEvent
+from std_msgs.msg import Bool, UInt64
+from xytable_common.qos import (DIAGNOSTICS_QOS, REALTIME_ENCODER_QOS, REFERENCE_QOS, RUN_END_QOS,
+                                STREAM_QOS)
+from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
+                                     HARDWARE_TRANSITION_TOPIC, PAUSED_TOPIC,
+                                     REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC,
+                                     SETPOINT_TOPIC)
+from xytable_common.hot_path import HotPath
+from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
+
+from xytable_control import conversions
+
+
+class ControllerSamplePath:
+    """Publishers and sample-path subscriptions; the encoder's take and decode."""
+
+    def _connect(self, clock_mode: str) -> None:
+        """Publishers and the sample path's subscriptions (the reference first, so that a
+        chunk taken in the same wait as an encoder sample is in before the sample is acted
+        on); the executor serves timers, parameters and services between samples."""
+        qos = STREAM_QOS
+        encoder_qos = (REALTIME_ENCODER_QOS if clock_mode == 'realtime'
+                       else qos)
+        self._sp_pub = self.create_publisher(AmplifierSetpoint, SETPOINT_TOPIC, qos)
+        self._req_pub = self.create_publisher(UInt64, REFERENCE_REQUEST_TOPIC, qos)
+        # the run's length, to the hardware (it finishes there: the contract's run end)
+        self._end_pub = self.create_publisher(UInt64, RUN_END_TOPIC, RUN_END_QOS)
+        self._state_pub = self.create_publisher(ControllerState, CONTROLLER_STATE_TOPIC, qos)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
+                                               DIAGNOSTICS_QOS)
+        dt = self._cfg.sample_period_s
+        self.hot_path = HotPath(self, margin_s=0.5 * dt)
+        if clock_mode == 'realtime':
+            # the executor's housekeeping (timers, parameters: ~0.4 ms at 1 kHz here) right
+            # after a sample is answered, never across the next sample's arrival
+            self.hot_path.set_deadline(
+                lambda: None if self._last_rx is None else self._last_rx + dt, None)
+        self.hot_path.subscribe(ReferenceChunk, REFERENCE_TOPIC,
+                                lambda raw, _info: self._on_reference(raw),
+                                REFERENCE_QOS, raw=True)
+        self._encoder_qos, self._realtime = encoder_qos, clock_mode == 'realtime'
+        # a lockstep hardware paused (~/pause, ~/step) is silent, not lost
+        self._hw_paused = False
+        self.create_subscription(Bool, PAUSED_TOPIC, self._on_paused,
+                                 RUN_END_QOS)
+        # the managed hardware's transitions: one that leaves 'active' held zero current
+        self.create_subscription(TransitionEvent, HARDWARE_TRANSITION_TOPIC,
+                                 self._on_hw_transition, 10)
+        self._encoder_sub = None       # _join(): once the first reference chunk is in
+
+    def _join(self) -> None:
+        """Subscribe to the encoder: the controller joins the sample loop only once it holds
+        the reference's first chunk. The hardware starts sampling when the controller's
+        encoder subscription is matched, so no run starts with samples the controller must
+        hold for want of a reference (in realtime the trajectory's first chunk can reach the
+        controller after the hardware's first samples)."""
+        # taken as CDR and decoded with struct (conversions.encoder_from_cdr): the rosidl
+        # message's Python setters cost more than the rest of taking a sample
+        # realtime: a burst after a host stall is handed over whole (batch)
+        handler = ((lambda taken: self._on_taken(taken)) if self._realtime
+                   else (lambda raw, info: self._on_taken([(raw, info)])))
+        self._encoder_sub = self.hot_path.subscribe(EncoderSample, ENCODER_TOPIC,
+                                                    handler, self._encoder_qos, raw=True,
+                                                    batch=self._realtime)
+        self.get_logger().info(f'reference in (the first {len(self._refs)} of '
+                               f'{self._refs.total} samples): subscribed to '
+                               f'{ENCODER_TOPIC}')
+
+    def _on_taken(self, taken: list) -> None:
+        """Encoder messages as taken from DDS (their handling time starts here)."""
+        self._taken_ns = time.perf_counter_ns()
+        self._on_burst(self._decoded(taken))
+
+    def _decoded(self, taken: list) -> list:
+        """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged
+        and dropped (it never reaches the loop)."""
+        out = []
+        for raw, info in taken:
+            try:
+                out.append((conversions.encoder_from_cdr(raw), info))
+            except ValueError as exc:
+                self._gate.counts['malformed'] += 1
+                self.get_logger().error(f'{ENCODER_TOPIC}: {exc}; dropped',
+                                        throttle_duration_sec=5.0)
+        return out
