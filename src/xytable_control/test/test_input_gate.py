@@ -178,8 +178,10 @@ def test_handling_times_percentiles_are_exact_to_the_microsecond():
     for us in [10] * 49 + [20] * 50 + [900]:
         h.note(us * 1000 + 999)           # truncated to the microsecond
     v = h.values()
-    assert (v['handling_p50_us'], v['handling_p99_us'], v['handling_max_us'], v['handled']) == \
-        (20, 20, 900, 100)
+    assert (v['handling_p50_us'], v['handling_p99_us'], v['handling_max_us'],
+            v['handling_count']) == (20, 20, 900, 100)
+    assert set(HandlingTimes('update').values()) == {'update_p50_us', 'update_p99_us',
+                                                     'update_max_us', 'update_count'}
     assert h.percentiles_us(100.0) == [900]
     h.note((FINE_US + 3 * COARSE_US + 7) * 1000)      # a coarse bin: its lower edge
     assert h.percentiles_us(100.0) == [FINE_US + 3 * COARSE_US]

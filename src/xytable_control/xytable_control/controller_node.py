@@ -81,6 +81,7 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         self._rejoin_pending = False
         self._arrivals = ArrivalTiming()
         self._handling = HandlingTimes()
+        self._update_times = HandlingTimes('update')    # the core's part of the handling
         self._taken_ns = 0                 # when the sample being handled was taken
         self._refs = ReferenceBuffer(
             int(round(params['reference_horizon_s'] / self._cfg.sample_period_s)))
@@ -205,7 +206,9 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
             self._core.bridge(d.bridged)
         out = None
         if d.action == 'step':
+            t0 = time.perf_counter_ns()
             out = self._core.update(counts, *ref_next[:3], adapt=d.adapt, defer_adaptation=True)
+            self._update_times.note(time.perf_counter_ns() - t0)
             if not out.ok:
                 self.counts['non_finite'] += 1
                 d = self._gate.hold(k, 'non-finite control output')

@@ -132,6 +132,7 @@ class ControllerWatch:
             self._gate.last)
         values.update(self._arrivals.values())
         values.update(self._handling.values())
+        values.update(self._update_times.values())
         values.update(cpu_s=f'{time.process_time():.3f}', mode=self._cfg.mode,
                       friction_model=self._cfg.friction_model, buffered_reference=len(self._refs),
                       rejoins=len(self._rejoin.started),

@@ -29,9 +29,11 @@ def _lower_edge_us(index: int) -> int:
 
 
 class HandlingTimes:
-    """Per-sample handling times of one run [us]."""
+    """Per-sample durations of one run [us], reported as ``<name>_p50_us`` and so on: the
+    handling (``handling``), or a part of it (the node also times its update, ``update``)."""
 
-    def __init__(self) -> None:
+    def __init__(self, name: str = 'handling') -> None:
+        self.name = name
         self._bins = [0] * _BINS            # a list: one increment is the sample path's cost
         self.count = 0
         self.max_us = 0
@@ -63,5 +65,6 @@ class HandlingTimes:
     def values(self) -> dict:
         """The /diagnostics values."""
         p50, p99 = self.percentiles_us(50.0, 99.0)
-        return {'handling_p50_us': p50, 'handling_p99_us': p99, 'handling_max_us': self.max_us,
-                'handled': self.count}
+        n = self.name
+        return {f'{n}_p50_us': p50, f'{n}_p99_us': p99, f'{n}_max_us': self.max_us,
+                f'{n}_count': self.count}

@@ -3,8 +3,8 @@ their verdicts, and prose whose every number and claim is computed from those re
 realtime study's document: :mod:`study_report`)."""
 from __future__ import annotations
 
-from xytable_bringup.bench.verdicts import (failed_line, formatter, provenance_line, target,
-                                            TARGETS)
+from xytable_bringup.bench.prose import engine_prose, percent, realtime_prose, recorder_sentence
+from xytable_bringup.bench.verdicts import failed_line, formatter, provenance_line, target
 from xytable_bringup.graph.hardware_kinds import HARDWARE_LABEL
 
 
@@ -56,7 +56,9 @@ def _graph_rows(res: dict, f) -> list[tuple[str, str, str]]:
          f'{f("controller_handling_p50_us_compiled", "{:.0f}")} µs compiled / '
          f'{f("controller_handling_p50_us_python", "{:.0f}")} µs python',
          f'ratio {f("controller_handling_ratio", "{:.2f}")} '
-         f'({target(res, "controller_handling_ratio")})'),
+         f'({target(res, "controller_handling_ratio")}); of it the controller update '
+         f'{f("controller_update_in_node_p50_us_compiled", "{:.0f}")} / '
+         f'{f("controller_update_in_node_p50_us_python", "{:.0f}")} µs'),
         ('lockstep graph 200 Hz (recorder included)', f('lockstep_samples_per_s_200hz', '{:.0f} samples/s'),
          f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.3f}")} '
          f'({target(res, "lockstep_ratio_200hz")})'),
@@ -84,11 +86,6 @@ def _graph_rows(res: dict, f) -> list[tuple[str, str, str]]:
     ]
 
 
-def _pct(res: dict, key: str, digits: int = 3) -> str:
-    v = res.get(key)
-    return 'n/a' if v is None else f'{100 * v:.{digits}f} %'
-
-
 def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
     """Late/missing, latency against the counters, lateness, steal, CPU: per rate."""
     rows = [
@@ -105,8 +102,8 @@ def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
         cpu = res.get(f'realtime_cpu_percent_{key}') or {}
         rows += [
             (f'realtime {label}: late / missing setpoints',
-             f'{_pct(res, f"realtime_late_fraction_{key}")} / '
-             f'{_pct(res, f"realtime_missing_fraction_{key}")}',
+             f'{percent(res, f"realtime_late_fraction_{key}")} / '
+             f'{percent(res, f"realtime_missing_fraction_{key}")}',
              (f'{target(res, "realtime_late_fraction_1khz")}; '
               f'{target(res, "realtime_late_missing_fraction_1khz")}') if key == '1khz' else ''),
             (f'realtime {label}: t_k → setpoint k+1 arrival, p50 / p99',
@@ -121,7 +118,7 @@ def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
              f'{f(f"realtime_lateness_max_us_{key}", "{:.0f}")} µs, '
              f'{res.get(f"realtime_overruns_{key}")}', ''),
             (f'realtime {label}: CPU taken by the hypervisor during the run (steal)',
-             _pct(res, f'realtime_steal_fraction_{key}', 1),
+             percent(res, f'realtime_steal_fraction_{key}', 1),
              'a VM: stolen time stalls the sample loop, whatever its priority'),
             (f'realtime {label}: CPU per node',
              ', '.join(f'{k} {v:.0f} %' for k, v in cpu.items()) or 'n/a',
@@ -153,87 +150,6 @@ def runs_lines(runs: list[dict]) -> list[str]:
         return [f'All {len(runs)} graph runs of this invocation completed without a fault.']
     return [f'{len(bad)} of {len(runs)} graph runs did not complete cleanly (their figures are '
             'n/a above):', ''] + [f'- `{r["name"]}` {r["status"]}: {failed_line(r)}' for r in bad]
-
-
-def _stream_sentence(res: dict) -> str:
-    """What the encoder streams of the realtime and lockstep runs of a seed share."""
-    out = []
-    for key, label in (('200hz', '200 Hz'), ('1khz', '1 kHz')):
-        s = res.get(f'realtime_encoder_stream_{key}')
-        if not s:
-            continue
-        if s['identical']:
-            out.append(f'at {label} the realtime run\'s encoder stream is the lockstep run\'s, '
-                       f'bit for bit ({s["samples"]} samples)')
-        else:
-            first = s['first_difference']
-            out.append(f'at {label} it is the lockstep run\'s up to sample '
-                       f'{"the end" if first is None else first - 1} of {s["samples"]}, where the '
-                       'two paths part (a late or missing setpoint)')
-    return ('Compared sample by sample, ' + '; '.join(out) + '.') if out else ''
-
-
-def realtime_prose(res: dict) -> str:
-    """BENCHMARKS.md's realtime paragraphs, every number and claim from ``res``."""
-    f = formatter(res)
-    r2, r1 = res.get('realtime_tracking_ratio_200hz'), res.get('realtime_tracking_ratio_1khz')
-    tolerated = (r1 is not None and r1 <= TARGETS['realtime_tracking_ratio_1khz'][1])
-    lines = [
-        f'**Realtime tracking.** Full-adaptive on the wall clock against the same run in '
-        f'lockstep: ratio {f("realtime_tracking_ratio_200hz", "{:.2f}")} at 200 Hz '
-        f'({target(res, "realtime_tracking_ratio_200hz")}) and '
-        f'{f("realtime_tracking_ratio_1khz", "{:.2f}")} at 1 kHz '
-        f'({target(res, "realtime_tracking_ratio_1khz")}). ' + _stream_sentence(res)
-        + (' Below 1 means realtime happened to end lower: once one setpoint is late the '
-           'adaptation takes another path.' if (r2 is not None and r2 < 1.0)
-           or (r1 is not None and r1 < 1.0) else ''),
-        '',
-    ]
-    if res.get('realtime_not_on_time_1khz') is not None:
-        mismatch = res['realtime_counter_mismatch_1khz']
-        lines.append(
-            f'**Latency and counters.** From the sample instant t_k to the arrival of setpoint '
-            f'k+1: p50 {f("realtime_latency_p50_ms_200hz", "{:.2f}")} / p99 '
-            f'{f("realtime_latency_p99_ms_200hz", "{:.2f}")} ms at 200 Hz (a 5 ms period), p50 '
-            f'{f("realtime_latency_p50_ms_1khz", "{:.2f}")} / p99 '
-            f'{f("realtime_latency_p99_ms_1khz", "{:.2f}")} ms at 1 kHz (a 1 ms period). At 1 kHz '
-            f'{res["realtime_not_on_time_1khz"]} instants had no on-time setpoint: '
-            f'{res["realtime_latency_over_period_1khz"]} setpoints that arrived after their '
-            f'instant and {res["realtime_unanswered_1khz"]} samples the controller never '
-            f'answered (it acted on a newer one of a burst, or bridged it), which leaves '
-            f'{mismatch} unexplained'
-            + (' (instant 0, which has no setpoint by definition).' if mismatch == 1 else
-               ' (1 is expected: instant 0, which has no setpoint by definition).')
-            + f' Late setpoints at 1 kHz: {_pct(res, "realtime_late_fraction_1khz", 2)}, missing '
-            f'{_pct(res, "realtime_missing_fraction_1khz", 2)} '
-            f'({target(res, "realtime_late_fraction_1khz")})'
-            + ('; a late setpoint is applied one sample later, which the 1 kHz tracking ratio '
-               'shows the loop tolerates.' if tolerated else '.')
-            + f' Each sample takes several thread wake-ups (the emulator\'s instant, the DDS '
-            f'reception threads, the nodes\' threads, both ways): a SCHED_FIFO thread sleeping '
-            f'to 1 kHz instants ran p50 {f("wakeup_p50_us_default", "{:.0f}")} / p99 '
-            f'{f("wakeup_p99_us_default", "{:.0f}")} µs late as the OS idles the CPUs, p50 '
-            f'{f("wakeup_p50_us_latency0", "{:.0f}")} / p99 {f("wakeup_p99_us_latency0", "{:.0f}")} '
-            f'µs with the wake-up latency request the realtime runs hold (`--cpu-latency-us 0`).')
-    return '\n'.join(lines)
-
-
-def _recorder_sentence(res: dict) -> str:
-    lost = {k: res.get(k) for k in ('lockstep_lost_samples_200hz', 'lockstep_lost_samples_1khz',
-                                    'lockstep_lost_samples_200hz_composed',
-                                    'lockstep_lost_samples_1khz_composed',
-                                    'recorder_lost_samples_200hz', 'recorder_lost_samples_1khz')}
-    known = {k: v for k, v in lost.items() if v is not None}
-    if not known:
-        return '**Recorder.** Not measured (its runs failed).'
-    missing = {k: v for k, v in known.items() if v}
-    head = (f'**Recorder.** Of the {len(known)} measured runs\' bags, '
-            + ('none is missing a published encoder sample' if not missing else
-               ', '.join(f'{k} is missing {v}' for k, v in missing.items())) + '.')
-    return (head + ' In lockstep the hardware never runs more than `recorder_lag_limit` '
-            "samples ahead of the recorder's progress report; in real time every instant is "
-            "published (late ones late) and the recorder's reliable subscriptions keep 10,000 "
-            'messages per topic between its batches.')
 
 
 def benchmarks_document(res: dict) -> str:
@@ -279,9 +195,10 @@ def benchmarks_document(res: dict) -> str:
         f'{g("headless_rtf_1khz_python", "{:.0f}")}× (plant step {g("plant_step_us", "{:.1f}")} µs, '
         f'controller update {g("controller_update_us", "{:.1f}")} µs). The first call compiled or '
         f'loaded the cache in {g("headless_numba_first_call_s", "{:.1f}")} s.', '',
+        engine_prose(res), '',
         f'**Analysis.** {g("analyze_s_60s_1khz", "{:.2f}")} s per 60 s of a 1 kHz bag, scaled from '
         f'a {g("analyze_bag_duration_s", "{:.0f}")} s bag ({target(res, "analyze_s_60s_1khz")}): '
         'fixed-layout topics are decoded in one vectorised numpy pass '
         '(`xytable_analysis/fast_decode.py`).', '',
-        _recorder_sentence(res), '']
+        recorder_sentence(res), '']
     return '\n'.join(parts)

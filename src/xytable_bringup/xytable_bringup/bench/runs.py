@@ -148,6 +148,7 @@ def _counters(hw: dict, ctl: dict) -> dict:
             # the controller's take -> setpoint publish, per sample (handling.py) [us]
             'handling_p50_us': float(ctl.get('handling_p50_us', 'nan')),
             'handling_p99_us': float(ctl.get('handling_p99_us', 'nan')),
+            'update_p50_us': float(ctl.get('update_p50_us', 'nan')),    # its core's part
             'overruns': int(hw.get('overruns', 0)),
             'lateness_p99_us': float(hw.get('lateness_p99_us', 'nan')),
             'lateness_max_us': float(hw.get('lateness_max_us', 'nan')),

@@ -11,6 +11,7 @@ from xytable_bringup.graph.hardware_kinds import DRIVER, EMULATOR
 STUDY_TARGETS = {('full-adaptive', 200.0, EMULATOR.name): 1.25,
                  ('full-unknown-adaptive', 200.0, EMULATOR.name): 1.25,
                  ('pd', 200.0, EMULATOR.name): 1.1, ('full-adaptive', 1000.0, EMULATOR.name): 1.5,
+                 ('full-adaptive', 2000.0, EMULATOR.name): 1.5,
                  ('full-adaptive', 200.0, DRIVER.name): 1.25}
 STUDY_LATE_1KHZ = 0.001
 
@@ -52,7 +53,8 @@ def _study_target(case, worst, late) -> str:
     bound = STUDY_TARGETS.get(case)
     if bound is None:
         return '-'
-    text = f'≤ {bound:g}' + (' and late < 0.1 %' if case[1] == 1000.0 else '')
+    text = f'≤ {bound:g}' + (' and late < 0.1 %' if case[1] == 1000.0 else '') + (
+        ' in every seed (a watchdog trip fails its pair)' if case[1] == 2000.0 else '')
     if worst is None:
         return f'{text}: not measured (a run failed)'
     ok = worst <= bound and (case[1] != 1000.0 or late < STUDY_LATE_1KHZ)

@@ -146,6 +146,7 @@ def _lockstep(res: dict, env: dict, out_dir: str, pp: dict, quick: bool, log,
                 res[f'lockstep_inprocess_ratio_{key}{suffix}'] = (
                     g['samples_per_s'] / res['pingpong_inprocess_steps_per_s'])
             res[f'lockstep_handling_p50_us_{k}'] = g['handling_p50_us']
+            res[f'lockstep_update_p50_us_{k}'] = g['update_p50_us']
             res[f'lockstep_messages_per_s_{k}'] = g['messages_per_s']
             res[f'lockstep_lost_samples_{k}'] = g['lost_encoder_samples']
             res[f'lockstep_cpu_percent_{k}'] = g['cpu_percent']
@@ -170,6 +171,8 @@ def _engines(res: dict, env: dict, out_dir: str, quick: bool, log, runs: RunLog)
     res['controller_handling_p50_us_compiled'] = compiled
     res['controller_handling_p50_us_python'] = g['handling_p50_us']
     res['controller_handling_ratio'] = compiled / g['handling_p50_us']
+    res['controller_update_in_node_p50_us_compiled'] = res['lockstep_update_p50_us_1khz_composed']
+    res['controller_update_in_node_p50_us_python'] = g['update_p50_us']
     res['lockstep_samples_per_s_1khz_composed_python'] = g['samples_per_s']
 
 
