@@ -319,3 +319,27 @@ def test_the_rooms_of_bringup_import_only_the_rooms_below():
                             and parts[1] not in ROOM_IMPORTS[room]:
                         bad.append(f'{room}/{name}:{node.lineno} imports {m}')
     assert not bad, '\n'.join(bad)
+
+
+MODULE_LINES, FUNCTION_LINES = 300, 50
+# a function over FUNCTION_LINES says why in its docstring with these words
+LONG_ON_PURPOSE = "Over the house's 50 lines on purpose"
+
+
+def test_modules_and_functions_are_short_or_say_why():
+    """Every module of the packages within 300 lines, every function within 50, or a
+    docstring that says why (a compiled mirror of a reference function, written out)."""
+    long_modules, long_functions = [], []
+    for module, path in sorted(_project_modules().items()):
+        text = open(path, encoding='utf-8').read()
+        tree = ast.parse(text, path)
+        if len(text.splitlines()) > MODULE_LINES and \
+                LONG_ON_PURPOSE not in (ast.get_docstring(tree) or ''):
+            long_modules.append(f'{module}: {len(text.splitlines())} lines')
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                length = node.end_lineno - node.lineno + 1
+                if length > FUNCTION_LINES and LONG_ON_PURPOSE not in (
+                        ast.get_docstring(node) or ''):
+                    long_functions.append(f'{module}.{node.name}: {length} lines')
+    assert not long_modules and not long_functions, '\n'.join(long_modules + long_functions)

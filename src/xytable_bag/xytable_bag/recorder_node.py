@@ -30,8 +30,8 @@ from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 import yaml
 from xytable_common.qos import STREAM_QOS
-from xytable_contract.topics import (CLOCK_TOPIC, CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC,
-                                     ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC)
+from xytable_contract.topics import (absolute, CLOCK_TOPIC, CONTROLLER_STATE_TOPIC,
+                                     DIAGNOSTICS_TOPIC, ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC)
 from xytable_common.node_utils import ConfigError, declare_schema, log_info
 from xytable_common.runner import run_node
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
@@ -43,7 +43,6 @@ from xytable_bag.cdr_peek import encoder_sample, stamp_ns
 from xytable_bag.rig_io import parse_expect, rosbags_qos, MSG_CLASSES, topic_qos
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
 from xytable_contract.codes import HARDWARE_STATUS, RECORDER_PROGRESS_FILE, RUN_INFO_FILE
-from xytable_contract.topics import absolute
 
 
 class RecorderNode(Node):

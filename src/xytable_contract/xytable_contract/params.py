@@ -123,6 +123,11 @@ SAMPLE_RATE = Param('sample_rate_hz', DEFAULT_SAMPLE_RATE_HZ,
                     SAMPLE_RATE_MAX_HZ)
 
 
+def sample_period_s(rate_hz: float) -> float:
+    """The sample period of a sample rate [s]: the one place the rate is turned into it."""
+    return 1.0 / float(rate_hz)
+
+
 def sample_rate_refusal(rate_hz: float) -> str | None:
     """Why a command's ``--sample-rate`` is refused (SAMPLE_RATE's range), or None."""
     try:
@@ -131,6 +136,7 @@ def sample_rate_refusal(rate_hz: float) -> str | None:
         return (f'--sample-rate {rate_hz:g}: allowed {SAMPLE_RATE.low:g} .. '
                 f'{SAMPLE_RATE.high:g} Hz')
     return None
+
 
 # The hardware contract's parameters, the same for the emulator and the driver.
 HARDWARE_PARAMS: list[Param] = [

@@ -206,9 +206,7 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
             self._core.bridge(d.bridged)
         out = None
         if d.action == 'step':
-            t0 = time.perf_counter_ns()
-            out = self._core.update(counts, *ref_next[:3], adapt=d.adapt, defer_adaptation=True)
-            self._update_times.note(time.perf_counter_ns() - t0)
+            out = self._update(counts, ref_next, d.adapt)
             if not out.ok:
                 self.counts['non_finite'] += 1
                 d = self._gate.hold(k, 'non-finite control output')
@@ -227,6 +225,13 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         else:
             da = out.da
         self._publish_output(msg.header.stamp, k, da, status, out, ref_now)
+
+    def _update(self, counts, ref_next, adapt: bool):
+        """The core's update (its adaptation deferred past the setpoint), timed."""
+        t0 = time.perf_counter_ns()
+        out = self._core.update(counts, *ref_next[:3], adapt=adapt, defer_adaptation=True)
+        self._update_times.note(time.perf_counter_ns() - t0)
+        return out
 
     def _send(self, sp) -> None:
         """Publish a setpoint; one that answers a sample just taken ends its handling time."""

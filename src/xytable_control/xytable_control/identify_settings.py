@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from xytable_contract.codes import IDENTIFY_NODE
-from xytable_contract.params import FROM_YAML, Param, SAMPLE_RATE
+from xytable_contract.params import FROM_YAML, Param, SAMPLE_RATE, sample_period_s
 
 from xytable_control.identification_config import AXES, AxisExperiment, ExperimentConfig
 from xytable_control.param_files import load_param_file, package_config
@@ -68,7 +68,7 @@ def experiment_from_params(p: Mapping[str, Any]) -> ExperimentConfig:
     which = str(p['axes'])
     if which not in AXIS_CHOICES:
         raise ValueError(f'axes = {which!r}; allowed: {" | ".join(AXIS_CHOICES)}')
-    cfg = ExperimentConfig(1.0 / float(p['sample_rate_hz']), cal, tuple(axes),
+    cfg = ExperimentConfig(sample_period_s(p['sample_rate_hz']), cal, tuple(axes),
                            AXES if which == 'both' else (which,), float(p['hold_s']),
                            int(p['da_min']), int(p['da_max']))
     cfg.validate()
@@ -130,7 +130,7 @@ def frf_from_params(p: Mapping[str, Any]):
     which = str(p['axes'])
     if which not in AXIS_CHOICES:
         raise ValueError(f'axes = {which!r}; allowed: {" | ".join(AXIS_CHOICES)}')
-    cfg = FrfConfig(1.0 / float(p['sample_rate_hz']), calibration_from_params(p), tuple(axes),
+    cfg = FrfConfig(sample_period_s(p['sample_rate_hz']), calibration_from_params(p), tuple(axes),
                     AXES if which == 'both' else (which,), float(p['period_s']),
                     float(p['f_min_hz']), float(p['f_max_hz']), float(p['line_spacing_hz']),
                     float(p['flat_below_hz']), float(p['settle_s']), float(p['hold_s']),

@@ -11,7 +11,7 @@ from dataclasses import replace
 import math
 from typing import Any, Mapping
 
-from xytable_contract.params import FROM_YAML, Param, SAMPLE_RATE
+from xytable_contract.params import FROM_YAML, Param, SAMPLE_RATE, sample_period_s
 
 from xytable_control.controller_config import (ADAPTATION_GAINS, AxisCalibration,
                                                ControllerConfig, FRICTION_SWITCHES,
@@ -170,7 +170,7 @@ def controller_config_from_params(p: Mapping[str, Any]) -> ControllerConfig:
     calibration = calibration_from_params(p)
     init_file = str(p.get('initial_parameters_file', '') or '')
     cfg = ControllerConfig(
-        sample_period_s=1.0 / float(p['sample_rate_hz']),
+        sample_period_s=sample_period_s(p['sample_rate_hz']),
         nominal=nominal, calibration=calibration,
         da_min=int(p['da_min']), da_max=int(p['da_max']),
         omega_c_rad_s=float(p['omega_c_rad_s']), beta_c=float(p['beta_c']),

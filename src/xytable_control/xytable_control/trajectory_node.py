@@ -26,6 +26,7 @@ from xytable_common.qos import REFERENCE_QOS, RUN_END_QOS, STREAM_QOS
 from xytable_contract.topics import (PATH_TOPIC, REFERENCE_DONE, REFERENCE_REQUEST_TOPIC,
                                      REFERENCE_TOPIC)
 from xytable_common.node_utils import ConfigError, declare_schema
+from xytable_contract.params import sample_period_s
 from xytable_common.runner import run_node
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -52,7 +53,7 @@ class TrajectoryNode(Node):
             self._traj = trajectory_params_from_params(p)
         except ValueError as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
-        self._dt = 1.0 / p['sample_rate_hz']
+        self._dt = sample_period_s(p['sample_rate_hz'])
         self._period_ns = int(round(1e9 * self._dt))
         self._chunk = int(p['chunk_samples'])
         self._lookahead = int(round(p['lookahead_s'] / self._dt))

@@ -32,23 +32,24 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
-from xytable_common.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, REALTIME_SETPOINT_QOS, RUN_END_QOS,
-                                STREAM_QOS)
-from xytable_contract.topics import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
-                                     RECORDER_PROGRESS_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC)
+from std_msgs.msg import UInt64
+from xytable_common.commander_watch import commander_handshake, setpoint_publishers
 from xytable_common.hot_path import HotPath
+from xytable_common.managed import ManagedHardware, TransitionRefused
 from xytable_common.node_utils import (ConfigError, declare_schema, parse_subscriber_waits,
                                        EXIT_RUNTIME_FAULT, log_info)
+from xytable_common.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, REALTIME_SETPOINT_QOS, RUN_END_QOS,
+                                STREAM_QOS)
 from xytable_common.runner import run_node
-from std_msgs.msg import UInt64
-from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
-
 from xytable_contract import wire as P
 from xytable_contract.codes import HARDWARE_NODE
 from xytable_contract.commander import CommanderGuard
-from xytable_common.commander_watch import commander_handshake, setpoint_publishers
-from xytable_common.managed import ManagedHardware, TransitionRefused
+from xytable_contract.params import sample_period_s
 from xytable_contract.run_gate import RunGate
+from xytable_contract.topics import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOPIC,
+                                     RECORDER_PROGRESS_TOPIC, RUN_END_TOPIC, SETPOINT_TOPIC)
+from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
+
 from xytable_driver.board_session import BoardSession
 from xytable_driver.driver_watch import DriverWatch, stamp
 from xytable_driver.params import driver_schema
@@ -153,7 +154,7 @@ class DriverNode(DriverWatch, ManagedHardware):
             raise ConfigError('xytable driver: parameter port is empty; give the board port, e.g. '
                               '-p port:=/dev/ttyUSB0 or -p port:=udp:192.0.2.10:9870')
         self._extra_waits = parse_subscriber_waits(p['wait_for_subscribers'])
-        self._dt = 1.0 / rate
+        self._dt = sample_period_s(rate)
         self._period_ns = int(round(1e9 * self._dt))
         self._watchdog_samples = max(1, int(round(p['setpoint_timeout_s'] / self._dt + 0.4999)))
         gate = RunGate(max_samples=p['max_samples'], lag_limit=p['recorder_lag_limit'],
@@ -274,23 +275,6 @@ class DriverNode(DriverWatch, ManagedHardware):
         self.session.held = None
         self._send(P.SETPOINT, int(msg.sample) & 0xFFFFFFFF, int(msg.x_da), int(msg.y_da))
         self.session.counts['setpoints_sent'] += 1
-
-    def safe_stop(self) -> None:
-        """Zero current on every way out: STOP to the board, close the port."""
-        self._close()
-
-    def _close(self) -> None:
-        if self._link is None:
-            return
-        self._running = False
-        try:
-            self._send(P.STOP)
-        except OSError:
-            pass
-        if self._reader is not None:
-            self._reader.join(timeout=1.0)
-        self._link.close()
-        self._link = None
 
 
 def main(args=None) -> int:

@@ -1,7 +1,7 @@
 """The driver node's start and watch (a mixin of :class:`driver_node.DriverNode`): the poll
 that probes for the board, arms it once the graph is ready (the commander's handshake) and
 then watches the board's silence and the setpoint publishers; an intruder's fault; the run's
-end; /diagnostics."""
+end; /diagnostics; the safe stop (STOP to the board, the port closed)."""
 from __future__ import annotations
 
 import time
@@ -128,3 +128,20 @@ class DriverWatch:
         arr.status = [diagnostic_status(HARDWARE_STATUS, self._frame_id, level,
                                         message, values)]
         self._diag_pub.publish(arr)
+
+    def safe_stop(self) -> None:
+        """Zero current on every way out: STOP to the board, close the port."""
+        self._close()
+
+    def _close(self) -> None:
+        if self._link is None:
+            return
+        self._running = False
+        try:
+            self._send(P.STOP)
+        except OSError:
+            pass
+        if self._reader is not None:
+            self._reader.join(timeout=1.0)
+        self._link.close()
+        self._link = None

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
-from xytable_contract.params import HARDWARE_PARAMS, Param
+from xytable_contract.params import HARDWARE_PARAMS, Param, sample_period_s
 
 from xytable_hw_sim.plant import WORKING_AREA_M
 from xytable_hw_sim.rig_params import AxisParams, RigParams
@@ -132,7 +132,7 @@ def validate(p: Mapping[str, Any]) -> tuple[RigParams, tuple[float, float], tupl
     defaults = AxisEffects()
     effects = tuple(AxisEffects(**{f: p.get(f'rig.{a}.{f}', getattr(defaults, f))
                                    for f in EFFECT_FIELDS}) for a in ('x', 'y'))
-    rig = RigParams(axes[0], axes[1], 1.0 / float(p['sample_rate_hz']), int(p['da_min']),
+    rig = RigParams(axes[0], axes[1], sample_period_s(p['sample_rate_hz']), int(p['da_min']),
                     int(p['da_max']), bool(p['ripple_enabled']), effects,
                     int(p.get('rig.delay_samples', 0)))
     rig.validate()

@@ -42,7 +42,7 @@ from xytable_contract.codes import HARDWARE_NODE
 from xytable_contract.commander import CommanderGuard
 from xytable_common.commander_watch import commander_handshake, setpoint_publishers
 from xytable_common.managed import ManagedHardware, TransitionRefused
-from xytable_contract.params import HARDWARE_PARAMS
+from xytable_contract.params import HARDWARE_PARAMS, sample_period_s
 from xytable_contract.run_gate import RunGate
 from xytable_common.hot_path import HotPath
 from xytable_common.node_utils import (ConfigError, declare_schema, parse_subscriber_waits,
@@ -92,7 +92,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
         from rclpy.clock import Clock as RclClock, ClockType
         self._wall = RclClock(clock_type=ClockType.STEADY_TIME)
         self._p = self._declare()
-        self._dt = 1.0 / self._p['sample_rate_hz']
+        self._dt = sample_period_s(self._p['sample_rate_hz'])
         # The sample path (setpoints, the recorder's lockstep flow control, the real-time
         # sample instants) is served by a HotPath; the executor does the rest between samples.
         # Housekeeping (diagnostics, services) only right after an instant, with more than

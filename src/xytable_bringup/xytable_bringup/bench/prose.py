@@ -98,10 +98,10 @@ def engine_prose(res: dict) -> str:
     handling, update = (res.get('controller_handling_p50_us_compiled'),
                         res.get('controller_update_in_node_p50_us_compiled'))
     rest = ('' if handling is None or update is None else
-            f' The rest of a compiled sample\'s handling, {handling - update:.0f} µs, is the '
-            'node\'s Python and rclpy around the core (decoding the encoder message, the input '
-            'gate, the reference buffer, packing and publishing the setpoint), which the engine '
-            'does not touch.')
+            f' Between the two medians lie {handling - update:.0f} µs of a compiled sample\'s '
+            'handling that are the node\'s Python and rclpy around the core (decoding the '
+            'encoder message, the input gate, the reference buffer, packing and publishing the '
+            'setpoint), which the engine does not touch.')
     return (f'**The compiled engine on the sample path.** The controller update costs '
             f'{g("controller_update_us_compiled", "{:.1f}")} µs a call with `engine: compiled` '
             f'(the default; numba kernels, bit-identical) against '

@@ -44,6 +44,9 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
     did not complete has its ratio None and the reason."""
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get('XYTABLE_BENCH_DOMAIN', '88'),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    # the commit and its cleanliness as the study starts: what it measures
+    origin = provenance('./xytable bench --realtime-study'
+                        + (f' --seeds {len(seeds)}' if len(seeds) != 3 else ''))
     out_dir = tempfile.mkdtemp(prefix='xytable-rtstudy-')
     runs = RunLog()
     # the host's own floor at the study's start and end: a sleeping SCHED_FIFO thread's
@@ -57,9 +60,7 @@ def realtime_study(seeds=(1, 2, 3), log=print) -> dict:
             rows.append(study_row(scenario, rate, hardware, seed, pair, runs))
     shutil.rmtree(out_dir, ignore_errors=True)
     floor.append(wakeup_latency(env, 5000, ('latency0',))['latency0'])
-    return {**provenance('./xytable bench --realtime-study'
-                         + (f' --seeds {len(seeds)}' if len(seeds) != 3 else '')),
-            'cycles': 4, 'rows': rows, 'runs': runs.rows, 'wakeup_floor': floor}
+    return {**origin, 'cycles': 4, 'rows': rows, 'runs': runs.rows, 'wakeup_floor': floor}
 
 
 def study_row(scenario: str, rate: float, hardware: str, seed: int, pair: dict,

@@ -21,6 +21,7 @@ from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.rig_params import RigParams
 from xytable_hw_sim.table2 import table2_axes
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
+from xytable_contract.params import sample_period_s
 
 
 @dataclass
@@ -72,7 +73,7 @@ def run_headless(controller_overrides: dict | None = None, trajectory_overrides:
     tp_flat.update(trajectory_overrides or {})
     cfg = controller_config_from_params(cp)
     traj = trajectory_params_from_params(tp_flat)
-    dt = 1.0 / sample_rate_hz
+    dt = sample_period_s(sample_rate_hz)
     plant = plant_for(plant_overrides, dt, ripple, seed, start_position(traj))
     n = total_samples(traj, dt)
     refs = [reference_at(traj, k * dt) for k in range(n + 1)]

@@ -12,7 +12,7 @@ import os
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
 from xytable_contract import topics as T
 from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
-from xytable_contract.params import sample_rate_refusal
+from xytable_contract.params import sample_period_s, sample_rate_refusal
 from xytable_control.schemas import controller_schema, trajectory_schema
 from xytable_control.settings import (CONTROLLER_NODE, controller_config_from_params,
                                       default_controller_params, default_trajectory_params,
@@ -114,7 +114,7 @@ def prepare(spec: RunSpec) -> PreparedRun:
         sets, traj = _apply_sets(spec, params, sets)
     except (ValueError, OSError, KeyError) as exc:
         raise RunError(f'configuration refused: {exc}', EXIT_CONFIG) from None
-    dt = 1.0 / float(spec.sample_rate_hz)
+    dt = sample_period_s(spec.sample_rate_hz)
     n = total_samples(traj, dt)
     ctl, sim = params[CONTROLLER_NODE], params[HARDWARE_NODE]
     lo, hi = extent(traj, dt)     # the controller's soft travel limits: the task + a margin
