@@ -216,13 +216,6 @@ class CompiledController(XYTableController):
     def _measure(self, axis: int, counts: int) -> float:
         return self.ks.measure_axis(axis, float(int(counts)))
 
-    def observe(self, counts) -> None:
-        self.adapt_deferred()
-        if self.ks.force[4] == 0.0:
-            return
-        for axis in (0, 1):
-            self._measure(axis, counts[axis])
-
     def _step(self, counts, ref_pos, ref_vel, ref_acc, adapt: bool) -> StepOutput:
         ks = self.ks
         inp = ks.inp
@@ -245,7 +238,7 @@ class CompiledController(XYTableController):
         force, kx = self.ks.force, self.ks.kx
         if counts is not None:
             zs = tuple(self._measure(axis, counts[axis]) for axis in (0, 1))
-            force[4] = 1.0
+            self._initialised = True
             nan2 = (math.nan, math.nan)
             out = StepOutput((0, 0), (0.0, 0.0), (False, False), zs,
                              (float(kx[0, 0]), float(kx[1, 0])),

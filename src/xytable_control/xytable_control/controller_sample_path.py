@@ -79,7 +79,10 @@ class ControllerSamplePath:
     def _on_taken(self, taken: list) -> None:
         """Encoder messages as taken from DDS (their handling time starts here)."""
         self._taken_ns = time.perf_counter_ns()
-        self._on_burst(self._decoded(taken))
+        try:
+            self._on_burst(self._decoded(taken))
+        finally:          # a setpoint sent later (a sample that waited) is not this take's
+            self._taken_ns = 0
 
     def _decoded(self, taken: list) -> list:
         """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged

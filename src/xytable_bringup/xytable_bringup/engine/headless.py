@@ -141,8 +141,7 @@ def _run_compiled(cfg, plant, refs, n: int, pred) -> HeadlessResult:
     from xytable_bringup.engine import headless_jit
     from xytable_control.compiled import CompiledController
     # compile (or load the cache) first, on copies: the run draws from the plant's generator
-    headless_jit.run(CompiledController(copy.deepcopy(cfg)), copy.deepcopy(plant), refs[:3], 2,
-                     pred)
+    headless_jit.run(CompiledController(cfg), copy.deepcopy(plant), refs[:3], 2, pred)
     t0 = time.perf_counter()
     out = headless_jit.run(CompiledController(cfg), plant, refs, n, pred)
     wall = time.perf_counter() - t0
