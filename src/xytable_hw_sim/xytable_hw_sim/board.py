@@ -2,8 +2,9 @@
 
 ``emulated_board --transport pty`` opens a pseudo-terminal and prints its path on the first
 line of stdout; ``--transport udp --port 9870`` listens on 127.0.0.1. Behind the wire it is the
-same plant core and amplifier stage as the emulator node (``plant.py``, ``amplifier.py``), so a
-run through driver + board matches a run against ``sim_node`` (bit for bit in lockstep).
+same emulator core as the emulator node (``emulator.py``: the plant, the amplifier stage, the
+sample clock), so a run through driver + board matches a run against ``sim_node`` (bit for bit
+in lockstep).
 
 Wire faults for tests: ``--crc-error-rate`` corrupts outgoing frames, ``--drop-rate`` drops
 them, ``--reset-at-sample N`` reboots the board (new boot id, idle, zero current) at sample N,
@@ -16,44 +17,66 @@ import random
 import select
 import sys
 import time
+from typing import Callable
 
 from xytable_contract import wire as P
-from xytable_contract.codes import SAMPLE_RATE_MAX_HZ, SAMPLE_RATE_MIN_HZ
+from xytable_contract.codes import (DEFAULT_SAMPLE_RATE_HZ, SAMPLE_RATE_MAX_HZ,
+                                    SAMPLE_RATE_MIN_HZ)
+from xytable_contract.params import sample_period_s
+from xytable_contract.run_gate import RunGate
 
 from xytable_common.scheduling import apply_realtime_scheduling
 from xytable_hw_sim.amplifier import AmplifierStage
 from xytable_hw_sim.board_link import Link
+from xytable_hw_sim.emulator import Emulator
 from xytable_hw_sim.params import REST_POSITION_M
 from xytable_hw_sim.plant import WORKING_AREA_M, XYTablePlant
 from xytable_hw_sim.rig_params import RigParams
-from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.table2 import table2_axes
-from xytable_contract.codes import DEFAULT_SAMPLE_RATE_HZ
+
+
+# A lost frame on the wire is repaired by sending the sample again after this long [s]
+# (the emulator node's resend waits for DDS's own repair first; a wire has none)
+WIRE_RESEND_S = 0.05
+COUNTERS_EVERY = 50          # a COUNTERS frame every this many samples
 
 
 class Board:
-    """Board firmware: sampling, latching, watchdog, lockstep handshake, fault injection."""
+    """Board firmware: the wire (HELLO, ARM, STOP, SETPOINT in; SAMPLE, COUNTERS, FAULT out),
+    boots and fault injection around the emulator's core (:class:`emulator.Emulator`), which
+    samples, latches, guards and steps the plant exactly as it does behind ``sim_node``.
 
-    def __init__(self, link: Link, args) -> None:
+    One emulator core per boot: the first ARM creates it at sample 0, STOP deactivates it
+    (zero current, no instant passes), a later ARM activates it again (fault cleared, the
+    sample count resumes). A reboot discards it; the plant stays (the table is physical).
+    """
+
+    def __init__(self, link: Link, args, now: Callable[[], float] = time.monotonic) -> None:
         self.link = link
+        self._now = now                  # the firmware's clock [s]
         self.args = args
         self.rng = random.Random(args.fault_seed)
         self.tx = P.Sequencer()
         self.parser = P.FrameParser()
+        self.plant = self._build_plant()
         self.boot()
 
+    @property
+    def k(self) -> int:
+        """The last sample instant sent (0 before the first ARM of a boot)."""
+        return self.emu.k if self.emu is not None else 0
+
+    @property
+    def amp(self):
+        return self.emu.amp if self.emu is not None else None
+
     def boot(self) -> None:
-        """(Re)boot: idle, zero current, a new boot id, plant state kept (the table is physical)."""
+        """(Re)boot: idle, zero current, a new boot id, plant state kept."""
         self.boot_id = self.rng.getrandbits(32)
         self.state = P.STATE_IDLE
-        self.k = 0
-        self.last_hello = 0.0
-        self.amp = None
-        self.answered = False
-        self.fault_axes = 0             # the axes of a travel-limit fault (protocol FAULT)
+        self.emu: Emulator | None = None
         self.fault_reported = False
-        if not hasattr(self, 'plant'):
-            self.plant = self._build_plant()
+        self.last_hello = 0.0
         self.hello()
 
     def _build_plant(self) -> XYTablePlant:
@@ -67,9 +90,24 @@ class Board:
             rig, _init, _travel = validate(p)
         else:
             x, y = table2_axes()
-            rig = RigParams(x, y, 1.0 / a.sample_rate_hz, ripple_enabled=not a.no_ripple)
+            rig = RigParams(x, y, sample_period_s(a.sample_rate_hz),
+                            ripple_enabled=not a.no_ripple)
         return XYTablePlant(rig, a.seed, tuple(a.initial_position))
 
+    def _new_core(self, mode: str, watchdog_samples: int) -> Emulator:
+        """The emulator's core for this boot: no run end, no recorder (the host's side)."""
+        now = self._now()
+        gate = RunGate(max_samples=0, lag_limit=0, recorder_timeout_s=1.0,
+                       start_timeout_s=float('inf'), created_s=now)
+        return Emulator(plant=self.plant, travel=tuple(self.args.travel_limits),
+                        amp=AmplifierStage(timeout_samples=max(1, watchdog_samples)),
+                        mode=mode, dt=self.plant.params.sample_period_s, gate=gate,
+                        lockstep_timeout_s=self.args.lockstep_timeout_s, linger_s=0.0,
+                        now=self._now, wall_ns=time.time_ns, publish=self._on_sample,
+                        diagnostics=self._on_fault, log=self._log, resend=self.sample_frame,
+                        resend_s=WIRE_RESEND_S, handshake_s=WIRE_RESEND_S)
+
+    # ------------------------------------------------------------------------- the wire
     def send(self, ftype: int, *fields) -> None:
         frame = P.encode(ftype, self.tx.next(), *fields)
         if self.args.mute_at_sample is not None and self.k >= self.args.mute_at_sample:
@@ -83,13 +121,11 @@ class Board:
 
     def hello(self) -> None:
         self.send(P.HELLO, self.boot_id, 1, self.state)
-        self.last_hello = time.monotonic()
+        self.last_hello = self._now()
 
     def sample_frame(self) -> None:
-        status = 1 if (self.amp and self.amp.fault) else 0
         cx, cy = self.plant.encoder_counts()
-        self.send(P.SAMPLE, self.k, cx, cy, status)
-        self.last_sample_tx = time.monotonic()
+        self.send(P.SAMPLE, self.k, cx, cy, 1 if self.amp.fault else 0)
 
     def counters(self) -> None:
         c = self.amp.counters
@@ -105,128 +141,96 @@ class Board:
             cause = P.FAULT_TRAVEL_LIMIT
         elif reason.startswith('no valid setpoint'):
             cause = P.FAULT_WATCHDOG
-        elif reason.startswith('no setpoint'):
+        elif reason.startswith('controller silent'):
             cause = P.FAULT_LOCKSTEP_TIMEOUT
         else:
             cause = P.FAULT_OTHER
-        self.send(P.FAULT, self.k, cause, self.fault_axes, *self.plant.encoder_counts())
+        self.send(P.FAULT, self.k, cause, self.emu.fault_axes, *self.plant.encoder_counts())
         self.fault_reported = True
 
-    def on_frame(self, f: P.Frame, arrival_s: float = -float('inf')) -> None:
-        if f.type == P.ARM:
-            period_us, mode, watchdog = f.fields
-            if self.state == P.STATE_IDLE:
-                if abs(period_us * 1e-6 - self.plant.params.sample_period_s) > 1e-9:
-                    self.hello()   # refuse: wrong period; the driver reports the mismatch
-                    return
-                # the first ARM of a boot starts at sample 0; an ARM after a STOP (the
-                # driver deactivated and activated again) resumes the count, fault cleared
-                if self.amp is None:
-                    self.amp = AmplifierStage(timeout_samples=max(1, watchdog))
-                    self.k = 0
-                else:
-                    self.amp.rearm(self.k)
-                    self.fault_axes, self.fault_reported = 0, False
-                self.mode = mode
-                self.state = P.STATE_RUNNING
-                self.clock = SampleClock(self.plant.params.sample_period_s)
-                self.clock.start(time.monotonic(), self.k)
-                self.wait_since = time.monotonic()
-                self.answered = False
-                self.sample_frame()
-                if mode == P.MODE_REALTIME:
-                    self.amp.latch(self.k, self.clock.time_of(self.k))
-            elif self.amp is not None:
-                self.amp.rearm(self.k)
-                self.fault_axes, self.fault_reported = 0, False
-                self.state = P.STATE_RUNNING
-                self.wait_since = time.monotonic()
-        elif f.type == P.STOP:
-            self.state = P.STATE_IDLE
-            if self.amp is not None:
-                self.amp.applied = (0, 0)
-        elif f.type == P.SETPOINT and self.amp is not None and self.state != P.STATE_IDLE:
-            sample, x, y = f.fields
-            verdict = self.amp.offer(sample, x, y, self.k, arrival_s)
-            if self.mode == P.MODE_LOCKSTEP and verdict == 'accepted' and sample == self.k + 1:
-                self.answered = True
-
-    def step(self) -> None:
-        """Lockstep: latch k, integrate [t_k, t_(k+1)), send sample k+1."""
-        self.amp.latch(self.k)
-        self.plant.step(*self.amp.applied)
-        self.end_stops()
-        self.k += 1
-        self.after_sample()
-
-    def end_stops(self) -> None:
-        """The table's travel limit: an axis on an end stop trips the amplifiers."""
-        hits = self.plant.hit_end_stops(tuple(self.args.travel_limits))
-        if hits and not self.amp.fault:
-            self.fault_axes = sum(1 << 'xy'.index(h[0]) for h in hits)
-            self.amp.trip('travel limit: ' + '; '.join(hits))
-
-    def after_sample(self) -> None:
-        if self.args.reset_at_sample is not None and self.k == self.args.reset_at_sample:
+    # ---------------------------------------------------------- the core's callbacks
+    def _on_sample(self) -> None:
+        """The core has sample k to send: a reboot injected here, else SAMPLE (and FAULT
+        once after a trip, COUNTERS every COUNTERS_EVERY samples)."""
+        k = self.k
+        if self.args.reset_at_sample is not None and k == self.args.reset_at_sample:
             self.args.reset_at_sample = None
+            self.emu.deactivate()              # sampling stops here; the plant stays
             self.boot()
             return
         self.sample_frame()
+        self._on_fault()
+        if k and k % COUNTERS_EVERY == 0:
+            self.counters()
+
+    def _on_fault(self) -> None:
+        """A latched fault: the FAULT state, and the FAULT frame once."""
         if self.amp.fault:
             self.state = P.STATE_FAULT
             if not self.fault_reported:
                 self.fault_frame()
-        if self.k % 50 == 0:
-            self.counters()
 
+    def _log(self, level: str, text: str) -> None:
+        if level != 'info':
+            print(f'[board] {level}: {text}', file=sys.stderr, flush=True)
+
+    # --------------------------------------------------------------------- frames in
+    def on_frame(self, f: P.Frame, arrival_s: float = -float('inf')) -> None:
+        if f.type == P.ARM:
+            self._arm(*f.fields)
+        elif f.type == P.STOP:
+            self.state = P.STATE_IDLE
+            if self.emu is not None:
+                self.emu.deactivate()
+        elif f.type == P.SETPOINT and self.emu is not None and self.state != P.STATE_IDLE:
+            sample, x, y = f.fields
+            self.emu.setpoint(sample, x, y, arrival_s)
+
+    def _arm(self, period_us: int, mode: int, watchdog: int) -> None:
+        """ARM: the first of a boot starts sampling at sample 0; an ARM after a STOP (or to
+        clear a latched fault) resumes the count with the fault cleared."""
+        if abs(period_us * 1e-6 - self.plant.params.sample_period_s) > 1e-9:
+            self.hello()      # refuse: wrong period; the driver reports the mismatch
+            return
+        mode_name = 'lockstep' if mode == P.MODE_LOCKSTEP else 'realtime'
+        if self.emu is None:
+            self.emu = self._new_core(mode_name, watchdog)
+            self.emu.active = True
+            self.state = P.STATE_RUNNING
+            self.emu.start(0)
+            return
+        if self.emu.active:
+            self.emu.deactivate()
+        self.emu.mode = mode_name
+        self.fault_reported = False
+        self.state = P.STATE_RUNNING
+        self.emu.activate()
+
+    # --------------------------------------------------------------------- the loop
     def run(self) -> None:
         """The firmware loop: serve the wire, sample on time, guard the amplifiers."""
         while True:
-            now = time.monotonic()
-            lockstep = self.state == P.STATE_RUNNING and self.mode == P.MODE_LOCKSTEP
+            now = self._now()
             if self.state == P.STATE_IDLE:
                 if now - self.last_hello > 0.2:
                     self.hello()
                 timeout = 0.05
-            elif lockstep:
-                timeout = 0.05
-            else:                                   # realtime, or free-running after a fault
-                timeout = max(0.0, self.clock.next_deadline() - now)
+            else:
+                nxt = self.emu.next_instant()
+                timeout = WIRE_RESEND_S if nxt is None else max(0.0, nxt - now)
             ready, _, _ = select.select([self.link.fd], [], [], timeout)
             if ready:
-                arrival = time.monotonic()
+                arrival = self._now()
                 for f in self.parser.feed(self.link.recv()):
                     self.on_frame(f, arrival)
-            if self.state == P.STATE_IDLE:
-                continue
-            now = time.monotonic()
-            if self.state == P.STATE_RUNNING and self.mode == P.MODE_LOCKSTEP:
-                if self.answered:
-                    self.answered = False
-                    self.step()
-                    self.wait_since = now
-                elif now - self.wait_since > self.args.lockstep_timeout_s:
-                    self.amp.trip(f'no setpoint for {now - self.wait_since:.2f} s (lockstep)')
-                    self.state = P.STATE_FAULT
-                    self.fault_frame()
-                    self.clock.start(now, self.k)       # coast on in real time, zero current
-                elif now - self.last_sample_tx > 0.05:
-                    self.sample_frame()             # repeat: a frame may have been lost
-                continue
-            # Every instant produces its sample, in order, late ones late (sample_clock).
-            for n in self.clock.due(now):
-                self.plant.step(*self.amp.applied)
-                self.end_stops()
-                self.k = n
-                t_n = self.clock.time_of(n)     # was sample n-1 sent in time to be answered?
-                self.amp.latch(n, t_n, self.last_sample_tx < t_n)
-                self.after_sample()
-                if self.state == P.STATE_IDLE:      # rebooted by a fault injection
-                    break
+            if self.emu is not None and self.state != P.STATE_IDLE:
+                self.emu.tick()                # realtime (and free running): due instants
+                if self.emu is not None:
+                    self.emu.poll(True)        # lockstep: resend, the watchdog
 
 
-def main(argv=None) -> int:
-    """Entry point of ``emulated_board``."""
+def arg_parser() -> argparse.ArgumentParser:
+    """The command line of ``emulated_board``."""
     ap = argparse.ArgumentParser(prog='emulated_board', description=__doc__.splitlines()[0])
     ap.add_argument('--transport', choices=('pty', 'udp'), default='pty')
     ap.add_argument('--port', type=int, default=0, help='UDP port (0: any free port)')
@@ -244,7 +248,12 @@ def main(argv=None) -> int:
     ap.add_argument('--fault-seed', type=int, default=0)
     ap.add_argument('--params-file', help='the emulator\'s ROS 2 parameter file: the plant '
                     '(Table 2 overrides, rig.* effects) comes from it')
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    """Entry point of ``emulated_board``."""
+    args = arg_parser().parse_args(argv)
     if not SAMPLE_RATE_MIN_HZ <= args.sample_rate_hz <= SAMPLE_RATE_MAX_HZ:
         print(f'--sample-rate-hz {args.sample_rate_hz:g}: allowed {SAMPLE_RATE_MIN_HZ:g} .. '
               f'{SAMPLE_RATE_MAX_HZ:g}', file=sys.stderr)

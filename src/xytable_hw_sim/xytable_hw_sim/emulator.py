@@ -26,7 +26,7 @@ from typing import Callable
 from xytable_contract.codes import ENCODER_FAULT, ENCODER_FINISHED, ENCODER_OK
 from xytable_contract.run_gate import RunGate
 from xytable_hw_sim.amplifier import AmplifierStage
-from xytable_hw_sim.emulator_control import EmulatorControl
+from xytable_hw_sim.emulator_control import HANDSHAKE_REPEAT_S, RESEND_S, EmulatorControl
 from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.sample_clock import SampleClock
 from xytable_hw_sim.status import hardware_status, timing_stats
@@ -36,16 +36,20 @@ class Emulator(EmulatorControl):
     """One run of the emulated rig.
 
     ``now()`` is the sample loop's clock [s] (time.monotonic), ``wall_ns()`` the wall clock
-    that stamps a realtime run (time.time_ns). ``publish()`` is called for every encoder sample to send (the node reads ``k``, ``t_ns(k)``,
-    ``status()``, ``plant`` and ``last_step``), ``diagnostics()`` when a report is due at once
-    (a fault, the end), ``log(level, text)`` with level 'info' | 'warn' | 'error'.
+    that stamps a realtime run (time.time_ns). ``publish()`` is called for every encoder
+    sample to send (the node reads ``k``, ``t_ns(k)``, ``status()``, ``plant`` and
+    ``last_step``; it may :meth:`deactivate`, and sampling stops there), ``diagnostics()`` when
+    a report is due at once (a fault, the end), ``log(level, text)`` with level 'info' |
+    'warn' | 'error'. ``resend_s`` and ``handshake_s``: how long a lockstep sample waits for
+    its setpoint before it is sent again (later samples, sample 0) [s].
     """
 
     def __init__(self, *, plant: XYTablePlant, travel, amp: AmplifierStage, mode: str, dt: float,
                  gate: RunGate, lockstep_timeout_s: float, linger_s: float,
                  now: Callable[[], float], wall_ns: Callable[[], int], publish: Callable[[], None],
                  diagnostics: Callable[[], None], log: Callable[[str, str], None],
-                 resend: Callable[[], None] | None = None) -> None:
+                 resend: Callable[[], None] | None = None, resend_s: float = RESEND_S,
+                 handshake_s: float = HANDSHAKE_REPEAT_S) -> None:
         self.plant, self.travel, self.amp, self.mode, self.dt = plant, travel, amp, mode, dt
         self.period_ns = int(round(1e9 * dt))
         self.gate = gate
@@ -54,6 +58,7 @@ class Emulator(EmulatorControl):
         self._now, self._wall_ns = now, wall_ns
         self._publish, self._diagnostics, self._log = publish, diagnostics, log
         self._resend = resend or publish      # the encoder sample alone, again
+        self.resend_s, self.handshake_s = resend_s, handshake_s
         self.clock = SampleClock(dt)          # realtime sampling and the coast-down
         self.tick_times = array('d')          # time of each real-time sampling callback [s]
         self.latencies = array('d')           # t_k (realtime) or publication (lockstep) of
@@ -66,6 +71,7 @@ class Emulator(EmulatorControl):
         self.free_running = False             # lockstep after a watchdog trip: real-time pacing
         self.done = False                     # the node may exit
         self.intruded = False                 # a setpoint came from beside the commander
+        self.fault_axes = 0                   # the axes on an end stop (bit 0 x, bit 1 y)
         self._obstacle: list | None = None    # fault injection: [axis, at, from, side]
         self._answered = False                # lockstep: the setpoint of k + 1 is in
         self._wait_since = now()
@@ -158,6 +164,7 @@ class Emulator(EmulatorControl):
             self.plant.block(ob[0], ob[1], ob[3])
         hits = self.plant.hit_end_stops(self.travel)
         if hits and not self.amp.fault:
+            self.fault_axes = sum(1 << 'xy'.index(h[0]) for h in hits)
             self.amp.trip('travel limit: ' + '; '.join(hits))
             self._log('error', f'{self.amp.fault_reason}; zero current, fault latched')
 
@@ -203,6 +210,8 @@ class Emulator(EmulatorControl):
                 self.finish(self.gate.end_reason())
                 return
             self._emit()
+            if not self.active:                    # the sample's consumer stopped sampling
+                return
             self.amp.latch(n, answered_by, answerable)
 
     # ------------------------------------------------------------------------ inputs

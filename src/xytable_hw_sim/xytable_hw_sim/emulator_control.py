@@ -23,8 +23,9 @@ from __future__ import annotations
 
 HANDSHAKE_REPEAT_S = 0.2     # lockstep: sample 0 is repeated this often until answered [s]
 # lockstep: a later sample is sent again when its setpoint has not come this long: a message
-# lost on the way (either way) is otherwise repaired only at the writer's next heartbeat,
-# seconds later, while the whole run waits [s]
+# lost on the way (either way) is otherwise repaired only at the writer's next heartbeat
+# (3 s under Fast DDS's default profile, which a user's own profile may keep), while the
+# whole run waits [s]
 RESEND_S = 0.5
 
 
@@ -105,6 +106,7 @@ class EmulatorControl:
             return True, 'amplifiers enabled: sampling starts when the graph is ready'
         cleared = self.amp.fault_reason if self.amp.fault else ''
         self.amp.rearm(self.k)
+        self.fault_axes = 0
         self.free_running = False
         self.segment_starts.append(self.k + 1)
         self._wait_since = self._last_send = now
@@ -171,7 +173,7 @@ class EmulatorControl:
             self._wait_since = self._last_send = now
             return
         silent = now - self._last_send
-        if silent > (HANDSHAKE_REPEAT_S if self.k == 0 else RESEND_S):
+        if silent > (self.handshake_s if self.k == 0 else self.resend_s):
             # handshake: sample 0 again until the controller answers; later, a sample whose
             # setpoint is overdue (a message lost in transport): only the encoder sample
             self._resend()
