@@ -192,7 +192,7 @@ class RecorderNode(Node):
         if self._last_progress >= 0 and now - self._progress_at > PROGRESS_REPEAT_S:
             # the same progress again: a lost report would hold a lockstep run (the hardware
             # waits for it, and sends nothing this recorder could report on) until the
-            # transport repaired it at its next heartbeat, seconds later
+            # writer's next heartbeat repaired it (xytable_common.transport)
             self._progress_pub.publish(UInt64(data=self._last_progress))
             self._progress_at = now
         if now - self._last_flush >= self._flush_period:

@@ -12,8 +12,9 @@ def _profile(depth: int, reliability=ReliabilityPolicy.RELIABLE,
 
 # Per-sample streams: reliable and deep. A reader starved of CPU can drop samples at the
 # transport; the writer repairs them from its history only if they are still in it when the
-# reader's negative acknowledgement comes (Fast DDS heartbeats every few seconds), so the
-# history covers several seconds of the fastest lockstep rate.
+# reader's negative acknowledgement comes (after the writer's next heartbeat: 50 ms with the
+# packaged transport profile, 3 s with Fast DDS's own default, xytable_common.transport), so
+# the history covers several seconds of the fastest lockstep rate.
 STREAM_QOS = _profile(10000)
 # Reference chunks are published ahead of time; late joiners get what was already sent.
 REFERENCE_QOS = _profile(200, durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -17,6 +17,7 @@ from rclpy.node import Node
 
 from xytable_common.node_utils import (ConfigError, EXIT_CONFIG_ERROR, make_executor)
 from xytable_common.scheduling import apply_realtime_scheduling
+from xytable_common.transport import use_transport_profile
 
 
 def _profiler(node: Node):
@@ -58,6 +59,7 @@ def run_nodes(makers: Sequence[Callable[[], Node]], args: Sequence[str] | None =
     # the supervisor sends it to a node that ignored SIGINT and SIGTERM, before SIGKILL
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     scheduling = apply_realtime_scheduling()
+    use_transport_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     proc = _Process()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -166,9 +168,10 @@ class _Process:
 
 
 # A node's last messages are delivered before it is destroyed, for at most this long [s]:
-# longer than Fast DDS's heartbeat period (3 s), because a message a reader lost at the
-# transport is sent again only after the writer's next heartbeat; a writer destroyed sooner
-# takes it away from the reader (the recorder) for good.
+# longer than the writer's heartbeat period (50 ms with the packaged transport profile, 3 s
+# under Fast DDS's own default, which a user's profile may keep), because a message a reader
+# lost at the transport is sent again only after the writer's next heartbeat; a writer
+# destroyed sooner takes it away from the reader (the recorder) for good.
 DELIVERY_WAIT_S = 4.0
 
 # The process's teardown (destroy the nodes, shut rclpy down, exit) comes after every node's

@@ -1,0 +1,31 @@
+"""The DDS transport settings of every xytable process: the packaged Fast DDS profile
+(``fastdds_profile.xml``: reliable writers heartbeat every 50 ms), applied before
+``rclpy.init`` unless the user names a profile file of their own.
+
+Why: Fast DDS's reliable writer announces its samples every 3 s by default. A sample lost at
+the transport is sent again only after that announcement, and a writer that waits for its
+readers' acknowledgements (``Publisher.wait_for_all_acked``, before a node that is done is
+destroyed, so that the recorder has its last messages) waits for it too: up to 3 s a
+publisher, 50 ms with this profile.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+PROFILE_ENV = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+PROFILE_FILE = Path(__file__).with_name('fastdds_profile.xml')
+HEARTBEAT_PERIOD_S = 0.05     # the profile's reliable-writer heartbeat period [s]
+
+
+def use_transport_profile(environ=os.environ) -> str | None:
+    """Point Fast DDS at the packaged profile (in ``environ``, before ``rclpy.init``; child
+    processes inherit it); the path set, or None when the user's own profile stays."""
+    if any(environ.get(name) for name in PROFILE_ENV):
+        return None
+    if not PROFILE_FILE.is_file():
+        raise FileNotFoundError(f'{PROFILE_FILE} is missing: reinstall xytable_common '
+                                '(./xytable test or ./xytable run rebuilds the workspace)')
+    for name in PROFILE_ENV:
+        environ[name] = str(PROFILE_FILE)
+    return str(PROFILE_FILE)
