@@ -86,11 +86,21 @@ def _stall_at_samples(run, exe: bytes, env, first: int, every: int, count: int,
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     seen: list = []
-    node.create_subscription(EncoderSample, ENCODER_TOPIC,
-                             lambda m: seen.append(m), REALTIME_ENCODER_QOS)
     pid, stalled = None, []
     try:
         deadline = time.monotonic() + 120.0
+        # This subscriber joins only after the controller's: the hardware starts sampling
+        # once it has its required subscribers on the encoder topic, and one of the test's
+        # own must not be counted for the controller (which subscribes once it holds the
+        # reference; a slow discovery once let the run start 1.5 s before it did, and the
+        # hardware's watchdog tripped).
+        while not any(i.node_name == 'xytable_controller'
+                      for i in node.get_subscriptions_info_by_topic(ENCODER_TOPIC)):
+            assert run.poll() is None, 'the run ended before the controller subscribed'
+            assert time.monotonic() < deadline, 'the controller did not subscribe within 120 s'
+            executor.spin_once(timeout_sec=0.05)
+        node.create_subscription(EncoderSample, ENCODER_TOPIC,
+                                 lambda m: seen.append(m), REALTIME_ENCODER_QOS)
         while not seen or pid is None:
             assert run.poll() is None, 'the run ended before its first encoder sample was seen'
             assert time.monotonic() < deadline, 'no encoder sample within 120 s'
