@@ -92,6 +92,10 @@ def test_composed_rig_is_bit_identical_to_the_process_graph(reference_runs):
         return out[out.index('tracking error (encoder)'):out.index('bag:')]
     assert table(reference_runs['adaptive_stdout']) == table(reference_runs['adaptive_composed_stdout'])
     assert 'rig.log' in os.listdir(os.path.join(reference_runs['adaptive_composed'], 'xytable'))
+    # the progress ends with the hardware's last sample, said once, however soon the end came
+    for name in ('pd', 'adaptive', 'adaptive_again', 'adaptive_composed'):
+        out = reference_runs[name + '_stdout']
+        assert out.count('(100 %), finished,') == 1, (name, out)
 
 
 def _hw_resent(run) -> int:

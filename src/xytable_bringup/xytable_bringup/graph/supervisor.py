@@ -175,13 +175,16 @@ class _Progress:
         self.last_print = 0.0
         self.started = False
         self.last_sample, self.last_progress = None, self.t0
+        self.said_final = False
 
     def report(self, graph: Graph, hw: dict) -> None:
         now = time.monotonic()
         if now - self.last_print > 0.5:
             for n in graph.nodes:
                 n.sample_cpu()
-        if now - self.last_print > 1.0 and hw:
+        final = hw.get('_message') == 'finished' and not self.said_final
+        if (now - self.last_print > 1.0 or final) and hw:
+            self.said_final = self.said_final or final     # the last line: said once, at once
             k, total = int(hw.get('sample', 0)), self.prep.total_samples
             self.say(f'[xytable] sample {k}/{total} ({100.0 * k / max(total, 1):.0f} %), '
                      f'{hw.get("_message", "")}, late {hw.get("late")}, missing '
