@@ -24,6 +24,43 @@ def pingpong(env: dict, n: int = 5000) -> dict:
         pong.wait()
 
 
+def ack_waits(env: dict, trials: int) -> dict:
+    """The acknowledgement probe (bench/pingpong.py ``acked``) on the nodes' transport
+    profile and on Fast DDS's own defaults (a profile file that sets nothing)."""
+    import tempfile
+    with tempfile.TemporaryDirectory(prefix='xytable-bench-') as tmp:
+        plain = os.path.join(tmp, 'fastdds_defaults.xml')
+        with open(plain, 'w', encoding='utf-8') as fh:
+            fh.write('<?xml version="1.0" encoding="UTF-8" ?>\n<profiles xmlns="http://www.'
+                     'eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n')
+        out = {}
+        for key, profile in (('packaged', None), ('fastdds_default', plain)):
+            got = _ack_wait(env, trials, profile)
+            out[f'ack_wait_p50_s_{key}'] = got['ack_wait_p50_s']
+            out[f'ack_wait_max_s_{key}'] = got['ack_wait_max_s']
+        return out
+
+
+def _ack_wait(env: dict, trials: int, profile: str | None) -> dict:
+    """One acknowledgement probe beside a ``pong``: on the nodes' transport profile (None)
+    or on the profile file given."""
+    from xytable_common.transport import PROFILE_ENV
+    run_env = {k: v for k, v in env.items() if k not in PROFILE_ENV}
+    if profile:
+        run_env.update({name: profile for name in PROFILE_ENV})
+    pong = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.bench.pingpong', 'pong',
+                             '120'], env=run_env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        run = subprocess.run([sys.executable, '-m', 'xytable_bringup.bench.pingpong', 'acked',
+                              str(trials)], env=run_env, capture_output=True, text=True,
+                             timeout=180, check=True)
+    finally:
+        pong.kill()
+        pong.wait()
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
 def pingpong_inprocess(env: dict, n: int) -> dict:
     """The ping-pong of two nodes in one process, each way rclpy offers it here (bench/
     pingpong.py INPROCESS_WAYS), and the best: the ceiling of the composed rig."""

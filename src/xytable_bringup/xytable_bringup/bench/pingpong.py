@@ -10,6 +10,12 @@ One process (the ceiling of the composed rig): ``... inprocess N WAY`` runs both
 process, served the way WAY says: ``hotpath`` (one HotPath for both, as the rig container
 serves its nodes) or ``events`` (rclpy's EventsExecutor, always with a timeout: it hangs on
 a wait without one). Prints one JSON line.
+
+The acknowledgement probe: ``... acked N`` (beside ``pong``) publishes N bursts and times how
+long the writer then waits for its reader's acknowledgements.
+
+Every mode runs on the nodes' transport profile (xytable_common.transport) unless the
+environment names a profile file of its own.
 """
 from __future__ import annotations
 
@@ -146,8 +152,38 @@ def ping_inprocess(n: int, way: str, warmup: int = 200) -> dict:
             'rtt_p50_us': float(np.percentile(r, 50)), 'rtt_p99_us': float(np.percentile(r, 99))}
 
 
+def acked(trials: int, burst: int = 200) -> dict:
+    """How long a reliable writer waits for its reader's acknowledgements (what a node's
+    teardown waits for, xytable_common.runner.deliver): ``trials`` bursts of ``burst`` samples
+    on ``bench/ping`` to the ``pong`` process, each followed by ``wait_for_all_acked``."""
+    import numpy as np
+    from rclpy.duration import Duration
+    rclpy.init()
+    node = rclpy.create_node('bench_acked')
+    pub = node.create_publisher(EncoderSample, 'bench/ping', STREAM_QOS)
+    deadline = time.monotonic() + 30
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)                     # the reader's side of the match, too
+    waits = []
+    for _ in range(trials):
+        for k in range(burst):
+            pub.publish(EncoderSample(sample=k, x_counts=k, y_counts=-k))
+            time.sleep(0.001)
+        t = time.perf_counter()
+        pub.wait_for_all_acked(Duration(seconds=10))
+        waits.append(time.perf_counter() - t)
+    rclpy.shutdown()
+    return {'trials': trials, 'ack_wait_p50_s': float(np.percentile(waits, 50)),
+            'ack_wait_max_s': float(max(waits))}
+
+
 if __name__ == '__main__':
-    if sys.argv[1] == 'inprocess':
+    from xytable_common.transport import use_transport_profile
+    use_transport_profile()             # the nodes' own transport (unless the env names one)
+    if sys.argv[1] == 'acked':
+        print(json.dumps(acked(int(sys.argv[2]))))
+    elif sys.argv[1] == 'inprocess':
         print(json.dumps(ping_inprocess(int(sys.argv[2]), sys.argv[3])))
     elif sys.argv[1] == 'pong':
         pong(float(sys.argv[2]) if len(sys.argv) > 2 else 60.0)

@@ -6,6 +6,7 @@ from __future__ import annotations
 from xytable_bringup.bench.prose import engine_prose, percent, realtime_prose, recorder_sentence
 from xytable_bringup.bench.verdicts import failed_line, formatter, provenance_line, target
 from xytable_bringup.graph.hardware_kinds import HARDWARE_LABEL
+from xytable_common.transport import HEARTBEAT_PERIOD_S
 
 
 def markdown(res: dict) -> str:
@@ -47,6 +48,11 @@ def _graph_rows(res: dict, f) -> list[tuple[str, str, str]]:
     return [
         ('raw rclpy ping-pong (two processes)', f('pingpong_steps_per_s', '{:.0f} steps/s'),
          f'p50 {f("pingpong_rtt_p50_us", "{:.0f}")} µs, p99 {f("pingpong_rtt_p99_us", "{:.0f}")} µs'),
+        ('a reliable writer waiting for its reader\'s acknowledgements (a node\'s teardown), '
+         'two processes, p50', f'{f("ack_wait_p50_s_packaged", "{:.3f}")} s / '
+         f'{f("ack_wait_p50_s_fastdds_default", "{:.2f}")} s',
+         f'the nodes\' transport profile (xytable_common.transport: heartbeat '
+         f'{HEARTBEAT_PERIOD_S * 1e3:g} ms) / Fast DDS\'s own defaults (3 s)'),
         ('raw rclpy ping-pong (two nodes in one process)',
          f('pingpong_inprocess_steps_per_s', '{:.0f} steps/s'),
          f'the best way: {res.get("pingpong_inprocess_way", "n/a")} (HotPath '

@@ -32,7 +32,7 @@ import tempfile
 import time
 
 from xytable_bringup.bench.cores import core_costs
-from xytable_bringup.bench.machine import (pingpong, pingpong_inprocess, provenance,
+from xytable_bringup.bench.machine import (ack_waits, pingpong, pingpong_inprocess, provenance,
                                            wakeup_latency)
 from xytable_bringup.bench.runs import graph_run, RunLog, tracking_pair
 from xytable_bringup.bench.study_report import STUDY_TARGETS
@@ -105,6 +105,8 @@ def bench(quick: bool = False, log=print) -> dict:
     res['pingpong_steps_per_s'] = pp['steps_per_s']
     res['pingpong_rtt_p50_us'] = pp['rtt_p50_us']
     res['pingpong_rtt_p99_us'] = pp['rtt_p99_us']
+    log('[xytable] bench: acknowledgement waits ...')
+    res.update(ack_waits(env, 3 if quick else 5))
     log('[xytable] bench: wake-up latency ...')
     wake = wakeup_latency(env, 2000 if quick else 10000)
     for key, w in wake.items():
