@@ -98,6 +98,25 @@ def test_composed_rig_is_bit_identical_to_the_process_graph(reference_runs):
         assert out.count('(100 %), finished,') == 1, (name, out)
 
 
+def test_cpu_is_kept_for_the_sampling_window_and_the_lifetime(reference_runs):
+    """<bag>/xytable/cpu.yaml: each process' lifetime CPU, and what it took while the
+    hardware sampled (start-up and teardown excluded), over that window's wall time."""
+    for name, labels in (('adaptive', {'controller', 'hardware', 'recorder', 'trajectory'}),
+                         ('adaptive_composed', {'rig'})):
+        with open(os.path.join(reference_runs[name], 'xytable', 'cpu.yaml'),
+                  encoding='utf-8') as fh:
+            cpu = yaml.safe_load(fh)
+        assert set(cpu['lifetime_s']) == labels, (name, cpu)
+        sampling = cpu['sampling']
+        assert sampling['wall_s'] > 0.5, (name, cpu)       # a run of ~3 s of sampling
+        assert set(sampling['cpu_s']) == labels, (name, cpu)
+        for label in labels:
+            assert 0.0 < sampling['cpu_s'][label] < cpu['lifetime_s'][label], (name, label, cpu)
+        # the loop is busy while it samples: the hardware's process is never idle
+        busy = sampling['cpu_s']['rig' if name.endswith('composed') else 'hardware']
+        assert busy / sampling['wall_s'] > 0.1, (name, cpu)
+
+
 def _hw_resent(run) -> int:
     return int(run.diagnostics['xytable_hw_sim: amplifiers']['resent'])
 

@@ -126,7 +126,7 @@ def _realtime_rows(res: dict, f) -> list[tuple[str, str, str]]:
             (f'realtime {label}: CPU taken by the hypervisor during the run (steal)',
              percent(res, f'realtime_steal_fraction_{key}', 1),
              'a VM: stolen time stalls the sample loop, whatever its priority'),
-            (f'realtime {label}: CPU per node',
+            (f'realtime {label}: CPU per node while the hardware sampled (% of a core)',
              ', '.join(f'{k} {v:.0f} %' for k, v in cpu.items()) or 'n/a',
              f'controller: {target(res, "realtime_controller_cpu_percent_1khz")}'
              if key == '1khz' else ''),
@@ -183,7 +183,9 @@ def benchmarks_document(res: dict) -> str:
         f'{(res.get("realtime_cpu_percent_1khz") or {}).get("controller", float("nan")):.0f} % '
         f'and the emulator '
         f'{(res.get("realtime_cpu_percent_1khz") or {}).get(HARDWARE_LABEL, float("nan")):.0f} % '
-        'of a core.', '',
+        'of a core while the hardware sampled (the supervisor reads each process\' CPU time '
+        'as sampling starts and as it finishes: start-up, compilation and teardown are not '
+        'in it).', '',
         f'**Lockstep.** The four-process graph ran {g("lockstep_samples_per_s_200hz", "{:.0f}")} '
         f'samples/s at 200 Hz, {g("lockstep_ratio_200hz", "{:.3f}")} of the raw two-process '
         f'ping-pong ({g("pingpong_steps_per_s", "{:.0f}")} steps/s): each sample is one round '

@@ -118,7 +118,8 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
     hw = run.diagnostics.get(HARDWARE_STATUS, {})
     ctl = run.diagnostics.get('xytable_controller', {})
     with open(os.path.join(bag, 'xytable', 'cpu.yaml'), encoding='utf-8') as fh:
-        cpu = yaml.safe_load(fh)
+        cpu_doc = yaml.safe_load(fh)
+    cpu, sampling = cpu_doc['lifetime_s'], cpu_doc.get('sampling')
     samples = int(hw.get('sample', len(run.encoder_sample)))
     total_msgs = sum(run.topics.values())
     rows = cycles_from_truth(run) or cycles_from_encoder(run)
@@ -134,7 +135,16 @@ def graph_run(env: dict, out_dir: str, name: str, rate: float, cycles: int, mode
             'last_cycle_y_max_mm': (rows[-1].get('y_max_mm') if rows else None),
             'faulted': any(r.get('faulted') for r in rows), 'fault': hardware_fault(run),
             'timing': run_timing(hw, ctl),
-            'cpu_s': cpu, 'cpu_percent': {k: 100.0 * v / window for k, v in cpu.items()}}
+            'cpu_s': cpu, 'cpu_percent': cpu_percent(cpu, sampling, window)}
+
+
+def cpu_percent(lifetime_s: dict, sampling: dict | None, window_s: float) -> dict:
+    """Each node's CPU [% of a core] while the hardware sampled (cpu.yaml's 'sampling',
+    nodes.sampling_cpu); without that window, its lifetime CPU over the bag's sampling
+    window (start-up and teardown included: an upper bound)."""
+    if sampling and sampling['wall_s'] > 0.0:
+        return {k: 100.0 * v / sampling['wall_s'] for k, v in sampling['cpu_s'].items()}
+    return {k: 100.0 * v / window_s for k, v in lifetime_s.items()}
 
 
 def _counters(hw: dict, ctl: dict) -> dict:

@@ -41,6 +41,7 @@ class NodeProcess:
     plain: bool = False         # not a ROS node: no --ros-args
     proc: subprocess.Popen | None = None
     cpu_s: float = 0.0          # user + system CPU time, last sampled while it ran [s]
+    cpu_marks: list = field(default_factory=list)   # (time.monotonic(), cpu_s) at mark_cpu()
     killed: bool = False        # it ignored SIGINT and SIGTERM and was killed by stop()
     _log: object = None
 
@@ -55,6 +56,12 @@ class NodeProcess:
             self.cpu_s = (int(fields[11]) + int(fields[12])) / ticks
         except (OSError, IndexError, ValueError):
             pass
+
+    def mark_cpu(self) -> None:
+        """Note the process' CPU time now (the sampling window's ends: sampling_cpu)."""
+        if self.proc is not None and self.proc.poll() is None:
+            self.sample_cpu()
+            self.cpu_marks.append((time.monotonic(), self.cpu_s))
 
     def start(self) -> None:
         """Spawn the node."""
@@ -114,6 +121,19 @@ class NodeProcess:
             except ValueError:
                 return f'killed by signal {-rc}'
         return f'exit code {rc}'
+
+
+def sampling_cpu(nodes: list[NodeProcess]) -> dict | None:
+    """The CPU each node took between its first and last mark_cpu() (the supervisor marks
+    them once the hardware samples and when it finishes), and that window's wall time [s]:
+    what the sample loop costs, without the start-up (imports, compilation, discovery) and
+    the teardown that a process' lifetime CPU also holds. None without two marks."""
+    marked = [n for n in nodes if len(n.cpu_marks) >= 2]
+    if not marked:
+        return None
+    wall = max(n.cpu_marks[-1][0] - n.cpu_marks[0][0] for n in marked)
+    return {'wall_s': round(wall, 3),
+            'cpu_s': {n.label: round(n.cpu_marks[-1][1] - n.cpu_marks[0][1], 3) for n in marked}}
 
 
 @dataclass

@@ -11,7 +11,7 @@ import time
 
 import yaml
 
-from xytable_bringup.graph.nodes import clean_shared_memory, Graph, NodeProcess
+from xytable_bringup.graph.nodes import clean_shared_memory, Graph, NodeProcess, sampling_cpu
 from xytable_bringup.graph.hardware_kinds import HARDWARE_LABEL, hardware_kind
 from xytable_bringup.graph.run import PreparedRun, realtime_env, RunError, RunSpec
 from xytable_bag.params import RECORDER_NODE
@@ -180,7 +180,8 @@ def _keep_run_files(bag: str, work: str, graph: Graph) -> None:
     dest = os.path.join(bag, 'xytable') if os.path.isdir(bag) else bag + '.xytable'
     os.makedirs(dest, exist_ok=True)
     with open(os.path.join(work, 'cpu.yaml'), 'w', encoding='utf-8') as fh:
-        yaml.safe_dump({n.label: round(n.cpu_s, 3) for n in graph.nodes}, fh)
+        yaml.safe_dump({'lifetime_s': {n.label: round(n.cpu_s, 3) for n in graph.nodes},
+                        'sampling': sampling_cpu(graph.nodes)}, fh)
     for name in os.listdir(work):
         shutil.copy2(os.path.join(work, name), os.path.join(dest, name))
     shutil.rmtree(work, ignore_errors=True)

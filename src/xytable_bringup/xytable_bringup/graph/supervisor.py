@@ -176,6 +176,7 @@ class _Progress:
         self.started = False
         self.last_sample, self.last_progress = None, self.t0
         self.said_final = False
+        self.cpu_marked = False
 
     def report(self, graph: Graph, hw: dict) -> None:
         now = time.monotonic()
@@ -183,6 +184,10 @@ class _Progress:
             for n in graph.nodes:
                 n.sample_cpu()
         final = hw.get('_message') == 'finished' and not self.said_final
+        if final or (not self.cpu_marked and int(hw.get('sample', 0) or 0) >= 1):
+            self.cpu_marked = True          # the sampling window's ends (nodes.sampling_cpu)
+            for n in graph.nodes:
+                n.mark_cpu()
         if (now - self.last_print > 1.0 or final) and hw:
             self.said_final = self.said_final or final     # the last line: said once, at once
             k, total = int(hw.get('sample', 0)), self.prep.total_samples
