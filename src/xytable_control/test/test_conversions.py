@@ -111,3 +111,28 @@ def test_encoder_decode_falls_back_and_refuses_garbage():
         conversions.encoder_from_cdr(raw[:10])
     with pytest.raises(ValueError, match='not an EncoderSample'):
         conversions.encoder_from_cdr(b'\x00\x00' + raw[2:6])   # big-endian, truncated
+
+
+@pytest.mark.parametrize('frame_id', ['', 'x', 'xyt', 'xytable_frame'])
+@pytest.mark.parametrize('n', [0, 1, 3, 25])
+def test_chunk_serialised_here_is_what_rclpy_serialises(frame_id, n):
+    """reference_chunk_cdr (the trajectory node's) gives rclpy's bytes for the same chunk,
+    but for the padding (rclpy leaves whatever was in its buffer there, this writes zeros):
+    the same length, the same message when rclpy reads it, the same bytes outside padding."""
+    msg = _chunk(frame_id, n, bad=1 if n > 1 else None)
+    points = [ReferencePoint(tuple(m.position), tuple(m.velocity), tuple(m.acceleration),
+                             phase=m.phase, cycle=m.cycle) for m in msg.samples]
+    ours = conversions.reference_chunk_cdr(2**33 + 5, points, 1_000_000, 2**40 + 3,
+                                           123_456_789, frame_id)
+    theirs = bytes(serialize_message(msg))
+    assert len(ours) == len(theirs)
+    back = deserialize_message(ours, ReferenceChunk)
+    assert back.header == msg.header and back.total_samples == msg.total_samples
+    assert back.sample_period_ns == msg.sample_period_ns
+    assert [serialize_message(a) == serialize_message(b) or (a.sample, a.phase, a.cycle) ==
+            (b.sample, b.phase, b.cycle) and np.array_equal(
+                [*a.position, *a.velocity, *a.acceleration],
+                [*b.position, *b.velocity, *b.acceleration], equal_nan=True)
+            for a, b in zip(back.samples, msg.samples)] == [True] * n
+    differ = [i for i, (x, y) in enumerate(zip(ours, theirs)) if x != y]
+    assert all(ours[i] == 0 for i in differ), differ     # only padding differs

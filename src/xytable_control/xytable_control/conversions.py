@@ -83,6 +83,34 @@ def decode_reference_chunk(raw: bytes):
     return int(period_ns), int(total), samples
 
 
+def reference_chunk_cdr(first: int, points: list[ReferencePoint], period_ns: int, total: int,
+                        t_ns: int, frame_id: str = '') -> bytes:
+    """:func:`reference_chunk` serialised (little-endian CDR), written with numpy and
+    struct: the rosidl message's per-sample setters cost the trajectory node most of its
+    time (the layout is decode_reference_chunk's, checked against rclpy's serialisation in
+    the tests)."""
+    name = frame_id.encode() + b'\x00'
+    off = _align(12 + len(name), 4)              # after stamp (8) and the string's length (4)
+    total_off = _align(off + 4, 8)
+    samples_off = _align(total_off + 12, 8) if points else total_off + 12
+    sec, nanosec = divmod(t_ns, 1_000_000_000)
+    body = bytearray(samples_off + 64 * len(points))
+    struct.pack_into('<iII', body, 0, sec, nanosec, len(name))
+    body[12:12 + len(name)] = name
+    struct.pack_into('<I', body, off, period_ns)
+    struct.pack_into('<QI', body, total_off, total, len(points))
+    if points:
+        arr = np.zeros(len(points), REFERENCE_SAMPLE_CDR)
+        arr['sample'] = np.arange(first, first + len(points), dtype=np.uint64)
+        arr['position'] = [p.position for p in points]
+        arr['velocity'] = [p.velocity for p in points]
+        arr['acceleration'] = [p.acceleration for p in points]
+        arr['phase'] = [p.phase for p in points]
+        arr['cycle'] = [p.cycle for p in points]
+        body[samples_off:] = arr.tobytes()
+    return _CDR_LE + b'\x00\x00' + bytes(body)
+
+
 def reference_from_cdr(raw: bytes):
     """(sample_period_ns, total_samples, samples) of a ReferenceChunk's CDR: the fast decoder,
     or rclpy's deserialisation for what it does not take (not little-endian CDR)."""

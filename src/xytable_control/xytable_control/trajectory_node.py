@@ -91,8 +91,9 @@ class TrajectoryNode(Node):
             first = self._next
             last = min(first + self._chunk, self._total)
             points = [reference_at(self._traj, k * self._dt) for k in range(first, last)]
-            self._pub.publish(conversions.reference_chunk(first, points, self._period_ns,
-                                                          self._total, first * self._period_ns))
+            # serialised here (conversions.reference_chunk_cdr), not as rosidl messages
+            self._pub.publish(conversions.reference_chunk_cdr(
+                first, points, self._period_ns, self._total, first * self._period_ns))
             self._next = last
 
     def _queued_requests(self, first: int) -> int:
