@@ -27,7 +27,8 @@ arrived count as a gap (``bridged``), and a burst after a stall is not mistaken 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from xytable_contract.codes import ENCODER_FAULT, ENCODER_FINISHED, ENCODER_OK
 
@@ -35,9 +36,9 @@ COUNTER_NAMES = ('samples', 'resends', 'backwards', 'stale', 'gaps', 'bridged', 
                  'hardware_fault', 'period_mismatch', 'missing_reference', 'held', 'malformed')
 
 
-@dataclass(frozen=True)
-class EncoderInput:
-    """The fields of an encoder sample the policy needs (counts travel alongside)."""
+class EncoderInput(NamedTuple):
+    """The fields of an encoder sample the policy needs (counts travel alongside); a
+    NamedTuple: one or two are made per sample, and a frozen dataclass costs twice as much."""
 
     sample: int
     status: int = ENCODER_OK
@@ -45,8 +46,7 @@ class EncoderInput:
     payload: object = None      # the node's message, handed back untouched
 
 
-@dataclass(frozen=True)
-class Decision:
+class Decision(NamedTuple):
     """What to do with one sample."""
 
     action: str                 # step | hold | resend | ignore | observe
@@ -97,7 +97,8 @@ class InputGate:
             self.push(sample)
         superseded, newest = self.take()
         seen = [(self.observe(s), s) for s in superseded]
-        return newest, [replace(d, payload=s.payload) for d, s in seen if d is not None]
+        return newest, [Decision(d.action, d.sample, d.bridged, d.adapt, d.reason, s.payload)
+                        for d, s in seen if d is not None]
 
     def observe(self, sample: EncoderInput) -> Decision | None:
         """A superseded sample (it arrived, a newer one is acted on): 'observe' with the samples

@@ -183,9 +183,7 @@ def benchmarks_document(res: dict) -> str:
         f'{(res.get("realtime_cpu_percent_1khz") or {}).get("controller", float("nan")):.0f} % '
         f'and the emulator '
         f'{(res.get("realtime_cpu_percent_1khz") or {}).get(HARDWARE_LABEL, float("nan")):.0f} % '
-        'of a core while the hardware sampled (the supervisor reads each process\' CPU time '
-        'as sampling starts and as it finishes: start-up, compilation and teardown are not '
-        'in it).', '',
+        'of a core while the hardware sampled (start-up, compilation, teardown excluded).', '',
         f'**Lockstep.** The four-process graph ran {g("lockstep_samples_per_s_200hz", "{:.0f}")} '
         f'samples/s at 200 Hz, {g("lockstep_ratio_200hz", "{:.3f}")} of the raw two-process '
         f'ping-pong ({g("pingpong_steps_per_s", "{:.0f}")} steps/s): each sample is one round '
