@@ -110,3 +110,36 @@ def test_a_subscription_made_after_absorb_is_served_by_the_absorber(node):
         assert ('second', 2) in got, got
     finally:
         other.destroy_node()
+
+
+def test_ticks_run_on_the_loop_at_their_period_absorbed_and_dropped(node):
+    """HotPath.every: fn() at its period from the loop itself (the executor is not asked
+    for it), without catching up after a stall; an absorbing HotPath serves the ticks of the
+    one it absorbs; drop() ends a node's ticks. The loop wakes for a tick: with no
+    subscription and a long timeout, spin_once still returns at the tick."""
+    ctx = node.context
+    other = rclpy.create_node('hot_path_test_other', context=ctx)
+    try:
+        path, ex = HotPath(node, housekeeping_s=10.0), _CountingExecutor()
+        inner = HotPath(other, housekeeping_s=10.0)
+        mine, theirs = [], []
+        path.every(0.01, lambda: mine.append(time.monotonic()))
+        inner.every(0.02, lambda: theirs.append(time.monotonic()))
+        path.absorb(inner)
+        path.subscribe(UInt64, 'hot_path_test/none', lambda *_: None, 10)
+        end = time.monotonic() + 0.3
+        while time.monotonic() < end:
+            path.spin_once(ex, timeout_s=1.0)
+        assert 22 <= len(mine) <= 31, len(mine)
+        assert 11 <= len(theirs) <= 16, len(theirs)
+        assert len(ex.calls) == 1                  # housekeeping once, at the start
+        time.sleep(0.1)                            # a stall: one call, not ten
+        before = len(mine)
+        path.spin_once(ex, timeout_s=0.0)
+        assert len(mine) == before + 1
+        path.drop(other)
+        before = len(theirs)
+        _spin(path, ex, 0.1)
+        assert len(theirs) == before
+    finally:
+        other.destroy_node()

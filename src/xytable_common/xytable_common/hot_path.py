@@ -53,6 +53,8 @@ class HotPath:
         self._group = _Unserved()
         self._entries: list = []        # (node, handle, msg_type, raw, handler, batch)
         self._deadlines: list = []      # (node, deadline(), on_deadline(), margin [s])
+        self._ticks: list = []          # [node, period [s], fn(), next time.monotonic()]
+        self._next_tick = float('inf')
         self._wait_set = None
         self._housekeeping_s = housekeeping_s
         self._margin_s = margin_s
@@ -89,10 +91,27 @@ class HotPath:
         serving._deadlines = [d for d in serving._deadlines if d[0] is not self._node]
         serving._deadlines.append((self._node, deadline, on_deadline, self._margin_s))
 
+    def every(self, period_s: float, fn: Callable[[], None]) -> None:
+        """Call ``fn()`` every ``period_s`` from the sample path's loop, not the executor's
+        (a timer there costs a rebuild of the executor's wait set each time it fires: the
+        node's watchdog checks, at 100 Hz, would be most of its housekeeping)."""
+        serving = self._serving()
+        serving._ticks.append([self._node, float(period_s), fn, time.monotonic() + period_s])
+        serving._next_tick = min(t[3] for t in serving._ticks)
+
+    def _run_ticks(self, now: float) -> None:
+        for tick in self._ticks:
+            if now >= tick[3]:
+                tick[3] = max(tick[3] + tick[1], now)    # no catching up after a stall
+                tick[2]()
+        self._next_tick = min((t[3] for t in self._ticks), default=float('inf'))
+
     def absorb(self, other: 'HotPath') -> None:
-        """Serve ``other``'s subscriptions and deadline too (nodes of one process)."""
+        """Serve ``other``'s subscriptions, deadline and ticks too (nodes of one process)."""
         self._entries += other._entries
         self._deadlines += other._deadlines
+        self._ticks += other._ticks
+        self._next_tick = min((t[3] for t in self._ticks), default=float('inf'))
         other._owner = self
         self._wait_set = None
 
@@ -100,6 +119,8 @@ class HotPath:
         """Stop serving a node (it is done and about to be destroyed)."""
         self._entries = [e for e in self._entries if e[0] is not node]
         self._deadlines = [d for d in self._deadlines if d[0] is not node]
+        self._ticks = [t for t in self._ticks if t[0] is not node]
+        self._next_tick = min((t[3] for t in self._ticks), default=float('inf'))
         self._wait_set = None
 
     def clear(self) -> None:
@@ -164,11 +185,13 @@ class HotPath:
                 _deadline, _margin, waking = self._next_deadlines()   # callbacks ran
             else:                 # held off: a message or a deadline opens the window
                 housekeeping_at = starved
-        wake = min(now + timeout_s, housekeeping_at)
+        wake = min(now + timeout_s, housekeeping_at, self._next_tick)
         if waking is not None:
             wake = min(wake, waking)
         if not self._entries:                 # e.g. the nodes with subscriptions are done
             time.sleep(max(0.0, wake - now))
+            if self._ticks:
+                self._run_ticks(time.monotonic())
             return
         ws = self._wait_set
         if ws is None:
@@ -183,6 +206,10 @@ class HotPath:
             for _node, handle, msg_type, raw, handler, batch in self._entries:
                 if handle.pointer in ready:
                     self._take(handle, msg_type, raw, handler, batch)
+        self._after_wait()
+
+    def _after_wait(self) -> None:
+        """The deadlines that have passed, then the ticks that are due."""
         if self._deadlines:
             now = time.monotonic()
             for _node, deadline_fn, on_deadline, _m in self._deadlines:
@@ -191,3 +218,7 @@ class HotPath:
                 t = deadline_fn()
                 if t is not None and now >= t:
                     on_deadline()
+        if self._ticks:
+            now = time.monotonic()
+            if now >= self._next_tick:
+                self._run_ticks(now)

@@ -21,6 +21,10 @@ from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, 
 from xytable_control import conversions
 
 
+HOUSEKEEPING_S = 0.05    # the executor's turn [s] (HotPath)
+WATCH_PERIOD_S = 0.01    # the watch's period [s]
+
+
 class ControllerSamplePath:
     """Publishers and sample-path subscriptions; the encoder's take and decode."""
 
@@ -39,7 +43,12 @@ class ControllerSamplePath:
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                DIAGNOSTICS_QOS)
         dt = self._cfg.sample_period_s
-        self.hot_path = HotPath(self, margin_s=0.5 * dt)
+        # the executor's housekeeping (parameters, services, the 1 s diagnostics) every
+        # 50 ms: each pass rebuilds its wait set from every entity of the node
+        self.hot_path = HotPath(self, housekeeping_s=HOUSEKEEPING_S, margin_s=0.5 * dt)
+        # the watch (reference waits, hardware silence, the end) at 100 Hz, on the sample
+        # path's loop (controller_watch.py)
+        self.hot_path.every(WATCH_PERIOD_S, self._on_watch)
         if clock_mode == 'realtime':
             # the executor's housekeeping (timers, parameters: ~0.4 ms at 1 kHz here) right
             # after a sample is answered, never across the next sample's arrival

@@ -36,7 +36,6 @@ class ControllerWatch:
         self._hw_lost_report = 0.0
         self._join_warn_at = time.monotonic() + JOIN_WARN_S
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.01, self._on_watch, clock=wall)
         # /diagnostics once a second: of the sample clock in lockstep (the same reports, in
         # number and content, however fast the run goes), of the wall in realtime
         self._diag_every = max(1, int(round(1.0 / self._cfg.sample_period_s)))
