@@ -40,6 +40,7 @@ from std_msgs.msg import UInt64
 from xytable_msgs.msg import EncoderSample
 
 from xytable_bag.cdr_peek import encoder_sample, stamp_ns
+from xytable_bag.mcap_write import McapFastWrite
 from xytable_bag.rig_io import parse_expect, rosbags_qos, MSG_CLASSES, topic_qos
 from xytable_bag.typestore import RIG_TOPICS, rig_typestore
 from xytable_contract.codes import HARDWARE_STATUS, RECORDER_PROGRESS_FILE, RUN_INFO_FILE
@@ -113,6 +114,7 @@ class RecorderNode(Node):
         if compression == 'zstd':
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
+        self._fast_write = McapFastWrite(self._writer)     # rosbags' bytes, less Python
         with open(os.path.join(self._path, RUN_INFO_FILE), 'w', encoding='utf-8') as fh:
             yaml.safe_dump(self._run_info, fh, sort_keys=False)
 
@@ -146,7 +148,7 @@ class RecorderNode(Node):
             return
         batch.sort(key=lambda item: item[0])
         self._last_msg_at = time.monotonic()
-        write, conns, counts = self._writer.write, self._conns, self.counts
+        write, conns, counts = self._fast_write.write, self._conns, self.counts
         encoder = absolute(ENCODER_TOPIC)
         newest = self._last_progress
         for received_ns, topic, data in batch:
@@ -191,8 +193,7 @@ class RecorderNode(Node):
                 self._progress_pub.publish(UInt64(data=0))
         if self._last_progress >= 0 and now - self._progress_at > PROGRESS_REPEAT_S:
             # the same progress again: a lost report would hold a lockstep run (the hardware
-            # waits for it, and sends nothing this recorder could report on) until the
-            # writer's next heartbeat repaired it (xytable_common.transport)
+            # waits for it) until the writer's next heartbeat (xytable_common.transport)
             self._progress_pub.publish(UInt64(data=self._last_progress))
             self._progress_at = now
         if now - self._last_flush >= self._flush_period:
@@ -242,8 +243,7 @@ class RecorderNode(Node):
             self._final_sample = None
 
     def _flush(self) -> None:
-        # rosbags' McapWriter (pinned 0.11.9) keeps one chunk in memory and writes it at 1 MiB;
-        # closing it here bounds what a crash can lose to one flush period.
+        # rosbags' McapWriter holds a chunk (to 1 MiB): closed here, a crash loses one period
         storage = self._writer.storage
         if storage is not None and storage.chunk.bio.tell():
             storage.close_chunk()
