@@ -89,3 +89,13 @@ def unpack_stamped(raw: bytes, body: struct.Struct, align: int = 8) -> tuple | N
     off = 12 + name_len                   # CDR alignment counts from after the header
     off += (-off) % align
     return (sec, nanosec, *body.unpack_from(raw, 4 + off))
+
+
+_CLOCK = struct.Struct('<4siI')            # the encapsulation header, sec, nanosec
+
+
+def clock_cdr(t_ns: int) -> bytes:
+    """rosgraph_msgs/Clock at ``t_ns`` serialised (the lockstep hardware publishes one a
+    sample: the rosidl message and rclpy's serialisation of it cost more than this pack)."""
+    sec, nanosec = divmod(t_ns, 1_000_000_000)
+    return _CLOCK.pack(ENCAPSULATION_LE, sec, nanosec)

@@ -33,6 +33,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock as RclClock, ClockType
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt64
+from xytable_common.cdr import clock_cdr
 from xytable_common.commander_watch import commander_handshake, setpoint_publishers
 from xytable_common.hot_path import HotPath
 from xytable_common.managed import ManagedHardware, TransitionRefused
@@ -236,7 +237,7 @@ class DriverNode(DriverWatch, ManagedHardware):
         msg.header.frame_id = self._frame_id
         self._enc_pub.publish(msg)
         if self._mode == 'lockstep':
-            self._clock_pub.publish(Clock(clock=stamp(t_ns)))
+            self._clock_pub.publish(clock_cdr(t_ns))     # serialised here (cdr.clock_cdr)
 
     def _publish_fault_sample(self) -> None:
         s = self.session

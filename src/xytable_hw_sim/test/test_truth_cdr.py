@@ -3,6 +3,7 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from xytable_msgs.msg import EncoderSample, PlantTruth
 
+from xytable_common.cdr import clock_cdr
 from xytable_hw_sim import conversions
 from xytable_hw_sim.plant import XYTablePlant
 from xytable_hw_sim.rig_params import RigParams
@@ -58,3 +59,10 @@ def test_setpoint_decode_refuses_garbage():
     for bad in (raw[:9], b'\x00\x00' + raw[2:7], b''):
         with pytest.raises(ValueError, match='not an AmplifierSetpoint'):
             conversions.setpoint_from_cdr(bad)
+
+
+@pytest.mark.parametrize('t_ns', [0, 1, 999_999_999, 1_000_000_000, 5 * 10**9 + 7, 2**31 * 10**9 - 1])
+def test_packed_clock_is_what_rclpy_serialises(t_ns):
+    from rosgraph_msgs.msg import Clock
+    msg = Clock(clock=conversions.stamp(t_ns))
+    assert clock_cdr(t_ns) == bytes(serialize_message(msg))   # no padding in it

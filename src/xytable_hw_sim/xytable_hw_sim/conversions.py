@@ -4,7 +4,6 @@ from __future__ import annotations
 import struct
 
 from builtin_interfaces.msg import Time
-from rosgraph_msgs.msg import Clock
 from xytable_common.cdr import unpack_stamped
 from xytable_msgs.msg import EncoderSample, PlantTruth
 
@@ -34,11 +33,6 @@ def setpoint_from_cdr(raw: bytes) -> tuple[int, int, int]:
     except (struct.error, TypeError, RuntimeError) as exc:
         raise ValueError(f'not an AmplifierSetpoint ({len(raw)} bytes): {exc}') from None
     return int(m.sample), int(m.x_da), int(m.y_da)
-
-
-def clock_msg(t_ns: int) -> Clock:
-    """The sample clock as rosgraph_msgs/Clock."""
-    return Clock(clock=stamp(t_ns))
 
 
 def encoder_msg(plant: XYTablePlant, sample: int, t_ns: int, period_ns: int, status: int,

@@ -22,8 +22,7 @@ realtime
     setpoint counts as arrived at its DDS reception time, so the latch of instant k takes only
     setpoints received by t_k (late ones are applied at the next instant and counted).
 
-The start (the graph's readiness, the commander's handshake, the watch for intruders) and the
-pause services are :mod:`sim_watch`.
+The start (readiness, the commander's handshake, intruders) and pausing are :mod:`sim_watch`.
 """
 from __future__ import annotations
 
@@ -40,6 +39,7 @@ from xytable_contract.topics import (CLOCK_TOPIC, DIAGNOSTICS_TOPIC, ENCODER_TOP
                                      TRUTH_TOPIC)
 from xytable_contract.codes import HARDWARE_NODE
 from xytable_contract.commander import CommanderGuard
+from xytable_common.cdr import clock_cdr
 from xytable_common.commander_watch import commander_handshake, setpoint_publishers
 from xytable_common.managed import ManagedHardware, TransitionRefused
 from xytable_contract.params import HARDWARE_PARAMS, sample_period_s
@@ -240,7 +240,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
         self._enc_pub.publish(self._encoder_packer.pack(core.plant, k, t_ns, core.period_ns,
                                                         core.status()))
         if core.lockstep:
-            self._clock_pub.publish(conversions.clock_msg(t_ns))
+            self._clock_pub.publish(clock_cdr(t_ns))     # serialised here (cdr.clock_cdr)
         # record-only stream: packed to CDR directly (conversions.TruthPacker)
         if self._truth_pub is not None:
             self._truth_pub.publish(self._truth_packer.pack(core.plant, core.last_step, k, t_ns))
