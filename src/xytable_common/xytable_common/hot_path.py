@@ -97,21 +97,25 @@ class HotPath:
         node's watchdog checks, at 100 Hz, would be most of its housekeeping)."""
         serving = self._serving()
         serving._ticks.append([self._node, float(period_s), fn, time.monotonic() + period_s])
-        serving._next_tick = min(t[3] for t in serving._ticks)
+        serving._ticks_changed()
+
+    def _ticks_changed(self) -> None:
+        """The next tick's time, after the ticks or their times changed."""
+        self._next_tick = min((t[3] for t in self._ticks), default=float('inf'))
 
     def _run_ticks(self, now: float) -> None:
         for tick in self._ticks:
             if now >= tick[3]:
                 tick[3] = max(tick[3] + tick[1], now)    # no catching up after a stall
                 tick[2]()
-        self._next_tick = min((t[3] for t in self._ticks), default=float('inf'))
+        self._ticks_changed()
 
     def absorb(self, other: 'HotPath') -> None:
         """Serve ``other``'s subscriptions, deadline and ticks too (nodes of one process)."""
         self._entries += other._entries
         self._deadlines += other._deadlines
         self._ticks += other._ticks
-        self._next_tick = min((t[3] for t in self._ticks), default=float('inf'))
+        self._ticks_changed()
         other._owner = self
         self._wait_set = None
 
@@ -120,7 +124,7 @@ class HotPath:
         self._entries = [e for e in self._entries if e[0] is not node]
         self._deadlines = [d for d in self._deadlines if d[0] is not node]
         self._ticks = [t for t in self._ticks if t[0] is not node]
-        self._next_tick = min((t[3] for t in self._ticks), default=float('inf'))
+        self._ticks_changed()
         self._wait_set = None
 
     def clear(self) -> None:

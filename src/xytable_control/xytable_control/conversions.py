@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from builtin_interfaces.msg import Time
-from xytable_common.cdr import unpack_stamped
+from xytable_common.cdr import ENCAPSULATION_LE, unpack_stamped
 from xytable_msgs.msg import ControllerState, ReferenceChunk, ReferenceSample
 
 from xytable_control.controller import StepOutput
@@ -72,15 +72,23 @@ def decode_reference_chunk(raw: bytes):
         return None
     body = memoryview(raw)[4:]             # CDR alignment counts from after the header
     (name_len,) = np.frombuffer(body, '<u4', 1, 8)
-    off = _align(12 + int(name_len), 4)
-    (period_ns,) = np.frombuffer(body, '<u4', 1, off)
-    off = _align(off + 4, 8)
-    (total,) = np.frombuffer(body, '<u8', 1, off)
-    (count,) = np.frombuffer(body, '<u4', 1, off + 8)
+    period_off, total_off, samples_off = _chunk_offsets(int(name_len))
+    (period_ns,) = np.frombuffer(body, '<u4', 1, period_off)
+    (total,) = np.frombuffer(body, '<u8', 1, total_off)
+    (count,) = np.frombuffer(body, '<u4', 1, total_off + 8)
     if not count:
         return int(period_ns), int(total), np.zeros(0, REFERENCE_SAMPLE_CDR)
-    samples = np.frombuffer(body, REFERENCE_SAMPLE_CDR, int(count), _align(off + 12, 8))
+    samples = np.frombuffer(body, REFERENCE_SAMPLE_CDR, int(count), samples_off)
     return int(period_ns), int(total), samples
+
+
+def _chunk_offsets(name_len: int) -> tuple[int, int, int]:
+    """A ReferenceChunk's body offsets (after the 4-byte header) of sample_period_ns,
+    total_samples (the samples' count follows it) and the first sample, for a frame_id of
+    ``name_len`` bytes with its NUL."""
+    period_off = _align(12 + name_len, 4)     # after stamp (8) and the string's length (4)
+    total_off = _align(period_off + 4, 8)
+    return period_off, total_off, _align(total_off + 12, 8)
 
 
 def reference_chunk_cdr(first: int, points: list[ReferencePoint], period_ns: int, total: int,
@@ -90,9 +98,9 @@ def reference_chunk_cdr(first: int, points: list[ReferencePoint], period_ns: int
     time (the layout is decode_reference_chunk's, checked against rclpy's serialisation in
     the tests)."""
     name = frame_id.encode() + b'\x00'
-    off = _align(12 + len(name), 4)              # after stamp (8) and the string's length (4)
-    total_off = _align(off + 4, 8)
-    samples_off = _align(total_off + 12, 8) if points else total_off + 12
+    off, total_off, samples_off = _chunk_offsets(len(name))
+    if not points:
+        samples_off = total_off + 12              # no element: no alignment after the count
     sec, nanosec = divmod(t_ns, 1_000_000_000)
     body = bytearray(samples_off + 64 * len(points))
     struct.pack_into('<iII', body, 0, sec, nanosec, len(name))
@@ -108,7 +116,7 @@ def reference_chunk_cdr(first: int, points: list[ReferencePoint], period_ns: int
         arr['phase'] = [p.phase for p in points]
         arr['cycle'] = [p.cycle for p in points]
         body[samples_off:] = arr.tobytes()
-    return _CDR_LE + b'\x00\x00' + bytes(body)
+    return ENCAPSULATION_LE + bytes(body)
 
 
 def reference_from_cdr(raw: bytes):
