@@ -14,17 +14,16 @@ Why compiled (``./xytable bench``): the Python loop costs tens of microseconds a
 the sweeps of the adaptation study run thousands of closed loops. numba is imported only when
 this engine is used; its compiled functions are cached on disk, and the cache of this loop,
 which has the kernels compiled into it, is dropped when their sources change
-(:func:`_drop_stale_cache`: numba itself checks only this file).
+(:func:`xytable_common.numba_cache.drop_stale_cache`: numba itself checks only this file).
 """
 from __future__ import annotations
 
-import hashlib
 import math
-import os
 
 import numpy as np
 from numba import njit
 
+from xytable_common.numba_cache import drop_stale_cache
 from xytable_control import compiled_kernels as ck
 from xytable_control.compiled import CompiledController
 from xytable_control.compiled_kernels import adapt, law_step, O_MEASURED, O_POSITION, O_DA
@@ -32,30 +31,8 @@ from xytable_hw_sim import plant_kernels
 from xytable_hw_sim.plant_kernels import encoder_counts, pack_plant, plant_step
 
 
-def _drop_stale_cache() -> None:
-    """Remove this module's numba cache when a kernel it compiles in has changed."""
-    sources = [__file__, ck.__file__, plant_kernels.__file__]
-    digest = hashlib.sha256(b''.join(open(f, 'rb').read() for f in sources)).hexdigest()
-    cache = os.path.join(os.path.dirname(__file__), '__pycache__')
-    stamp = os.path.join(cache, 'headless_jit.kernels.sha256')
-    try:
-        with open(stamp, encoding='ascii') as fh:
-            if fh.read() == digest:
-                return
-    except OSError:
-        pass
-    try:
-        os.makedirs(cache, exist_ok=True)
-        for name in os.listdir(cache):
-            if name.startswith('headless_jit.') and name.endswith(('.nbi', '.nbc')):
-                os.remove(os.path.join(cache, name))
-        with open(stamp, 'w', encoding='ascii') as fh:
-            fh.write(digest)
-    except OSError:              # a read-only install: numba caches elsewhere, or not at all
-        pass
-
-
-_drop_stale_cache()
+# numba checks only this file: the kernels compiled into the loop are checked here
+drop_stale_cache(__file__, [__file__, ck.__file__, plant_kernels.__file__])
 
 
 @njit(cache=True)
