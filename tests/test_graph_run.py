@@ -108,7 +108,10 @@ def test_cpu_is_kept_for_the_sampling_window_and_the_lifetime(reference_runs):
             cpu = yaml.safe_load(fh)
         assert set(cpu['lifetime_s']) == labels, (name, cpu)
         sampling = cpu['sampling']
-        assert sampling['wall_s'] > 0.5, (name, cpu)       # a run of ~3 s of sampling
+        # the window holds the run's samples: no faster than the in-process ping-pong's
+        # ceiling (~10k round trips/s here; 50k: a sample in 20 us), and not empty
+        samples = encoder_samples_written(reference_runs[name])
+        assert samples > 1000 and 0.0 < samples / sampling['wall_s'] < 50_000, (name, cpu)
         assert set(sampling['cpu_s']) == labels, (name, cpu)
         for label in labels:
             assert 0.0 < sampling['cpu_s'][label] < cpu['lifetime_s'][label], (name, label, cpu)

@@ -25,6 +25,8 @@ from xytable_control.controller import StepOutput, XYTableController
 from xytable_control.controller_config import ADAPTED_MASS_BAND, ControllerConfig
 
 ENGINES = ('python', 'compiled')
+# what the compiled nominal sample did with a sample (sample_kernel.nominal_sample)
+NOT_NOMINAL, STEPPED, NON_FINITE = 0, 1, 2
 
 
 def numba_available() -> bool:
@@ -217,15 +219,18 @@ class CompiledController(XYTableController):
         return self.ks.measure_axis(axis, float(int(counts)))
 
     def _step(self, counts, ref_pos, ref_vel, ref_acc, adapt: bool) -> StepOutput:
-        ks = self.ks
-        inp = ks.inp
+        inp = self.ks.inp
         inp[0], inp[1] = int(counts[0]), int(counts[1])
         inp[2], inp[3] = ref_pos
         inp[4], inp[5] = ref_vel
         inp[6], inp[7] = ref_acc
-        ok = ks.law_step(bool(adapt))
+        return self.kernel_output(self.ks.law_step(bool(adapt)))
+
+    def kernel_output(self, ok: bool) -> StepOutput:
+        """The StepOutput of the law_step just run (here or in the nominal sample's kernel:
+        sample_kernel.py), its adaptation queued."""
         self._queued = True              # (a step the kernel did not queue is skipped there)
-        (dx, fx, sx, mx, qx, vx, ex), (dy, fy, sy, my, qy, vy, ey) = ks.out.tolist()
+        (dx, fx, sx, mx, qx, vx, ex), (dy, fy, sy, my, qy, vy, ey) = self.ks.out.tolist()
         if not ok:
             return StepOutput((0, 0), (0.0, 0.0), (False, False), (mx, my), (qx, qy),
                               (vx, vy), (ex, ey), ok=False)

@@ -14,6 +14,10 @@ non-finite result make the controller hold the safe output (0 DA counts) for tha
 realtime a burst (after a host stall) is acted on at its newest sample, its older samples
 observed by the Kalman filter. All is on /diagnostics.
 
+With the compiled engine the usual sample (the next in order, valid, within the limits) is
+answered by one numba kernel, decoding to setpoint (:mod:`sample_kernel`; counted
+``nominal_samples``); everything else takes the general path, the python engine's.
+
 The node subscribes to ``table/encoder`` only once the first reference chunk is in: the
 hardware starts sampling when that subscription is matched, so a run never starts with
 samples held for want of a reference.
@@ -31,7 +35,7 @@ from xytable_contract.topics import REFERENCE_DONE
 from xytable_common.live_params import LiveParameters
 from xytable_common.node_utils import ConfigError, declare_schema, Throttle
 from xytable_common.runner import run_node
-from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample
+from xytable_msgs.msg import ControllerState, EncoderSample
 
 from xytable_control import conversions
 from xytable_control.compiled import make_controller
@@ -85,18 +89,21 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         self._taken_ns = 0                 # when the sample being handled was taken
         self._refs = ReferenceBuffer(
             int(round(params['reference_horizon_s'] / self._cfg.sample_period_s)))
-        self._last_setpoint: AmplifierSetpoint | bytes | None = None   # for resends
+        self._nominal = self._nominal_path()   # None: the python engine
+        self._last_setpoint: bytes | None = None   # its CDR, for resends
         self._warn_held, self._warn_ignored = Throttle(1.0), Throttle(1.0)
         self._pending: tuple[EncoderSample, float] | None = None
         self._last_stamp = conversions.stamp(0)
-        self.counts = {k: 0 for k in ('non_finite', 'saturated', 'setpoints_resent')}
+        self.counts = dict.fromkeys(('non_finite', 'saturated', 'setpoints_resent',
+                                     'nominal_samples'), 0)     # (nominal: sample_kernel.py)
         self._lockstep = params['clock_mode'] == 'lockstep'
         self._start_watch(params)
         self._connect(params['clock_mode'])
         self.get_logger().info(describe_controller(self._cfg, params['clock_mode']))
-        if hasattr(self._core, 'first_call_s'):   # paid here, before the first sample
+        if self._nominal is not None:   # paid here, before the first sample
             self.get_logger().info(f'engine compiled: first call (compile or cache load) '
-                                   f'{self._core.first_call_s:.2f} s')
+                                   f'{self._core.first_call_s:.2f} s, nominal sample '
+                                   f'{self._nominal.first_call_s:.2f} s')
 
     # ------------------------------------------------------------------------ callbacks
     def _on_reference(self, raw: bytes) -> None:
@@ -110,6 +117,8 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
             return
         if self._refs.add(total, conversions.unpack_samples(samples), self._gate.last):
             self._end_pub.publish(UInt64(data=int(total)))
+        if self._nominal is not None:      # the compiled nominal sample's copy
+            self._nominal.add_reference(samples, self._gate.last)
         if self._encoder_sub is None:
             self._join()
         if self._pending is not None and self._refs.ready(int(self._pending[0].sample)):
@@ -207,6 +216,13 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         out = None
         if d.action == 'step':
             out = self._update(counts, ref_next, d.adapt)
+        self._conclude(k, msg.status, msg.header.stamp, d, counts, out, ref_now)
+
+    def _conclude(self, k: int, hw_status: int, stamp, d, counts, out, ref_now,
+                  sent: bool = False) -> None:
+        """A sample's decision and the core's output (None: no step) -> the output held or
+        commanded, published (``sent``: the setpoint is out already: the nominal sample)."""
+        if out is not None:
             if not out.ok:
                 self.counts['non_finite'] += 1
                 d = self._gate.hold(k, 'non-finite control output')
@@ -215,16 +231,16 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         status = ControllerState.STATUS_OK
         if d.action == 'hold':
             out = self._core.hold(counts if out is None else None) or out
-            status = (ControllerState.STATUS_STOPPED if msg.status == EncoderSample.STATUS_FAULT
+            status = (ControllerState.STATUS_STOPPED if hw_status == EncoderSample.STATUS_FAULT
                       else ControllerState.STATUS_HOLD)
-            if msg.status == EncoderSample.STATUS_FAULT:
+            if hw_status == EncoderSample.STATUS_FAULT:
                 self._rejoin_pending = True   # zero current: re-enter once it is cleared
             if self._warn_held():
                 self.get_logger().warn(f'sample {k}: holding zero output ({d.reason})')
             da = (0, 0)
         else:
             da = out.da
-        self._publish_output(msg.header.stamp, k, da, status, out, ref_now)
+        self._publish_output(stamp, k, da, status, out, ref_now, sent)
 
     def _update(self, counts, ref_next, adapt: bool):
         """The core's update (its adaptation deferred past the setpoint), timed."""
@@ -235,7 +251,9 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
 
     def _send(self, sp) -> None:
         """Publish a setpoint; one that answers a sample just taken ends its handling time."""
-        self._sp_pub.publish(sp)
+        handle = self._sp_pub.handle       # Publisher.publish without its type checks
+        with handle:
+            handle.publish_raw(sp)
         if self._taken_ns:
             self._handling.note(time.perf_counter_ns() - self._taken_ns)
             self._taken_ns = 0
@@ -252,10 +270,12 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         self._core.retune(self._cfg)
         self._live.applied(changes, k, stamp.sec * 1_000_000_000 + stamp.nanosec)
 
-    def _publish_output(self, stamp, k: int, da, status: int, out, ref_now) -> None:
+    def _publish_output(self, stamp, k: int, da, status: int, out, ref_now,
+                        sent: bool = False) -> None:
         """The setpoint first (what the hardware waits for), then the record-only state."""
-        sp = self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]), int(da[1]))
-        self._send(sp)
+        if not sent:
+            self._send(self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]),
+                                                  int(da[1])))
         self._core.adapt_deferred()      # the parameter update, out of the setpoint's latency
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # record-only stream: packed to CDR directly (conversions.ControllerStatePacker)

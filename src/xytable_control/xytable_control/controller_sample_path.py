@@ -18,7 +18,9 @@ from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, 
 from xytable_common.hot_path import HotPath
 from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
 
+from xytable_contract.codes import ENCODER_OK
 from xytable_control import conversions
+from xytable_control.compiled import CompiledController, NOT_NOMINAL, STEPPED
 
 
 HOUSEKEEPING_S = 0.05    # the executor's turn [s] (HotPath)
@@ -89,9 +91,55 @@ class ControllerSamplePath:
         """Encoder messages as taken from DDS (their handling time starts here)."""
         self._taken_ns = time.perf_counter_ns()
         try:
-            self._on_burst(self._decoded(taken))
+            if self._nominal is None or len(taken) != 1 or not self._nominal_open() \
+                    or not self._nominal_sample(*taken[0]):
+                self._on_burst(self._decoded(taken))
         finally:          # a setpoint sent later (a sample that waited) is not this take's
             self._taken_ns = 0
+
+    def _nominal_path(self):
+        """The compiled engine's nominal sample (fast_sample.NominalPath, its kernel compiled
+        or loaded now), None for the python engine, which takes the general path only."""
+        if not isinstance(self._core, CompiledController):
+            return None
+        from xytable_control.fast_sample import NominalPath    # numba: the compiled engine
+        return NominalPath(self._core, self._frame, self._refs.horizon)
+
+    def _nominal_open(self) -> bool:
+        """Nothing of the node's own state keeps the next sample off the compiled nominal
+        sample (its kernel checks the sample itself)."""
+        return not (self._hw_lost or self._pending is not None or self._live.pending
+                    or self._safety.trip or self._rejoin_pending
+                    or self._rejoin.active(self._gate.last + 1))
+
+    def _nominal_sample(self, raw: bytes, info) -> bool:
+        """The compiled engine's nominal sample (sample_kernel.py): the kernel decodes,
+        checks, steps and packs the setpoint, which goes out first; then the general path's
+        bookkeeping of the same sample (_on_burst, InputGate.decide, _act). False: not
+        nominal, nothing done."""
+        now, wall_ns = time.monotonic(), time.time_ns()
+        t0 = time.perf_counter_ns()
+        code = self._nominal.run(raw, self._gate.last, self._period_ns, self._safety)
+        t1 = time.perf_counter_ns()
+        if code == NOT_NOMINAL:
+            return False
+        if code == STEPPED:
+            self._send(self._nominal.setpoint_cdr())
+        self._update_times.note(t1 - t0)     # the kernel's call: decode, checks, law, pack
+        self.counts['nominal_samples'] += 1
+        k, sec, nanosec, cx, cy = self._nominal.res.tolist()
+        self._last_rx = now
+        received = info.get('received_timestamp') if info else None
+        self._arrivals.note(k, now, (wall_ns - received) * 1e-9 if received else None)
+        d = self._gate.stepped(k)
+        self._last_stamp = stamp = conversions.Stamp(sec, nanosec)
+        self._conclude(k, ENCODER_OK, stamp, d, (cx, cy),
+                       self._core.kernel_output(code == STEPPED), self._refs.take(k),
+                       sent=code == STEPPED)
+        horizon = self._refs.request(k)
+        if horizon is not None:
+            self._req_pub.publish(UInt64(data=horizon))
+        return True
 
     def _decoded(self, taken: list) -> list:
         """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged

@@ -12,7 +12,7 @@ from lifecycle_msgs.msg import State as LifecycleState, TransitionEvent
 from std_msgs.msg import Bool
 from xytable_contract.topics import ENCODER_TOPIC, REFERENCE_TOPIC
 from xytable_common.node_utils import diagnostic_status, log_info
-from xytable_msgs.msg import AmplifierSetpoint, EncoderSample
+from xytable_msgs.msg import EncoderSample
 
 from xytable_control.friction_model import parameter_names
 from xytable_control.input_gate import controller_status
@@ -55,10 +55,8 @@ class ControllerWatch:
             return False
         self.get_logger().error(f'SAFETY TRIP, {self._safety.trip}: zero current, not '
                                 'commanding any more (restart the controller to clear it)')
-        sp = AmplifierSetpoint(sample=k + 1, x_da=0, y_da=0)
-        sp.header.stamp = Time(sec=msg.header.stamp.sec, nanosec=msg.header.stamp.nanosec)
-        sp.header.frame_id = self._frame
-        self._send(sp)
+        self._send(self._setpoint_packer.pack(msg.header.stamp.sec, msg.header.stamp.nanosec,
+                                              k + 1, 0, 0))
         self._core.hold()
         self._publish_diagnostics()
         return True

@@ -153,6 +153,14 @@ class InputGate:
             return self.hold(k, reason, gap)
         return Decision('step', k, bridged=gap, adapt=gap == 0)
 
+    def stepped(self, k: int) -> Decision:
+        """The bookkeeping of :meth:`decide` for a sample decided elsewhere to be the next
+        in order with valid inputs (the compiled engine's nominal sample checks decide()'s
+        conditions in its kernel: sample_kernel.py): a step without a gap."""
+        self.last = k
+        self.counts['samples'] += 1
+        return Decision('step', k)
+
     def hold(self, k: int, reason: str, bridged: int = 0) -> Decision:
         """Count a held sample (also for a non-finite result found after the step)."""
         self.counts['held'] += 1

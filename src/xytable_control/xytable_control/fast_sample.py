@@ -1,0 +1,95 @@
+"""The compiled engine's nominal sample (:mod:`sample_kernel`) with what it reads: the
+reference of the coming samples in a ring, the safety limits and the setpoint's CDR (pure: no
+rclpy; needs numba)."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from xytable_control import sample_kernel as sk
+from xytable_control.conversions import SetpointPacker
+from xytable_control.safety import MotionSafety
+
+
+def ring_size(horizon_samples: int) -> int:
+    """Slots of the reference ring: a power of two over four horizons (the trajectory streams
+    one horizon ahead of the encoder, in chunks), at least 4096."""
+    return 1 << max(12, (4 * int(horizon_samples)).bit_length())
+
+
+def _entry_point(dispatcher):
+    """The compiled function of a numba dispatcher with one signature, called without the
+    dispatcher's type resolution of its 23 arguments (1.8 against 1.2 us a call here), or the
+    dispatcher itself where numba does not expose it. The compiled wrapper checks that each
+    argument is a buffer, not its dtype: NominalPath.run goes through the dispatcher again
+    whenever the arrays it is given are new ones."""
+    try:
+        (signature,) = dispatcher.signatures
+        return dispatcher.overloads[signature].entry_point
+    except (AttributeError, KeyError, ValueError):
+        return dispatcher
+
+
+class NominalPath:
+    """The arrays of :func:`sample_kernel.nominal_sample` beside a CompiledController; the
+    node calls :meth:`run` for an encoder sample's CDR and publishes ``setpoint_cdr()``."""
+
+    def __init__(self, core, frame_id: str, horizon_samples: int) -> None:
+        self._core = core
+        self.ring = np.full((ring_size(horizon_samples), sk.RING_COLS), -1.0)   # -1: empty
+        template = SetpointPacker(frame_id).pack(0, 0, 0, 0, 0)
+        self.setpoint = np.frombuffer(template, np.uint8).copy()
+        body = 12 + len(frame_id.encode('utf-8')) + 1       # stamp, frame_id (CDR body)
+        sample_at = 4 + body + (-body) % 8
+        self.sp_off = np.array([sample_at, sample_at + 8], np.int64)
+        self.res = np.zeros(sk.RES_SIZE, np.int64)
+        self.safety = np.zeros(sk.SAFETY_SIZE)
+        self._safety_of: MotionSafety | None = None
+        self._allowed_until = None
+        self._kernel = sk.nominal_sample
+        self._law_of = self._flags_of = None     # the arrays the kernel's types were checked on
+        t0 = time.perf_counter()
+        self.run(b'', -1, 1, MotionSafety((0.0, 0.0), (-1.0, -1.0), (1.0, 1.0)))   # compile
+        self.first_call_s = time.perf_counter() - t0
+
+    def add_reference(self, samples, last: int) -> None:
+        """A decoded chunk (conversions.decode_reference_chunk's samples); those not after
+        ``last`` (acted on) or a ring beyond it are left out (the general path has them)."""
+        k = samples['sample'].astype(np.int64)
+        keep = (k > last) & (k <= last + len(self.ring))
+        if not keep.any():
+            return
+        rows = np.empty((int(keep.sum()), sk.RING_COLS))
+        rows[:, 0] = k[keep]
+        rows[:, 2:4] = samples['position'][keep]
+        rows[:, 4:6] = samples['velocity'][keep]
+        rows[:, 6:8] = samples['acceleration'][keep]
+        rows[:, 1] = np.isfinite(rows[:, 2:8]).all(axis=1)
+        self.ring[k[keep] % len(self.ring)] = rows
+
+    def _load_safety(self, safety: MotionSafety) -> None:
+        self.safety[:] = (*safety.following_error_m, *safety.travel_min_m, *safety.travel_max_m,
+                          float(safety.allowed_until), *safety.allowed_min, *safety.allowed_max)
+        self._safety_of, self._allowed_until = safety, safety.allowed_until
+
+    def run(self, raw: bytes, last: int, period_ns: int, safety: MotionSafety) -> int:
+        """The kernel on one encoder sample's CDR: STEPPED, NON_FINITE or NOT_NOMINAL
+        (sample_kernel); ``res`` holds the sample's fields once it is not NOT_NOMINAL."""
+        if safety is not self._safety_of or safety.allowed_until != self._allowed_until:
+            self._load_safety(safety)        # retuned (a new object) or a re-entry's return
+        ks = self._core.ks
+        if ks.law is not self._law_of or ks.flags is not self._flags_of:
+            # new arrays (a retune): the dispatcher checks their types once
+            self._law_of, self._flags_of = ks.law, ks.flags
+            self._arrays = (self.ring, self.safety, self.setpoint, self.sp_off, self.res, ks.inp,
+                            ks.cal, ks.kx, ks.kn, ks.ka, ks.kb, ks.kbu, ks.kl, ks.kmass, ks.law,
+                            ks.flags, ks.theta, ks.force, ks.deferred, ks.out)
+            code = sk.nominal_sample(raw, last, period_ns, *self._arrays)
+            self._kernel = _entry_point(sk.nominal_sample)
+            return code
+        return self._kernel(raw, last, period_ns, *self._arrays)
+
+    def setpoint_cdr(self) -> bytes:
+        """The setpoint the last STEPPED run wrote."""
+        return self.setpoint.tobytes()
