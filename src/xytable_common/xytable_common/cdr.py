@@ -27,6 +27,7 @@ class CdrLayout:
         self._fmt: list[str] = []
         self._values = 0
         self._offset = 0
+        self.offsets: list[int] = []      # each value's byte offset in the packed message
 
     def _align(self, n: int) -> None:
         pad = (-self._offset) % n
@@ -43,6 +44,8 @@ class CdrLayout:
         """``count`` primitives of struct ``code`` (a fixed-size array when count > 1)."""
         size = _SIZES[code]
         self._align(size)
+        # (the encapsulation header's 4 bytes come before the offsets alignment counts in)
+        self.offsets += [4 + self._offset + size * i for i in range(count)]
         self._fmt.append(f'{count}{code}')
         self._values += count
         self._offset += size * count

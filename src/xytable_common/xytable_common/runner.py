@@ -150,6 +150,7 @@ class _Process:
         if self.profiler is not None:
             self.profiler.disable()
             name = self.names[id(self.nodes[0])] if len(self.nodes) == 1 else 'rig'
+            os.makedirs(os.environ['XYTABLE_PROFILE_DIR'], exist_ok=True)
             self.profiler.dump_stats(os.path.join(os.environ['XYTABLE_PROFILE_DIR'],
                                                   f'{name}.prof'))
         for n in reversed(self.nodes):

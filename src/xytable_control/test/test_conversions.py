@@ -76,6 +76,35 @@ def test_packed_controller_state_is_what_rclpy_serialises(frame_id, model):
         assert deserialize_message(packed, ControllerState) == msg, args
 
 
+@pytest.mark.parametrize('frame_id,model', [('', 'full'), ('xytable', 'none'), ('abc', 'coulomb')])
+def test_the_packers_offsets_are_where_their_values_are(frame_id, model):
+    """CdrLayout.offsets (what the compiled nominal sample writes at): each value read back
+    from its offset."""
+    import struct
+    sp = conversions.SetpointPacker(frame_id)
+    raw = sp.pack(-5, 999, 2**40 + 3, -2048, 2047)
+    for (code, value), off in zip((('i', -5), ('I', 999), ('Q', 2**40 + 3), ('i', -2048),
+                                   ('i', 2047)), sp.offsets):
+        assert struct.unpack_from('<' + code, raw, off)[0] == value
+    from xytable_control.controller import StepOutput
+    st = conversions.ControllerStatePacker(frame_id, model)
+    out = StepOutput((7, -9), (1.5, -2.5), (True, False), (0.1, 0.2), (0.3, 0.4), (0.5, 0.6),
+                     (0.7, 0.8))
+    theta = [float(i) + 0.25 for i in range(18)]
+    ref = ([0.9, 1.0], [0.0] * 2, [0.0] * 2, 3, 77)
+    raw = st.pack(2**33, 5_000_000_007, 2, 1, True, out, ref, theta)
+    off = st.offsets
+    assert len(off) == 44
+    assert struct.unpack_from('<i', raw, off[0])[0] == 5
+    assert struct.unpack_from('<Q', raw, off[2])[0] == 2**33 and raw[off[3]] == 2
+    floats = [struct.unpack_from('<d', raw, o)[0] for o in off[6:20]]
+    assert floats[:4] == [0.1, 0.2, 0.9, 1.0] and floats[-2:] == [1.5, -2.5]
+    assert [struct.unpack_from('<i', raw, o)[0] for o in off[20:22]] == [7, -9]
+    assert [raw[o] for o in off[22:24]] == [1, 0]
+    assert [struct.unpack_from('<d', raw, o)[0] for o in off[24:42]] == theta
+    assert raw[off[42]] == 3 and struct.unpack_from('<I', raw, off[43])[0] == 77
+
+
 @pytest.mark.parametrize('frame_id', ['', 'xyt', 'xytable'])
 def test_packed_setpoint_is_what_rclpy_serialises(frame_id):
     packer = conversions.SetpointPacker(frame_id)

@@ -218,10 +218,9 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
             out = self._update(counts, ref_next, d.adapt)
         self._conclude(k, msg.status, msg.header.stamp, d, counts, out, ref_now)
 
-    def _conclude(self, k: int, hw_status: int, stamp, d, counts, out, ref_now,
-                  sent: bool = False) -> None:
+    def _conclude(self, k: int, hw_status: int, stamp, d, counts, out, ref_now) -> None:
         """A sample's decision and the core's output (None: no step) -> the output held or
-        commanded, published (``sent``: the setpoint is out already: the nominal sample)."""
+        commanded, published."""
         if out is not None:
             if not out.ok:
                 self.counts['non_finite'] += 1
@@ -240,7 +239,7 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
             da = (0, 0)
         else:
             da = out.da
-        self._publish_output(stamp, k, da, status, out, ref_now, sent)
+        self._publish_output(stamp, k, da, status, out, ref_now)
 
     def _update(self, counts, ref_next, adapt: bool):
         """The core's update (its adaptation deferred past the setpoint), timed."""
@@ -270,12 +269,10 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         self._core.retune(self._cfg)
         self._live.applied(changes, k, stamp.sec * 1_000_000_000 + stamp.nanosec)
 
-    def _publish_output(self, stamp, k: int, da, status: int, out, ref_now,
-                        sent: bool = False) -> None:
+    def _publish_output(self, stamp, k: int, da, status: int, out, ref_now) -> None:
         """The setpoint first (what the hardware waits for), then the record-only state."""
-        if not sent:
-            self._send(self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]),
-                                                  int(da[1])))
+        self._send(self._setpoint_packer.pack(stamp.sec, stamp.nanosec, k + 1, int(da[0]),
+                                              int(da[1])))
         self._core.adapt_deferred()      # the parameter update, out of the setpoint's latency
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # record-only stream: packed to CDR directly (conversions.ControllerStatePacker)

@@ -133,13 +133,30 @@ class ControllerSamplePath:
         self._arrivals.note(k, now, (wall_ns - received) * 1e-9 if received else None)
         d = self._gate.stepped(k)
         self._last_stamp = stamp = conversions.Stamp(sec, nanosec)
-        self._conclude(k, ENCODER_OK, stamp, d, (cx, cy),
-                       self._core.kernel_output(code == STEPPED), self._refs.take(k),
-                       sent=code == STEPPED)
+        ref_now = self._refs.take(k)
+        if code == STEPPED:
+            self._nominal_state(k, stamp, ref_now)
+        else:          # the general path's hold (non-finite result)
+            self._conclude(k, ENCODER_OK, stamp, d, (cx, cy), self._core.kernel_output(False),
+                           ref_now)
         horizon = self._refs.request(k)
         if horizon is not None:
             self._req_pub.publish(UInt64(data=horizon))
         return True
+
+    def _nominal_state(self, k: int, stamp, ref_now) -> None:
+        """A nominal sample's record after its setpoint (ControllerNode._publish_output's,
+        with the adaptation and the state's CDR in the kernel: sample_kernel.nominal_state)."""
+        state, saturated = self._nominal.state_cdr()
+        if saturated:
+            self.counts['saturated'] += 1
+        self._state_pub.publish(state)
+        t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        if self._standard.due(k):
+            self._standard.publish(t_ns, *self._nominal.standard_values(),
+                                   None if ref_now is None else ref_now[0])
+        if self._lockstep and k and k % self._diag_every == 0:
+            self._publish_diagnostics()
 
     def _decoded(self, taken: list) -> list:
         """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged

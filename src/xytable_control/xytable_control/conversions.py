@@ -197,6 +197,11 @@ class SetpointPacker:
         from xytable_common.cdr import CdrLayout
         self._layout = CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('i', 2)
 
+    @property
+    def offsets(self) -> list[int]:
+        """The byte offsets of stamp sec, nanosec, sample, x_da, y_da in the message."""
+        return self._layout.offsets
+
     def pack(self, sec: int, nanosec: int, sample: int, x_da: int, y_da: int) -> bytes:
         """The serialised AmplifierSetpoint."""
         return self._layout.pack(sec, nanosec, sample, x_da, y_da)
@@ -211,6 +216,13 @@ class ControllerStatePacker:
         self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('B', 2)
                         .add_string(friction_model).add('?').add('d', 14).add('i', 2)
                         .add('?', 2).add('d', 18).add('B').add('I'))
+
+    @property
+    def offsets(self) -> list[int]:
+        """Each value's byte offset in the packed message, in :meth:`pack`'s order: stamp
+        sec, nanosec, sample, mode, status, direction_dependent, the 14 floats of the 7
+        arrays, da x, y, saturated x, y, the 18 parameters, phase, cycle."""
+        return self._layout.offsets
 
     def pack(self, sample: int, t_ns: int, mode: int, status: int, direction_dependent: bool,
              out: StepOutput | None, ref_now: BufferedRef | None, theta) -> bytes:

@@ -8,7 +8,8 @@ import time
 import numpy as np
 
 from xytable_control import sample_kernel as sk
-from xytable_control.conversions import SetpointPacker
+from xytable_control.compiled_kernels import O_DA, O_MEASURED, O_VELOCITY
+from xytable_control.conversions import ControllerStatePacker, SetpointPacker
 from xytable_control.safety import MotionSafety
 
 
@@ -38,11 +39,18 @@ class NominalPath:
     def __init__(self, core, frame_id: str, horizon_samples: int) -> None:
         self._core = core
         self.ring = np.full((ring_size(horizon_samples), sk.RING_COLS), -1.0)   # -1: empty
-        template = SetpointPacker(frame_id).pack(0, 0, 0, 0, 0)
-        self.setpoint = np.frombuffer(template, np.uint8).copy()
-        body = 12 + len(frame_id.encode('utf-8')) + 1       # stamp, frame_id (CDR body)
-        sample_at = 4 + body + (-body) % 8
-        self.sp_off = np.array([sample_at, sample_at + 8], np.int64)
+        packer = SetpointPacker(frame_id)
+        self.setpoint = np.frombuffer(packer.pack(0, 0, 0, 0, 0), np.uint8).copy()
+        self.sp_off = np.array(packer.offsets[2:4], np.int64)      # sample, x_da
+        states = ControllerStatePacker(frame_id, core.cfg.friction_model)
+        self.state = np.frombuffer(states.pack(0, 0, core.mode_code, 0,
+                                               core.cfg.direction_dependent, None, None,
+                                               [0.0] * 18), np.uint8).copy()
+        off = states.offsets     # sec, nanosec, sample, mode, status, dd, 14, da, sat, 18, ...
+        self.state_off = np.array([off[0], off[1], off[2], off[6], off[20], off[22], off[24],
+                                   off[42], off[43]], np.int64)
+        self.values = np.zeros(sk.STATE_VALUES)
+        self._values_u8 = self.values.view(np.uint8)
         self.res = np.zeros(sk.RES_SIZE, np.int64)
         self.safety = np.zeros(sk.SAFETY_SIZE)
         self._safety_of: MotionSafety | None = None
@@ -66,6 +74,8 @@ class NominalPath:
         rows[:, 4:6] = samples['velocity'][keep]
         rows[:, 6:8] = samples['acceleration'][keep]
         rows[:, 1] = np.isfinite(rows[:, 2:8]).all(axis=1)
+        rows[:, 8] = samples['phase'][keep]
+        rows[:, 9] = samples['cycle'][keep]
         self.ring[k[keep] % len(self.ring)] = rows
 
     def _load_safety(self, safety: MotionSafety) -> None:
@@ -93,3 +103,19 @@ class NominalPath:
     def setpoint_cdr(self) -> bytes:
         """The setpoint the last STEPPED run wrote."""
         return self.setpoint.tobytes()
+
+    def state_cdr(self) -> tuple[bytes, bool]:
+        """After a STEPPED run and its setpoint: the adaptation, then (the sample's
+        ControllerState CDR, saturated on an axis)."""
+        ks = self._core.ks
+        saturated = sk.nominal_state(self.res, self.ring, self.state, self.state_off,
+                                     self.values, self._values_u8, ks.law, ks.flags, ks.theta,
+                                     ks.theta0, ks.gains, ks.lo, ks.hi, ks.deferred,
+                                     ks.covariance, ks.cov_p0, ks.cov_idx, ks.cov_nz, ks.out)
+        return self.state.tobytes(), saturated != 0
+
+    def standard_values(self) -> tuple:
+        """(measured position [m], velocity estimate [m/s], DA) per axis of the last run."""
+        (x, y) = self._core.ks.out.tolist()
+        return ((x[O_MEASURED], y[O_MEASURED]), (x[O_VELOCITY], y[O_VELOCITY]),
+                (int(x[O_DA]), int(y[O_DA])))

@@ -20,12 +20,15 @@ engines' nodes through nominal and faulty sample sequences and requires the same
 Layouts (float64 unless said):
 
 * ``ring[slot, :]`` (:data:`RING_COLS`): the reference of sample ``slot + n * len(ring)``:
-  sample, valid (1: finite), q_d x, y, dq_d x, y, ddq_d x, y;
+  sample, valid (1: finite), q_d x, y, dq_d x, y, ddq_d x, y, phase, cycle;
 * ``safety[]`` (:data:`SAFETY_SIZE`): following error limit x, y (0: off), travel min x, y,
   travel max x, y, allowed until (sample), allowed min x, y, allowed max x, y;
 * ``setpoint[]`` (uint8): the AmplifierSetpoint's CDR with the node's frame_id, its stamp,
   sample and DA counts written at ``sp_off`` (the offsets of the sample and of x_da);
-* ``res[]`` (int64, :data:`RES_SIZE`): sample, stamp sec, stamp nanosec, x counts, y counts.
+* ``res[]`` (int64, :data:`RES_SIZE`): sample, stamp sec, stamp nanosec, x counts, y counts;
+* ``state[]`` (uint8): the ControllerState's CDR of the node's frame_id, friction model, mode
+  and status OK, written by :func:`nominal_state` at ``state_off`` (:data:`S_SEC` ...);
+  ``values`` (float64, :data:`STATE_VALUES`) is its scratch, ``values_u8`` a byte view of it.
 """
 from __future__ import annotations
 
@@ -36,14 +39,20 @@ from xytable_common.numba_cache import drop_stale_cache
 from xytable_contract.codes import ENCODER_OK
 from xytable_control import compiled_kernels
 from xytable_control.compiled import NON_FINITE, NOT_NOMINAL, STEPPED
-from xytable_control.compiled_kernels import law_step, O_DA
+from xytable_control.compiled_kernels import (adapt, law_step, O_DA, O_FORCE, O_MEASURED,
+                                              O_POSITION, O_S, O_SATURATED, O_VELOCITY)
 
 # numba checks only this file: law_step is compiled into the kernel
 drop_stale_cache(__file__, [__file__, compiled_kernels.__file__])
 
-RING_COLS = 8
+RING_COLS = 10
 SAFETY_SIZE = 11
 RES_SIZE = 5
+# state_off[]: where nominal_state writes in the ControllerState's CDR (offsets in bytes)
+(S_SEC, S_NANOSEC, S_SAMPLE, S_ARRAYS, S_DA, S_SATURATED, S_THETA, S_PHASE,
+ S_CYCLE) = range(9)
+STATE_OFF_SIZE = 9
+STATE_VALUES = 14 + 18         # the 7 float64[2] arrays, then the 18 parameters
 _BODY_SIZE = 21                  # sample (8), period (4), x (4), y (4), status (1)
 
 
@@ -127,3 +136,42 @@ def nominal_sample(raw, last, period_ns, ring, safety, setpoint, sp_off, res, in
     _put(setpoint, sp_off[1], np.int64(out[0, O_DA]), 4)
     _put(setpoint, sp_off[1] + 4, np.int64(out[1, O_DA]), 4)
     return STEPPED
+
+
+@njit(cache=True)
+def _put_bytes(buf, at, src, start, n):
+    for i in range(n):
+        buf[at + i] = src[start + i]
+
+
+@njit(cache=True)
+def nominal_state(res, ring, state, state_off, values, values_u8, law, flags, theta, theta0,
+                  gains, lo, hi, deferred, cov_p, cov_p0, cov_idx, cov_nz, out):
+    """After a STEPPED sample and its setpoint: the queued adaptation (compiled_kernels.adapt,
+    the reference's adapt_deferred), then the sample's ControllerState written into ``state``
+    (the fields of conversions.ControllerStatePacker.pack, with the reference of sample k
+    from the ring). Returns saturated x + 2 * saturated y."""
+    adapt(law, flags, theta, theta0, gains, lo, hi, deferred, cov_p, cov_p0, cov_idx, cov_nz)
+    k = res[0]
+    now = ring[k % ring.shape[0]]
+    _put(state, state_off[S_SEC], res[1], 4)
+    _put(state, state_off[S_NANOSEC], res[2], 4)
+    _put(state, state_off[S_SAMPLE], k, 8)
+    for a in range(2):
+        measured = out[a, O_MEASURED]
+        values[a] = measured
+        values[2 + a] = now[2 + a]
+        values[4 + a] = now[2 + a] - measured
+        values[6 + a] = out[a, O_POSITION]
+        values[8 + a] = out[a, O_VELOCITY]
+        values[10 + a] = out[a, O_S]
+        values[12 + a] = out[a, O_FORCE]
+        _put(state, state_off[S_DA] + 4 * a, np.int64(out[a, O_DA]), 4)
+        state[state_off[S_SATURATED] + a] = 1 if out[a, O_SATURATED] != 0.0 else 0
+    for i in range(18):
+        values[14 + i] = theta[i]
+    _put_bytes(state, state_off[S_ARRAYS], values_u8, 0, 8 * 14)
+    _put_bytes(state, state_off[S_THETA], values_u8, 8 * 14, 8 * 18)
+    state[state_off[S_PHASE]] = np.uint8(now[8])
+    _put(state, state_off[S_CYCLE], np.int64(now[9]), 4)
+    return (1 if out[0, O_SATURATED] != 0.0 else 0) + (2 if out[1, O_SATURATED] != 0.0 else 0)
