@@ -76,6 +76,9 @@ def run_nodes(makers: Sequence[Callable[[], Node]], args: Sequence[str] | None =
     return proc.exit_code()
 
 
+CHECK_S = 0.005          # the loop's look at the context and at nodes that are done [s]
+
+
 class _Process:
     """The nodes of one process, their sample path, executor and exit codes."""
 
@@ -130,20 +133,35 @@ class _Process:
         self.profiler = _profiler(self.nodes[0])
 
     def loop(self) -> None:
-        """Spin until every node is done, a signal, or the context ends."""
-        while rclpy.ok() and self.live and self.signal is None:
+        """Spin until every node is done, a signal, or the context ends (the last two are
+        looked at every CHECK_S: in a composed rig a spin serves one message, and these
+        checks cost as much as the spin's own work)."""
+        next_check = 0.0
+        while self.live and self.signal is None:
+            now = time.monotonic()
+            if now >= next_check:
+                next_check = now + CHECK_S
+                if not rclpy.ok():
+                    break
+                self._drop_done()
+                if not self.live:
+                    break
             if self.hot is not None:
                 self.hot.spin_once(self.executor, timeout_s=0.1)
             else:
                 self.executor.spin_once(timeout_sec=0.1)
-            for n in [n for n in self.live if getattr(n, 'done', False)]:
-                self.live.remove(n)
-                self.codes[self.names[id(n)]] = int(getattr(n, 'exit_code', 0))
-                if len(self.nodes) > 1:          # the others go on without it
-                    if self.hot is not None:
-                        self.hot.drop(n)
-                    self.executor.remove_node(n)
-                    _stop_node(n)
+
+    def _drop_done(self) -> None:
+        """The nodes that say they are done leave the loop (and, with others still live, the
+        executor and the sample path)."""
+        for n in [n for n in self.live if getattr(n, 'done', False)]:
+            self.live.remove(n)
+            self.codes[self.names[id(n)]] = int(getattr(n, 'exit_code', 0))
+            if len(self.nodes) > 1:          # the others go on without it
+                if self.hot is not None:
+                    self.hot.drop(n)
+                self.executor.remove_node(n)
+                _stop_node(n)
 
     def finish(self) -> None:
         """The profile written, every node stopped in reverse order, rclpy shut down."""
