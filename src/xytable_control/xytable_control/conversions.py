@@ -97,24 +97,38 @@ def reference_chunk_cdr(first: int, points: list[ReferencePoint], period_ns: int
     struct: the rosidl message's per-sample setters cost the trajectory node most of its
     time (the layout is decode_reference_chunk's, checked against rclpy's serialisation in
     the tests)."""
-    name = frame_id.encode() + b'\x00'
-    off, total_off, samples_off = _chunk_offsets(len(name))
-    if not points:
-        samples_off = total_off + 12              # no element: no alignment after the count
-    sec, nanosec = divmod(t_ns, 1_000_000_000)
-    body = bytearray(samples_off + 64 * len(points))
-    struct.pack_into('<iII', body, 0, sec, nanosec, len(name))
-    body[12:12 + len(name)] = name
-    struct.pack_into('<I', body, off, period_ns)
-    struct.pack_into('<QI', body, total_off, total, len(points))
+    return reference_samples_cdr(first, reference_array(points), period_ns, total, t_ns,
+                                 frame_id)
+
+
+def reference_array(points: list[ReferencePoint]) -> np.ndarray:
+    """ReferencePoints as a REFERENCE_SAMPLE_CDR array (the sample indices left 0)."""
+    arr = np.zeros(len(points), REFERENCE_SAMPLE_CDR)
     if points:
-        arr = np.zeros(len(points), REFERENCE_SAMPLE_CDR)
-        arr['sample'] = np.arange(first, first + len(points), dtype=np.uint64)
         arr['position'] = [p.position for p in points]
         arr['velocity'] = [p.velocity for p in points]
         arr['acceleration'] = [p.acceleration for p in points]
         arr['phase'] = [p.phase for p in points]
         arr['cycle'] = [p.cycle for p in points]
+    return arr
+
+
+def reference_samples_cdr(first: int, arr: np.ndarray, period_ns: int, total: int, t_ns: int,
+                          frame_id: str = '') -> bytes:
+    """:func:`reference_chunk_cdr` of samples in a REFERENCE_SAMPLE_CDR array (its sample
+    indices are set here: first, first + 1, ...)."""
+    name = frame_id.encode() + b'\x00'
+    off, total_off, samples_off = _chunk_offsets(len(name))
+    if not len(arr):
+        samples_off = total_off + 12              # no element: no alignment after the count
+    sec, nanosec = divmod(t_ns, 1_000_000_000)
+    body = bytearray(samples_off + 64 * len(arr))
+    struct.pack_into('<iII', body, 0, sec, nanosec, len(name))
+    body[12:12 + len(name)] = name
+    struct.pack_into('<I', body, off, period_ns)
+    struct.pack_into('<QI', body, total_off, total, len(arr))
+    if len(arr):
+        arr['sample'] = np.arange(first, first + len(arr), dtype=np.uint64)
         body[samples_off:] = arr.tobytes()
     return ENCAPSULATION_LE + bytes(body)
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 from rclpy.node import Node
 from xytable_common.qos import REFERENCE_QOS, RUN_END_QOS, STREAM_QOS
 from xytable_contract.topics import (PATH_TOPIC, REFERENCE_DONE, REFERENCE_REQUEST_TOPIC,
@@ -34,6 +35,7 @@ from std_msgs.msg import UInt64
 from xytable_msgs.msg import ReferenceChunk
 
 from xytable_control import conversions
+from xytable_control.compiled import numba_available
 from xytable_control.schemas import trajectory_schema
 from xytable_control.settings import trajectory_params_from_params
 from xytable_control.trajectory import reference_at, total_samples
@@ -59,6 +61,10 @@ class TrajectoryNode(Node):
         self._lookahead = int(round(p['lookahead_s'] / self._dt))
         self._total = total_samples(self._traj, self._dt)
         self._next = 0
+        self._kernel_params = None           # the compiled reference, where numba is present
+        if numba_available():
+            from xytable_control.trajectory_kernel import pack_params
+            self._kernel_params = pack_params(self._traj)
         self._pub = self.create_publisher(ReferenceChunk, REFERENCE_TOPIC,
                                           REFERENCE_QOS)
         self._req_sub = self.create_subscription(UInt64, REFERENCE_REQUEST_TOPIC,
@@ -90,11 +96,28 @@ class TrajectoryNode(Node):
         while self._next < min(horizon, self._total):
             first = self._next
             last = min(first + self._chunk, self._total)
-            points = [reference_at(self._traj, k * self._dt) for k in range(first, last)]
-            # serialised here (conversions.reference_chunk_cdr), not as rosidl messages
-            self._pub.publish(conversions.reference_chunk_cdr(
-                first, points, self._period_ns, self._total, first * self._period_ns))
+            # serialised here (conversions.reference_samples_cdr), not as rosidl messages
+            self._pub.publish(conversions.reference_samples_cdr(
+                first, self._samples(first, last), self._period_ns, self._total,
+                first * self._period_ns))
             self._next = last
+
+    def _samples(self, first: int, last: int) -> np.ndarray:
+        """The reference of samples first .. last - 1 (REFERENCE_SAMPLE_CDR): the numba
+        kernel where numba is present (trajectory_kernel.py, bit-identical), else
+        trajectory.reference_at sample by sample."""
+        if self._kernel_params is None:
+            return conversions.reference_array(
+                [reference_at(self._traj, k * self._dt) for k in range(first, last)])
+        from xytable_control.trajectory_kernel import reference_rows
+        n = last - first
+        pos, vel, acc = np.empty((n, 2)), np.empty((n, 2)), np.empty((n, 2))
+        phase, cycle = np.empty(n, np.int64), np.empty(n, np.int64)
+        reference_rows(self._kernel_params, first, self._dt, pos, vel, acc, phase, cycle)
+        arr = np.zeros(n, conversions.REFERENCE_SAMPLE_CDR)
+        arr['position'], arr['velocity'], arr['acceleration'] = pos, vel, acc
+        arr['phase'], arr['cycle'] = phase, cycle
+        return arr
 
     def _queued_requests(self, first: int) -> int:
         """The newest of the requests queued behind ``first`` (taken, so not served again);
