@@ -51,7 +51,9 @@ class HotPath:
         self._node = node
         self._context = node.context
         self._group = _Unserved()
-        self._entries: list = []        # (node, handle, msg_type, raw, handler, batch)
+        # (node, handle, msg_type, raw, handler, batch, the handle's pointer: what the wait
+        # set says is ready)
+        self._entries: list = []
         self._deadlines: list = []      # (node, deadline(), on_deadline(), margin [s])
         self._ticks: list = []          # [node, period [s], fn(), next time.monotonic()]
         self._next_tick = float('inf')
@@ -77,7 +79,8 @@ class HotPath:
         sub = self._node.create_subscription(msg_type, topic, _never_called, qos,
                                              callback_group=self._group, raw=raw)
         serving = self._serving()     # also after absorb(): a node may subscribe later
-        serving._entries.append((self._node, sub.handle, sub.msg_type, raw, handler, batch))
+        serving._entries.append((self._node, sub.handle, sub.msg_type, raw, handler, batch,
+                                 sub.handle.pointer))
         serving._wait_set = None
         return sub
 
@@ -207,8 +210,8 @@ class HotPath:
         ws.wait(max(0, int((wake - now) * 1e9)))
         ready = ws.get_ready_entities('subscription')
         if ready:
-            for _node, handle, msg_type, raw, handler, batch in self._entries:
-                if handle.pointer in ready:
+            for _node, handle, msg_type, raw, handler, batch, pointer in self._entries:
+                if pointer in ready:
                     self._take(handle, msg_type, raw, handler, batch)
         self._after_wait()
 

@@ -145,3 +145,12 @@ def make_executor(kind: str | None = None):
         return EventsExecutor()
     return SingleThreadedExecutor()
 
+
+
+def publish_raw(publisher, data: bytes) -> None:
+    """Publish serialised bytes on the sample path: rclpy's Publisher.publish first tests the
+    message against the rosidl class (a metaclass isinstance, ~1 us a message here), then
+    does this."""
+    handle = publisher.handle
+    with handle:
+        handle.publish_raw(data)

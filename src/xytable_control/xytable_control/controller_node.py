@@ -33,7 +33,7 @@ from rclpy.node import Node
 from std_msgs.msg import UInt64
 from xytable_contract.topics import REFERENCE_DONE
 from xytable_common.live_params import LiveParameters
-from xytable_common.node_utils import ConfigError, declare_schema, Throttle
+from xytable_common.node_utils import ConfigError, declare_schema, publish_raw, Throttle
 from xytable_common.runner import run_node
 from xytable_msgs.msg import ControllerState, EncoderSample
 
@@ -250,9 +250,7 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
 
     def _send(self, sp) -> None:
         """Publish a setpoint; one that answers a sample just taken ends its handling time."""
-        handle = self._sp_pub.handle       # Publisher.publish without its type checks
-        with handle:
-            handle.publish_raw(sp)
+        publish_raw(self._sp_pub, sp)
         if self._taken_ns:
             self._handling.note(time.perf_counter_ns() - self._taken_ns)
             self._taken_ns = 0
@@ -276,7 +274,7 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         self._core.adapt_deferred()      # the parameter update, out of the setpoint's latency
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # record-only stream: packed to CDR directly (conversions.ControllerStatePacker)
-        self._state_pub.publish(self._state_packer.pack(
+        publish_raw(self._state_pub, self._state_packer.pack(
             k, t_ns, self._core.mode_code, status, self._cfg.direction_dependent, out, ref_now,
             self._core.theta))
         if self._standard.due(k):

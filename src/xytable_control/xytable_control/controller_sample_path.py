@@ -16,6 +16,7 @@ from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, 
                                      REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC,
                                      SETPOINT_TOPIC)
 from xytable_common.hot_path import HotPath
+from xytable_common.node_utils import publish_raw
 from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
 
 from xytable_contract.codes import ENCODER_OK
@@ -150,7 +151,7 @@ class ControllerSamplePath:
         state, saturated = self._nominal.state_cdr()
         if saturated:
             self.counts['saturated'] += 1
-        self._state_pub.publish(state)
+        publish_raw(self._state_pub, state)
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         if self._standard.due(k):
             self._standard.publish(t_ns, *self._nominal.standard_values(),

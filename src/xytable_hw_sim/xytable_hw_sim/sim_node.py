@@ -46,7 +46,7 @@ from xytable_contract.params import HARDWARE_PARAMS, sample_period_s
 from xytable_contract.run_gate import RunGate
 from xytable_common.hot_path import HotPath
 from xytable_common.node_utils import (ConfigError, declare_schema, parse_subscriber_waits,
-                                       EXIT_RUNTIME_FAULT, Throttle)
+                                       EXIT_RUNTIME_FAULT, Throttle, publish_raw)
 from xytable_common.runner import run_node
 from xytable_msgs.msg import AmplifierSetpoint, EncoderSample, PlantTruth
 from xytable_msgs.srv import Step
@@ -237,13 +237,13 @@ class XYTableSimNode(SimWatch, ManagedHardware):
         core = self.core
         k, t_ns = core.k, core.t_ns(core.k)
         # The encoder first: it is what the controller waits for; clock and truth follow.
-        self._enc_pub.publish(self._encoder_packer.pack(core.plant, k, t_ns, core.period_ns,
-                                                        core.status()))
+        publish_raw(self._enc_pub, self._encoder_packer.pack(core.plant, k, t_ns,
+                                                             core.period_ns, core.status()))
         if core.lockstep:
-            self._clock_pub.publish(clock_cdr(t_ns))     # serialised here (cdr.clock_cdr)
-        # record-only stream: packed to CDR directly (conversions.TruthPacker)
-        if self._truth_pub is not None:
-            self._truth_pub.publish(self._truth_packer.pack(core.plant, core.last_step, k, t_ns))
+            publish_raw(self._clock_pub, clock_cdr(t_ns))    # serialised here (cdr.clock_cdr)
+        if self._truth_pub is not None:        # record-only, packed (conversions.TruthPacker)
+            publish_raw(self._truth_pub,
+                        self._truth_packer.pack(core.plant, core.last_step, k, t_ns))
         if core.mode == 'lockstep' and k and k % self._diag_every == 0 and not core.finished:
             self._publish_diagnostics()
 
