@@ -67,13 +67,15 @@ xytable_bootstrap() {
   local build_hash
   build_hash="$deps_hash-$(_xy_hash_files colcon.meta src)"
   if ! _xy_stamp_ok build "$build_hash" || [ ! -f "$XYTABLE_ROOT/install/setup.sh" ]; then
-    _xy_say "building the workspace (colcon build); first time ~30 s"
+    _xy_say "building the workspace (colcon build, then the numba kernels); first time ~45 s"
     (
       cd "$XYTABLE_ROOT"
       export VIRTUAL_ENV="$XYTABLE_VENV" PATH="$XYTABLE_VENV/bin:$PATH"
       export CMAKE_PREFIX_PATH="$XYTABLE_VENV" AMENT_PREFIX_PATH="$XYTABLE_VENV"
       _xy_run_logged colcon colcon build --base-paths src
     )
+    # the nodes' numba kernels compiled now (cached in install/), not at a node's first start
+    (cd "$XYTABLE_ROOT" && xytable_env && _xy_run_logged kernels python -m xytable_control.warm_kernels)
     _xy_stamp_set build "$build_hash"
   fi
 }

@@ -145,3 +145,9 @@ def test_a_non_finite_reference_and_a_non_finite_result():
     out_r = ref.update(on, points[24].position, points[24].velocity, points[24].acceleration)
     assert not out_c.ok and not out_r.ok
     assert out_c.da == out_r.da == (0, 0)
+
+
+def test_the_build_step_calls_every_node_kernel():
+    """tools/bootstrap.sh runs warm_kernels after colcon build: it must run on its own."""
+    from xytable_control import warm_kernels
+    assert warm_kernels.warm() > 0.0

@@ -50,15 +50,15 @@ class NominalPath:
         self.state_off = np.array([off[0], off[1], off[2], off[6], off[20], off[22], off[24],
                                    off[42], off[43]], np.int64)
         self.values = np.zeros(sk.STATE_VALUES)
-        self._values_u8 = self.values.view(np.uint8)
         self.res = np.zeros(sk.RES_SIZE, np.int64)
         self.safety = np.zeros(sk.SAFETY_SIZE)
         self._safety_of: MotionSafety | None = None
         self._allowed_until = None
         self._kernel = sk.nominal_sample
         self._law_of = self._flags_of = None     # the arrays the kernel's types were checked on
-        t0 = time.perf_counter()
-        self.run(b'', -1, 1, MotionSafety((0.0, 0.0), (-1.0, -1.0), (1.0, 1.0)))   # compile
+        t0 = time.perf_counter()     # both kernels compiled (or loaded) now, not in a sample
+        self.run(b'', -1, 1, MotionSafety((0.0, 0.0), (-1.0, -1.0), (1.0, 1.0)))
+        self._state_cdr(core.ks.copy(), self.res.copy(), self.state.copy(), self.values.copy())
         self.first_call_s = time.perf_counter() - t0
 
     def add_reference(self, samples, last: int) -> None:
@@ -107,12 +107,14 @@ class NominalPath:
     def state_cdr(self) -> tuple[bytes, bool]:
         """After a STEPPED run and its setpoint: the adaptation, then (the sample's
         ControllerState CDR, saturated on an axis)."""
-        ks = self._core.ks
-        saturated = sk.nominal_state(self.res, self.ring, self.state, self.state_off,
-                                     self.values, self._values_u8, ks.law, ks.flags, ks.theta,
-                                     ks.theta0, ks.gains, ks.lo, ks.hi, ks.deferred,
-                                     ks.covariance, ks.cov_p0, ks.cov_idx, ks.cov_nz, ks.out)
+        saturated = self._state_cdr(self._core.ks, self.res, self.state, self.values)
         return self.state.tobytes(), saturated != 0
+
+    def _state_cdr(self, ks, res, state, values) -> int:
+        return sk.nominal_state(res, self.ring, state, self.state_off, values,
+                                values.view(np.uint8), ks.law, ks.flags, ks.theta, ks.theta0,
+                                ks.gains, ks.lo, ks.hi, ks.deferred, ks.covariance, ks.cov_p0,
+                                ks.cov_idx, ks.cov_nz, ks.out)
 
     def standard_values(self) -> tuple:
         """(measured position [m], velocity estimate [m/s], DA) per axis of the last run."""
