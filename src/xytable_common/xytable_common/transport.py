@@ -1,12 +1,16 @@
 """The DDS transport settings of every xytable process: the packaged Fast DDS profile
-(``fastdds_profile.xml``: reliable writers heartbeat every 50 ms), applied before
-``rclpy.init`` unless the user names a profile file of their own.
+(``fastdds_profile.xml``: reliable writers heartbeat every 50 ms and do not answer a NACK
+within 10 ms of a sample's sending), applied before ``rclpy.init`` unless the user names a
+profile file of their own.
 
 Why: Fast DDS's reliable writer announces its samples every 3 s by default. A sample lost at
 the transport is sent again only after that announcement, and a writer that waits for its
 readers' acknowledgements (``Publisher.wait_for_all_acked``, before a node that is done is
 destroyed, so that the recorder has its last messages) waits for it too: up to 3 s a
-publisher, 50 ms with this profile.
+publisher, 50 ms with this profile. And with Fast DDS's nack suppression of 0 a writer
+starts a timer event for every sample it sends, which wakes its event thread: at 1 kHz 2.6 %
+of a core of the controller's process went to that thread, 0.9 % with 10 ms (a sample is
+only repeated at a NACK that comes after those 10 ms: at the next heartbeat).
 """
 from __future__ import annotations
 
@@ -16,6 +20,7 @@ from pathlib import Path
 PROFILE_ENV = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 PROFILE_FILE = Path(__file__).with_name('fastdds_profile.xml')
 HEARTBEAT_PERIOD_S = 0.05     # the profile's reliable-writer heartbeat period [s]
+NACK_SUPPRESSION_S = 0.01     # the profile's reliable-writer nack suppression [s]
 
 
 def use_transport_profile(environ=os.environ) -> str | None:
