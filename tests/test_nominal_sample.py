@@ -79,11 +79,12 @@ def _script(ctl):
     return steps
 
 
-def _run(engine: str, domain: int) -> dict:
+def _run(engine: str, domain: int, clock_mode: str = 'lockstep') -> dict:
     import rclpy
     from rclpy.parameter import Parameter
     rclpy.init(args=['--ros-args', '-p', f'engine:={engine}', '-p', 'sample_rate_hz:=1000.0',
-                     '-p', 'reference_wait_s:=0.0'], domain_id=domain)
+                     '-p', 'reference_wait_s:=0.0', '-p', f'clock_mode:={clock_mode}'],
+               domain_id=domain)
     try:
         from xytable_control.controller_node import ControllerNode
         node = ControllerNode()
@@ -95,7 +96,9 @@ def _run(engine: str, domain: int) -> dict:
                 node._on_taken([(arg, None)])
             else:
                 node.set_parameters([Parameter(arg[0], value=arg[1])])
-        result = {'setpoints': node._sp_pub.sent, 'states': node._state_pub.sent,
+        held = len(node._states)           # realtime: the last batch of states, not out yet
+        node.flush_states()
+        result = {'setpoints': node._sp_pub.sent, 'states': node._state_pub.sent, 'held': held,
                   'gate': dict(node._gate.counts), 'counts': dict(node.counts),
                   'trip': node._safety.trip, 'rejoins': list(node._rejoin.started)}
         node.destroy_node()
@@ -124,3 +127,16 @@ def test_the_nominal_sample_gives_the_python_engines_messages(ros_env):
     assert gate['long_gaps'] == 1 and gate['hardware_fault'] == 6
     assert gate['period_mismatch'] == 1 and gate['malformed'] == 1
     assert gate['missing_reference'] >= 1
+    assert fast['held'] == ref['held'] == 0          # lockstep: every state at once
+
+
+def test_in_realtime_the_states_go_out_in_batches_and_all_of_them(ros_env):
+    """Realtime: the nominal samples' states are held for a batch (STATE_BATCH_S, 10 at
+    1 kHz) and the rest at once; flushed, the same messages as lockstep's."""
+    from xytable_control.compiled import numba_available
+    if not numba_available():
+        pytest.skip('numba is not installed')
+    domain = int(ros_env['ROS_DOMAIN_ID'])
+    ref, rt = _run('python', domain), _run('compiled', domain, 'realtime')
+    assert 0 < rt['held'] < 10
+    assert rt['states'] == ref['states'] and rt['setpoints'] == ref['setpoints']

@@ -274,7 +274,7 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         self._core.adapt_deferred()      # the parameter update, out of the setpoint's latency
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         # record-only stream: packed to CDR directly (conversions.ControllerStatePacker)
-        publish_raw(self._state_pub, self._state_packer.pack(
+        self._publish_state(self._state_packer.pack(
             k, t_ns, self._core.mode_code, status, self._cfg.direction_dependent, out, ref_now,
             self._core.theta))
         if self._standard.due(k):

@@ -26,6 +26,7 @@ from xytable_control.compiled import CompiledController, NOT_NOMINAL, STEPPED
 
 HOUSEKEEPING_S = 0.05    # the executor's turn [s] (HotPath)
 WATCH_PERIOD_S = 0.01    # the watch's period [s]
+STATE_BATCH_S = 0.01     # realtime: the record-only state goes out in batches this long [s]
 
 
 class ControllerSamplePath:
@@ -61,6 +62,10 @@ class ControllerSamplePath:
                                 lambda raw, _info: self._on_reference(raw),
                                 REFERENCE_QOS, raw=True)
         self._encoder_qos, self._realtime = encoder_qos, clock_mode == 'realtime'
+        # realtime: the nominal samples' states in batches (_publish_state); lockstep: each
+        self._state_batch = max(1, round(STATE_BATCH_S / dt)) if self._realtime else 1
+        self._states: list[bytes] = []
+        self._states_since = 0.0
         # a lockstep hardware paused (~/pause, ~/step) is silent, not lost
         self._hw_paused = False
         self.create_subscription(Bool, PAUSED_TOPIC, self._on_paused,
@@ -151,13 +156,31 @@ class ControllerSamplePath:
         state, saturated = self._nominal.state_cdr()
         if saturated:
             self.counts['saturated'] += 1
-        publish_raw(self._state_pub, state)
+        self._publish_state(state, batch=True)
         t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
         if self._standard.due(k):
             self._standard.publish(t_ns, *self._nominal.standard_values(),
                                    None if ref_now is None else ref_now[0])
         if self._lockstep and k and k % self._diag_every == 0:
             self._publish_diagnostics()
+
+    def _publish_state(self, data: bytes, batch: bool = False) -> None:
+        """The record-only ControllerState, in sample order. In realtime a nominal sample's
+        is held for a batch of STATE_BATCH_S: each publication to another process costs the
+        writer a wake-up of the reader's thread (20-40 us of this thread here, a third of a
+        1 kHz sample's CPU), a batch about one. Any other sample's, a stop and the watch
+        (at STATE_BATCH_S) send what is held."""
+        if not self._states:
+            self._states_since = time.monotonic()
+        self._states.append(data)
+        if not batch or len(self._states) >= self._state_batch:
+            self.flush_states()
+
+    def flush_states(self) -> None:
+        """Publish the states held for a batch."""
+        for data in self._states:
+            publish_raw(self._state_pub, data)
+        self._states.clear()
 
     def _decoded(self, taken: list) -> list:
         """[(raw, info)] -> [(EncoderView, info)]; what does not decode is counted, logged

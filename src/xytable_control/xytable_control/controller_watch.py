@@ -14,6 +14,7 @@ from xytable_contract.topics import ENCODER_TOPIC, REFERENCE_TOPIC
 from xytable_common.node_utils import diagnostic_status, log_info
 from xytable_msgs.msg import EncoderSample
 
+from xytable_control.controller_sample_path import STATE_BATCH_S
 from xytable_control.friction_model import parameter_names
 from xytable_control.input_gate import controller_status
 from xytable_control.param_files import save_parameter_vector
@@ -89,6 +90,8 @@ class ControllerWatch:
 
     def _on_watch(self) -> None:
         now = time.monotonic()
+        if self._states and now - self._states_since >= STATE_BATCH_S:
+            self.flush_states()            # a batch that a stall or the end left short
         if self._hw_paused and self._last_rx is not None:
             self._last_rx = now            # the pause is nobody's silence
         if self._encoder_sub is None:
@@ -143,6 +146,7 @@ class ControllerWatch:
 
     def safe_stop(self) -> None:
         """Save the adapted parameters and report the final counters."""
+        self.flush_states()
         if self._save_file:
             save_parameter_vector(self._save_file, self._core.theta, parameter_names(), {
                 'mode': self._cfg.mode, 'friction_model': self._cfg.friction_model,
