@@ -98,18 +98,20 @@ def engine_prose(res: dict) -> str:
     handling, update = (res.get('controller_handling_p50_us_compiled'),
                         res.get('controller_update_in_node_p50_us_compiled'))
     rest = ('' if handling is None or update is None else
-            f' Between the two medians lie {handling - update:.0f} µs of a compiled sample\'s '
-            'handling that are the node\'s Python and rclpy around the core (decoding the '
-            'encoder message, the input gate, the reference buffer, packing and publishing the '
-            'setpoint), which the engine does not touch.')
+            f' The other {handling - update:.0f} µs of a compiled sample\'s handling are the '
+            'setpoint\'s publication to its two readers (the emulator and the recorder) and '
+            'the node\'s Python around the kernel.')
     return (f'**The compiled engine on the sample path.** The controller update costs '
             f'{g("controller_update_us_compiled", "{:.1f}")} µs a call with `engine: compiled` '
             f'(the default; numba kernels, bit-identical) against '
             f'{g("controller_update_us", "{:.1f}")} µs with `python`. In the node (composed '
-            f'lockstep, 1 kHz) the update took p50 '
-            f'{g("controller_update_in_node_p50_us_compiled", "{:.0f}")} µs compiled and '
-            f'{g("controller_update_in_node_p50_us_python", "{:.0f}")} µs python, of a '
-            f'sample\'s handling (take → setpoint publish) of p50 '
+            f'lockstep, 1 kHz) the compiled engine answers the usual sample with one kernel '
+            f'call from the encoder\'s CDR to the setpoint\'s (`sample_kernel.py`: decoding, '
+            f'the input gate\'s conditions, the reference, the safety limits, the law, the '
+            f'setpoint), p50 {g("controller_update_in_node_p50_us_compiled", "{:.0f}")} µs, '
+            f'where the python engine\'s update alone took p50 '
+            f'{g("controller_update_in_node_p50_us_python", "{:.0f}")} µs; a sample\'s handling '
+            f'(take → setpoint publish) took p50 '
             f'{g("controller_handling_p50_us_compiled", "{:.0f}")} and '
             f'{g("controller_handling_p50_us_python", "{:.0f}")} µs: ratio '
             f'{g("controller_handling_ratio", "{:.2f}")} ({target(res, "controller_handling_ratio")}).'

@@ -62,8 +62,8 @@ def _graph_rows(res: dict, f) -> list[tuple[str, str, str]]:
          f'{f("controller_handling_p50_us_compiled", "{:.0f}")} µs compiled / '
          f'{f("controller_handling_p50_us_python", "{:.0f}")} µs python',
          f'ratio {f("controller_handling_ratio", "{:.2f}")} '
-         f'({target(res, "controller_handling_ratio")}); of it the controller update '
-         f'{f("controller_update_in_node_p50_us_compiled", "{:.0f}")} / '
+         f'({target(res, "controller_handling_ratio")}); of it the nominal sample\'s kernel '
+         f'{f("controller_update_in_node_p50_us_compiled", "{:.0f}")} µs / the update '
          f'{f("controller_update_in_node_p50_us_python", "{:.0f}")} µs'),
         ('lockstep graph 200 Hz (recorder included)', f('lockstep_samples_per_s_200hz', '{:.0f} samples/s'),
          f'RTF {f("lockstep_rtf_200hz", "{:.2f}")}, ratio {f("lockstep_ratio_200hz", "{:.3f}")} '
