@@ -277,11 +277,8 @@ class ControllerNode(ControllerSamplePath, ControllerWatch, Node):
         self._publish_state(self._state_packer.pack(
             k, t_ns, self._core.mode_code, status, self._cfg.direction_dependent, out, ref_now,
             self._core.theta))
-        if self._standard.due(k):
-            self._standard.publish(t_ns, out.position_measured_m, out.velocity_estimate_mps, da,
-                                   None if ref_now is None else ref_now[0])
-        if self._lockstep and k and k % self._diag_every == 0:
-            self._publish_diagnostics()
+        self._sample_streams(k, stamp, ref_now,
+                             lambda: (out.position_measured_m, out.velocity_estimate_mps, da))
 
 
 def main(args=None) -> int:

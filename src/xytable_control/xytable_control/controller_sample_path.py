@@ -157,9 +157,13 @@ class ControllerSamplePath:
         if saturated:
             self.counts['saturated'] += 1
         self._publish_state(state, batch=True)
-        t_ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+        self._sample_streams(k, stamp, ref_now, self._nominal.standard_values)
+
+    def _sample_streams(self, k: int, stamp, ref_now, standard_values) -> None:
+        """After a sample's state: the standard topics when due (``standard_values()``: the
+        measured position, velocity estimate and DA per axis) and lockstep's diagnostics."""
         if self._standard.due(k):
-            self._standard.publish(t_ns, *self._nominal.standard_values(),
+            self._standard.publish(stamp.sec * 1_000_000_000 + stamp.nanosec, *standard_values(),
                                    None if ref_now is None else ref_now[0])
         if self._lockstep and k and k % self._diag_every == 0:
             self._publish_diagnostics()
@@ -170,11 +174,11 @@ class ControllerSamplePath:
         writer a wake-up of the reader's thread (20-40 us of this thread here, a third of a
         1 kHz sample's CPU), a batch about one. Any other sample's, a stop and the watch
         (at STATE_BATCH_S) send what is held."""
-        if not self._states:
-            self._states_since = time.monotonic()
         self._states.append(data)
         if not batch or len(self._states) >= self._state_batch:
             self.flush_states()
+        elif len(self._states) == 1:       # a batch begins: the watch sends it by its age
+            self._states_since = time.monotonic()
 
     def flush_states(self) -> None:
         """Publish the states held for a batch."""
