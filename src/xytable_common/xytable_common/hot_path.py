@@ -34,11 +34,11 @@ class HotPath:
     services, QoS event handlers, timers, subscriptions) in Python for each callback they run:
     measured here, about 0.25 ms a callback, so the emulator spent 88 % of a core at 1 kHz and
     setpoints came late. A HotPath's subscriptions sit in a callback group no executor serves;
-    it waits on them directly (the way rclpy's own ``wait_for_message`` does), takes every
-    queued message with its MessageInfo and calls ``handler(msg, info)``; an optional deadline
-    (the next sample instant of a real-time clock) wakes it on time. Everything else of the
-    node (parameters, services, diagnostics and watchdog timers) is served by the executor
-    every ``housekeeping_s``, and never when a deadline is closer than its margin.
+    it waits on them directly (the way rclpy's own ``wait_for_message`` does), takes a ready
+    subscription's message with its MessageInfo and calls ``handler(msg, info)``; an optional
+    deadline (the next sample instant of a real-time clock) wakes it on time. Everything else
+    of the node (parameters, services, diagnostics and watchdog timers) is served by the
+    executor every ``housekeeping_s``, and never when a deadline is closer than its margin.
 
     The HotPaths of several nodes in one process (the composed rig) are absorbed into one,
     which then serves all of them in one thread.
@@ -161,17 +161,23 @@ class HotPath:
 
     @staticmethod
     def _take(handle, msg_type, raw: bool, handler, batch: bool) -> None:
-        """Every message queued on one subscription, to its handler."""
-        taken_all = []
+        """A ready subscription's message to its handler; with ``batch`` every message queued.
+
+        One message a wake-up: the wait set is level-triggered (a subscription with messages
+        left is ready again at once), and the take that finds the queue empty, which draining
+        it costs, is ~3 us here (a lockstep sample has two on its path)."""
         with handle:
+            if not batch:
+                taken = handle.take_message(msg_type, raw)
+                if taken is not None:
+                    handler(*taken)
+                return
+            taken_all = []
             while True:
                 taken = handle.take_message(msg_type, raw)
                 if taken is None:
                     break
-                if batch:
-                    taken_all.append(taken)
-                else:
-                    handler(*taken)
+                taken_all.append(taken)
         if taken_all:
             handler(taken_all)
 
