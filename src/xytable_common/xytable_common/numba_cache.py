@@ -1,5 +1,5 @@
-"""numba's on-disk cache of a module whose kernels call kernels of other modules (pure: no
-numba import).
+"""numba's on-disk cache of a module whose kernels call kernels of other modules, and a
+kernel's compiled entry point (pure: no numba import).
 
 numba checks a cached function against its own source file only: a kernel compiled with a
 callee of another module into it would stay the old one after that callee changed.
@@ -34,3 +34,17 @@ def drop_stale_cache(module_file: str, sources: list[str]) -> None:
             fh.write(digest)
     except OSError:              # a read-only install: numba caches elsewhere, or not at all
         pass
+
+
+def entry_point(dispatcher):
+    """The compiled function of a numba dispatcher with one signature, called without the
+    dispatcher's type resolution of its arguments (for the controller's nominal sample with
+    its 23 arguments 1.2 against 1.8 us a call here), or the dispatcher itself where numba
+    does not expose it. The compiled wrapper checks that each argument is a buffer, not its
+    dtype: a caller goes through the dispatcher again whenever the arrays it passes are new
+    ones, and passes scalars of the types of the first call."""
+    try:
+        (signature,) = dispatcher.signatures
+        return dispatcher.overloads[signature].entry_point
+    except (AttributeError, KeyError, ValueError):
+        return dispatcher

@@ -84,8 +84,7 @@ class ControllerSamplePath:
         # taken as CDR and decoded with struct (conversions.encoder_from_cdr): the rosidl
         # message's Python setters cost more than the rest of taking a sample
         # realtime: a burst after a host stall is handed over whole (batch)
-        handler = ((lambda taken: self._on_taken(taken)) if self._realtime
-                   else (lambda raw, info: self._on_taken([(raw, info)])))
+        handler = (lambda taken: self._on_taken(taken)) if self._realtime else self._on_one_taken
         self._encoder_sub = self.hot_path.subscribe(EncoderSample, ENCODER_TOPIC,
                                                     handler, self._encoder_qos, raw=True,
                                                     batch=self._realtime)
@@ -95,11 +94,22 @@ class ControllerSamplePath:
 
     def _on_taken(self, taken: list) -> None:
         """Encoder messages as taken from DDS (their handling time starts here)."""
+        if len(taken) == 1:
+            self._on_one_taken(*taken[0])
+            return
         self._taken_ns = time.perf_counter_ns()
         try:
-            if self._nominal is None or len(taken) != 1 or not self._nominal_open() \
-                    or not self._nominal_sample(*taken[0]):
-                self._on_burst(self._decoded(taken))
+            self._on_burst(self._decoded(taken))
+        finally:          # a setpoint sent later (a sample that waited) is not this take's
+            self._taken_ns = 0
+
+    def _on_one_taken(self, raw: bytes, info) -> None:
+        """One encoder message as taken (lockstep's handler; realtime's in a take of one)."""
+        self._taken_ns = time.perf_counter_ns()
+        try:
+            if self._nominal is None or not self._nominal_open() \
+                    or not self._nominal_sample(raw, info):
+                self._on_burst(self._decoded([(raw, info)]))
         finally:          # a setpoint sent later (a sample that waited) is not this take's
             self._taken_ns = 0
 

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from xytable_common.numba_cache import entry_point
 from xytable_control import sample_kernel as sk
 from xytable_control.compiled_kernels import O_DA, O_MEASURED, O_VELOCITY
 from xytable_control.conversions import ControllerStatePacker, SetpointPacker
@@ -17,19 +18,6 @@ def ring_size(horizon_samples: int) -> int:
     """Slots of the reference ring: a power of two over four horizons (the trajectory streams
     one horizon ahead of the encoder, in chunks), at least 4096."""
     return 1 << max(12, (4 * int(horizon_samples)).bit_length())
-
-
-def _entry_point(dispatcher):
-    """The compiled function of a numba dispatcher with one signature, called without the
-    dispatcher's type resolution of its 23 arguments (1.8 against 1.2 us a call here), or the
-    dispatcher itself where numba does not expose it. The compiled wrapper checks that each
-    argument is a buffer, not its dtype: NominalPath.run goes through the dispatcher again
-    whenever the arrays it is given are new ones."""
-    try:
-        (signature,) = dispatcher.signatures
-        return dispatcher.overloads[signature].entry_point
-    except (AttributeError, KeyError, ValueError):
-        return dispatcher
 
 
 class NominalPath:
@@ -54,11 +42,12 @@ class NominalPath:
         self.safety = np.zeros(sk.SAFETY_SIZE)
         self._safety_of: MotionSafety | None = None
         self._allowed_until = None
-        self._kernel = sk.nominal_sample
+        self._kernel, self._state_kernel = sk.nominal_sample, sk.nominal_state
         self._law_of = self._flags_of = None     # the arrays the kernel's types were checked on
         t0 = time.perf_counter()     # both kernels compiled (or loaded) now, not in a sample
         self.run(b'', -1, 1, MotionSafety((0.0, 0.0), (-1.0, -1.0), (1.0, 1.0)))
         self._state_cdr(core.ks.copy(), self.res.copy(), self.state.copy(), self.values.copy())
+        self._state_kernel = entry_point(sk.nominal_state)     # its types are the node's
         self.first_call_s = time.perf_counter() - t0
 
     def add_reference(self, samples, last: int) -> None:
@@ -96,7 +85,8 @@ class NominalPath:
                             ks.cal, ks.kx, ks.kn, ks.ka, ks.kb, ks.kbu, ks.kl, ks.kmass, ks.law,
                             ks.flags, ks.theta, ks.force, ks.deferred, ks.out)
             code = sk.nominal_sample(raw, last, period_ns, *self._arrays)
-            self._kernel = _entry_point(sk.nominal_sample)
+            self._kernel = entry_point(sk.nominal_sample)
+            self._state_kernel = sk.nominal_state          # and the state's on its next call
             return code
         return self._kernel(raw, last, period_ns, *self._arrays)
 
@@ -108,13 +98,15 @@ class NominalPath:
         """After a STEPPED run and its setpoint: the adaptation, then (the sample's
         ControllerState CDR, saturated on an axis)."""
         saturated = self._state_cdr(self._core.ks, self.res, self.state, self.values)
+        if self._state_kernel is sk.nominal_state:       # types checked on new arrays
+            self._state_kernel = entry_point(sk.nominal_state)
         return self.state.tobytes(), saturated != 0
 
     def _state_cdr(self, ks, res, state, values) -> int:
-        return sk.nominal_state(res, self.ring, state, self.state_off, values,
-                                values.view(np.uint8), ks.law, ks.flags, ks.theta, ks.theta0,
-                                ks.gains, ks.lo, ks.hi, ks.deferred, ks.covariance, ks.cov_p0,
-                                ks.cov_idx, ks.cov_nz, ks.out)
+        return self._state_kernel(res, self.ring, state, self.state_off, values,
+                                  values.view(np.uint8), ks.law, ks.flags, ks.theta, ks.theta0,
+                                  ks.gains, ks.lo, ks.hi, ks.deferred, ks.covariance, ks.cov_p0,
+                                  ks.cov_idx, ks.cov_nz, ks.out)
 
     def standard_values(self) -> tuple:
         """(measured position [m], velocity estimate [m/s], DA) per axis of the last run."""
