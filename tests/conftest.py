@@ -37,15 +37,16 @@ def ros_env():
 @pytest.fixture(scope='session')
 def reference_runs(tmp_path_factory):
     """Two-cycle lockstep runs shared by several tests: PD, adaptive full from 0 %, and a repeat
-    of the latter with the same seed on the controller's other engine (python; the default
-    is compiled)."""
+    of the latter with the same seed on the controller's and the emulator's other engine
+    (python; the default is compiled)."""
     base = tmp_path_factory.mktemp('runs')
     env = dict(os.environ, ROS_DOMAIN_ID=str(_BLOCK + (_BASE - 1) % 100),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     runs = {}
     for name, scenario, extra in (('pd', 'pd', []), ('adaptive', 'full-unknown-adaptive', []),
                                   ('adaptive_again', 'full-unknown-adaptive',
-                                   ['--set', 'controller.engine=python']),
+                                   ['--set', 'controller.engine=python',
+                                    '--set', 'xytable_hw_sim.engine=python']),
                                   ('adaptive_composed', 'full-unknown-adaptive', ['--compose'])):
         bag = str(base / name)
         proc = xytable(['run', '--scenario', scenario, '--cycles', '2', '--seed', '5', '--bag', bag,

@@ -55,8 +55,9 @@ def _raw_messages(bag: str) -> dict:
 
 
 def test_compiled_and_python_engines_give_identical_bags(reference_runs):
-    """The controller's compiled engine (the default) and its python reference: the same
-    run, message for message and byte for byte, on the sample path and in the record."""
+    """The compiled engines (the default) of the controller and the emulator and their python
+    references: the same run, message for message and byte for byte, on the sample path and
+    in the record."""
     a = _raw_messages(reference_runs['adaptive'])
     b = _raw_messages(reference_runs['adaptive_again'])
     for topic in ('/table/encoder', '/table/setpoint', '/controller/state', '/table/truth'):
@@ -64,6 +65,8 @@ def test_compiled_and_python_engines_give_identical_bags(reference_runs):
         assert a[topic] == b[topic], topic
     assert 'engine compiled: first call' in _log(reference_runs['adaptive'], 'controller')
     assert 'engine compiled' not in _log(reference_runs['adaptive_again'], 'controller')
+    assert 'plant compiled' in _log(reference_runs['adaptive'], 'hardware')
+    assert 'plant python' in _log(reference_runs['adaptive_again'], 'hardware')
 
 
 def _log(bag: str, label: str) -> str:

@@ -79,6 +79,16 @@ class TruthPacker:
         self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('d', 10)
                         .add('i', 2).add('?', 2))
 
+    @property
+    def offsets(self) -> list[int]:
+        """Each field's byte offset in the packed message (fast_plant writes there)."""
+        return self._layout.offsets
+
+    @property
+    def blank(self) -> bytes:
+        """The packed message with every field 0 (its frame_id and padding in place)."""
+        return self._layout.pack(*[0] * len(self._layout.offsets))
+
     def pack(self, plant: XYTablePlant, rec: SampleRecord | None, sample: int, t_ns: int) -> bytes:
         """The serialised PlantTruth of sample k."""
         sec, nsec = divmod(t_ns, 1_000_000_000)
@@ -103,9 +113,34 @@ class EncoderPacker:
         self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('I')
                         .add('i', 2).add('B'))
 
+    @property
+    def offsets(self) -> list[int]:
+        """Each field's byte offset in the packed message (fast_plant writes there)."""
+        return self._layout.offsets
+
+    @property
+    def blank(self) -> bytes:
+        """The packed message with every field 0 (its frame_id and padding in place)."""
+        return self._layout.pack(*[0] * len(self._layout.offsets))
+
     def pack(self, plant: XYTablePlant, sample: int, t_ns: int, period_ns: int,
              status: int) -> bytes:
         """The serialised EncoderSample of sample k."""
         sec, nsec = divmod(t_ns, 1_000_000_000)
         cx, cy = plant.encoder_counts()
         return self._layout.pack(sec, nsec, sample, period_ns, cx, cy, status)
+
+
+def packers(plant, frame_id: str):
+    """(encoder, truth) packers of a plant's per-sample messages: the kernels' (fast_plant)
+    for the compiled engine's plant."""
+    encoder, truth = EncoderPacker(frame_id), TruthPacker(frame_id)
+    if engine_of(plant) != 'compiled':
+        return encoder, truth
+    from xytable_hw_sim.fast_plant import EncoderCdr, TruthCdr       # numba
+    return EncoderCdr(encoder), TruthCdr(truth)
+
+
+def engine_of(plant) -> str:
+    """What steps the plant: compiled (fast_plant.CompiledPlant) or python."""
+    return 'compiled' if getattr(plant, 'engine', 'python') == 'compiled' else 'python'

@@ -18,6 +18,15 @@ from xytable_hw_sim.rig_params import AxisParams, RigParams
 from xytable_hw_sim.rig_effects import AxisEffects, EFFECT_FIELDS
 from xytable_hw_sim.table2 import table2_axes
 
+ENGINES = ('compiled', 'python')
+
+
+def numba_available() -> bool:
+    """Whether numba can be imported here (the compiled engine needs it)."""
+    import importlib.util
+    return importlib.util.find_spec('numba') is not None
+
+
 AXIS_FIELDS = list(AxisParams.__dataclass_fields__)
 AXIS_UNITS = {
     'mass_kg': 'inertia theta [kg]', 'coulomb_pos_n': 'Coulomb friction a_c+ [N]',
@@ -53,6 +62,10 @@ EMULATOR_PARAMS: list[Param] = [
     Param('table2_file', '', 'Table 2 YAML in paper units ("" = packaged)'),
     Param('start_paused', False, 'lockstep: hold the sample clock at sample 0 until ~/step or '
           '~/resume'),
+    Param('engine', 'compiled' if numba_available() else 'python', "the plant's sample step "
+          'and its encoder and truth messages: compiled (numba kernels, bit-identical to '
+          "python; the default where numba is present; the Appendix plant: with a rig effect "
+          'on, the plant steps in Python either way) | python (the reference)', choices=ENGINES),
 ]
 
 # Fault injection: what the safety limits exist for (off by default).
@@ -136,6 +149,9 @@ def validate(p: Mapping[str, Any]) -> tuple[RigParams, tuple[float, float], tupl
                     int(p['da_max']), bool(p['ripple_enabled']), effects,
                     int(p.get('rig.delay_samples', 0)))
     rig.validate()
+    if p.get('engine') == 'compiled' and not numba_available():
+        raise ValueError('parameter engine = compiled needs numba, which is not installed '
+                         'here; set engine: python (the reference, bit-identical and slower)')
     return rig, init, travel
 
 

@@ -159,11 +159,15 @@ class XYTablePlant:
     def encoder_counts(self) -> tuple[int, int]:
         """Measured output pos = round((z - off) / fac) per axis [counts] (on the rig: z of the
         side the encoder is on, the motor shaft unless configured otherwise)."""
-        px, py = self.params.x, self.params.y
         if self._rig is not None:
             zx, zy = (a.encoder_position_m for a in self._rig)
         else:
             zx, zy = self._x.position_m, self._y.position_m
+        return self.counts_of(zx, zy)
+
+    def counts_of(self, zx: float, zy: float) -> tuple[int, int]:
+        """The encoder counts of the positions (x, y) [m] of the encoders' sides."""
+        px, py = self.params.x, self.params.y
         return (round_half_away((zx - px.encoder_offset_m) / px.encoder_scale_m_per_count),
                 round_half_away((zy - py.encoder_offset_m) / py.encoder_scale_m_per_count))
 

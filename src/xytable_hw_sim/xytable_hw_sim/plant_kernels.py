@@ -25,15 +25,20 @@ from numba import njit
 
 def pack_plant(plant) -> tuple[np.ndarray, np.ndarray]:
     """(parameters (2, 14), state (2, 2)) of an Appendix XYTablePlant."""
+    (px, py), (vx, vy) = plant.position_m, plant.velocity_mps
+    return plant_rows(plant.params), np.array([[px, vx], [py, vy]])
+
+
+def plant_rows(params) -> np.ndarray:
+    """The parameters (2, 14) of a RigParams' axes."""
     rows = []
-    for ap in (plant.params.x, plant.params.y):
+    for ap in (params.x, params.y):
         rows.append([ap.mass_kg, ap.coulomb_pos_n, ap.coulomb_neg_n, ap.viscous_pos_nspm,
                      ap.viscous_neg_nspm, ap.periodic_pos_n, ap.periodic_neg_n,
                      ap.periodic_freq_radpm, ap.periodic_phase_pos_rad, ap.periodic_phase_neg_rad,
                      ap.ripple_n, ap.da_gain_counts_per_n, ap.encoder_offset_m,
                      ap.encoder_scale_m_per_count])
-    (px, py), (vx, vy) = plant.position_m, plant.velocity_mps
-    return np.array(rows, dtype=np.float64), np.array([[px, vx], [py, vy]])
+    return np.array(rows, dtype=np.float64)
 
 
 @njit(cache=True)

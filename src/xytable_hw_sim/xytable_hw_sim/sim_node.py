@@ -9,11 +9,10 @@ start / pacing / end in xytable_contract.run_gate); this node converts, calls it
 Clock modes:
 
 lockstep
-    The emulator owns a simulated sample clock and publishes it on /clock. After publishing
-    encoder sample k it waits for the setpoint of sample k + 1, then integrates [t_k, t_(k+1))
-    with the setpoint of sample k. Deterministic and as fast as the graph allows. A controller
-    that stays silent for ``lockstep_timeout_s`` (wall clock) trips the watchdog: zero current,
-    latched fault, and the emulator then runs on in real time so the coast-down is recorded.
+    The emulator owns a simulated sample clock (on /clock). After encoder sample k it waits for
+    the setpoint of k + 1, then integrates [t_k, t_(k+1)) with the setpoint of k: deterministic,
+    as fast as the graph allows. A controller silent for ``lockstep_timeout_s`` (wall) trips
+    the watchdog: zero current, latched fault, and the emulator runs on in real time.
 realtime
     The wall-clock sample clock (:mod:`sample_clock`) defines the instants t_k = t_0 + k Ts; a
     timer phased to it wakes the node at each. Every instant produces its encoder sample, in
@@ -62,9 +61,8 @@ from xytable_hw_sim.sample_clock import warm_up
 from xytable_hw_sim.sim_watch import SimWatch
 
 class XYTableSimNode(SimWatch, ManagedHardware):
-    """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``), a managed node
-    (xytable_common.managed): the parameters are declared at construction, checked and turned
-    into the emulator's core by configure; activate enables the amplifiers.
+    """The hardware-emulation node (``ros2 run xytable_hw_sim sim_node``), managed: parameters
+    declared at construction, checked and made the core by configure; activate enables it.
 
     A hardware kind built on this node (xytable_hw_replay) replaces the table behind the
     encoders: its own parameters (``extra_params``), its plant (``make_plant``) and whether that
@@ -78,7 +76,11 @@ class XYTableSimNode(SimWatch, ManagedHardware):
 
     def make_plant(self, rig, seed: int, initial, params: dict):
         """The table behind the amplifiers and encoders, from the checked parameters: the
-        emulator's plant (Table 2, the rig's effects, the seeded torque ripple)."""
+        emulator's plant (Table 2, the rig's effects, the seeded torque ripple), the Appendix
+        plant in kernels with engine compiled (fast_plant)."""
+        if params['engine'] == 'compiled' and rig.appendix:
+            from xytable_hw_sim.fast_plant import CompiledPlant     # numba
+            return CompiledPlant(rig, seed, initial)
         return XYTablePlant(rig, seed, initial)
 
     def __init__(self) -> None:
@@ -141,7 +143,8 @@ class XYTableSimNode(SimWatch, ManagedHardware):
             self.own(self.create_timer(self._diag_period, self._publish_diagnostics,
                                        clock=self._wall))
         return (f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
-                f'{"on" if self._rig.ripple_enabled else "off"}')
+                f'{"on" if self._rig.ripple_enabled else "off"}, plant '
+                f'{conversions.engine_of(self.core.plant)}')
 
     def activate_hw(self) -> str:
         """The amplifiers enabled; after a deactivate (a fault's reset) only through the
@@ -183,8 +186,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
         self._extra_waits = parse_subscriber_waits(p['wait_for_subscribers'])
         self._diag_period = p['diagnostics_period_s']
         self._frame = p['frame_id']
-        self._truth_packer = conversions.TruthPacker(self._frame)
-        self._encoder_packer = conversions.EncoderPacker(self._frame)
+        self._encoder_packer, self._truth_packer = conversions.packers(plant, self._frame)
         timeout = max(1, int(math.ceil(p['setpoint_timeout_s'] / self._dt)))
         gate = RunGate(max_samples=p['max_samples'], lag_limit=p['recorder_lag_limit'],
                        recorder_timeout_s=p['recorder_timeout_s'],
@@ -210,8 +212,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
         self._enc_pub = own(self.create_publisher(EncoderSample, ENCODER_TOPIC, qos))
         self._truth_pub = (own(self.create_publisher(PlantTruth, TRUTH_TOPIC, qos))
                            if self.publishes_truth else None)
-        self._clock_pub = own(self.create_publisher(Clock, CLOCK_TOPIC,
-                                                    CLOCK_QOS))
+        self._clock_pub = own(self.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS))
         self._diag_pub = own(self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                    DIAGNOSTICS_QOS))
         core = self.core
@@ -223,8 +224,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
         own(hot.subscribe(UInt64, RUN_END_TOPIC,
                           lambda msg, _info: core.run_end(int(msg.data)), RUN_END_QOS))
         hot.set_deadline(core.next_instant, core.tick)
-        self._paused_pub = own(self.create_publisher(Bool, PAUSED_TOPIC,
-                                                     RUN_END_QOS))
+        self._paused_pub = own(self.create_publisher(Bool, PAUSED_TOPIC, RUN_END_QOS))
         self._publish_held()
         own(self.create_service(Trigger, '~/pause', lambda _req, res: self._clock_service(
             res, *core.pause())))
