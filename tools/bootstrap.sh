@@ -75,7 +75,8 @@ xytable_bootstrap() {
       _xy_run_logged colcon colcon build --base-paths src
     )
     # the nodes' numba kernels compiled now (cached in install/), not at a node's first start
-    (cd "$XYTABLE_ROOT" && xytable_env && _xy_run_logged kernels python -m xytable_control.warm_kernels)
+    (cd "$XYTABLE_ROOT" && xytable_env && _xy_run_logged kernels python -m xytable_control.warm_kernels \
+      && _xy_run_logged kernels-hw python -m xytable_hw_sim.fast_plant)
     _xy_stamp_set build "$build_hash"
   fi
 }

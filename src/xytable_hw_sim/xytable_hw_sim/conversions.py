@@ -144,3 +144,11 @@ def packers(plant, frame_id: str):
 def engine_of(plant) -> str:
     """What steps the plant: compiled (fast_plant.CompiledPlant) or python."""
     return 'compiled' if getattr(plant, 'engine', 'python') == 'compiled' else 'python'
+
+
+def engine_said(plant) -> str:
+    """The plant's engine as the node's configure log says it, with the kernels' first call
+    (compile or cache load, paid at configure and never in a sample)."""
+    if engine_of(plant) != 'compiled':
+        return 'python'
+    return f'compiled (first call, compile or cache load: {plant.first_call_s:.2f} s)'

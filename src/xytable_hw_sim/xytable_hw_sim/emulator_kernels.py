@@ -5,7 +5,7 @@
 with the end-of-sample rest flag; :func:`encoder_cdr` and :func:`truth_cdr` write what
 ``conversions.EncoderPacker`` and ``conversions.TruthPacker`` pack, byte for byte, into a
 message's CDR at the offsets of its fields (``xytable_common.cdr.CdrLayout.offsets``).
-``tests/test_fast_plant.py`` holds them to the Python plant and packers.
+``src/xytable_hw_sim/test/test_fast_plant.py`` holds them to the Python plant and packers.
 
 Layouts (float64 unless said): ``record[axis, :]`` (:data:`RECORD_COLS`): applied DA code,
 saturated (0/1), motor force u/K [N], torque ripple [N], friction at the end of the sample

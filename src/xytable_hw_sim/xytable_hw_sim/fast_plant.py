@@ -5,15 +5,18 @@ array that the kernels of :mod:`emulator_kernels` step; :class:`EncoderCdr` and
 :class:`TruthCdr` write the node's per-sample messages from it. Every result is the Python
 plant's and packers', bit for bit (the same arithmetic in the same order; the ripple drawn
 from the same seeded generator, x then y), so the two engines give the same bag
-(``tests/test_fast_plant.py``). The plant with any of the real rig's effects on
+(``src/xytable_hw_sim/test/test_fast_plant.py``, and the reference runs of
+``tests/test_graph_run.py``). The plant with any of the real rig's effects on
 (:mod:`rig_dynamics`) has no kernel: it steps in Python with either engine (the node's
 ``make_plant``).
 
-What the Python plant's per-sample work cost the emulator here (``./xytable bench``:
-``plant_step_us`` and ``plant_step_us_compiled``): its step, the end-stop check and the
-encoder's and truth's packing ~10 us a sample in Python, a few in the kernels.
+An emulator sample's plant work (the step, the end-stop check, the encoder's and the
+truth's CDR) with each engine: ``./xytable bench``'s ``emulator_sample_us`` and
+``emulator_sample_us_compiled`` (BENCHMARKS.md).
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 
@@ -66,10 +69,10 @@ class CompiledPlant(XYTablePlant):
         self._limits = np.array([self.params.da_min, self.params.da_max], np.int64)
         self._record = np.zeros((2, ek.RECORD_COLS))
         self._ripple_on, self._dt = bool(self.params.ripple_enabled), self.params.sample_period_s
-        # compiled (or loaded) now, on copies; then called by its entry point (numba_cache)
-        ek.sample_step(self.rows, self.state.copy(), 0.5, 0.5, self._ripple_on, self._limits,
-                       0, 0, self._dt, self._record.copy())
-        self._step = entry_point(ek.sample_step)
+        t0 = time.perf_counter()     # every kernel compiled (or loaded) now, never in a sample
+        _warm(self.rows, self.state.copy(), self._ripple_on, self._limits, self._dt)
+        self.first_call_s = time.perf_counter() - t0
+        self._step = entry_point(ek.sample_step)          # then called by its entry point
 
     def step(self, da_x: int, da_y: int) -> KernelRecord:
         draw = self._rng.random
@@ -111,20 +114,14 @@ class CompiledPlant(XYTablePlant):
 
 
 class _Packer:
-    """A message's CDR written by a kernel (through numba's dispatcher the first time, then
-    by its entry point) into a copy of the Python packer's blank message."""
+    """A message's CDR written by a kernel (by its compiled entry point: CompiledPlant
+    compiled it) into a copy of the Python packer's blank message."""
 
     def __init__(self, python, kernel) -> None:
         self._python = python
         self._buf = np.frombuffer(python.blank, np.uint8).copy()
         self._off = np.array(python.offsets, np.int64)
-        self._dispatcher = kernel
-        self._kernel = self._first
-
-    def _first(self, *args) -> int:
-        code = self._dispatcher(*args)
-        self._kernel = entry_point(self._dispatcher)
-        return code
+        self._kernel = entry_point(kernel)
 
 
 class EncoderCdr(_Packer):
@@ -163,17 +160,24 @@ class TruthCdr(_Packer):
         return self._python.pack(plant, rec, sample, t_ns)
 
 
+def _warm(rows, state, ripple_on: bool, limits, dt: float) -> None:
+    """Every kernel called once on scratch arrays of the types the engine passes."""
+    record, values = np.zeros((2, ek.RECORD_COLS)), np.zeros(ek.TRUTH_VALUES)
+    buf, off = np.zeros(256, np.uint8), np.arange(20, dtype=np.int64)
+    ek.sample_step(rows, state, 0.5, 0.5, ripple_on, limits, 0, 0, dt, record)
+    ek.encoder_cdr(rows, state, buf, off, 0, 0, 0, 0, 0)
+    ek.truth_cdr(state, record, True, buf, off, values, values.view(np.uint8), 0, 0, 0)
+
+
 def warm() -> float:
-    """Every kernel of the engine called once (compiled, or loaded from numba's cache);
-    seconds taken."""
-    import time
+    """The engine's kernels compiled, or loaded from numba's cache (tools/bootstrap.sh, after
+    a build); seconds taken."""
     from xytable_hw_sim.rig_params import RigParams
     from xytable_hw_sim.table2 import table2_axes
-    t0 = time.perf_counter()
-    plant = CompiledPlant(RigParams(*table2_axes(), 0.001), 1, (0.8, 0.8))
-    rec = plant.step(0, 0)
-    buf, values = np.zeros(256, np.uint8), np.zeros(ek.TRUTH_VALUES)
-    off = np.arange(20, dtype=np.int64)
-    ek.encoder_cdr(plant.rows, plant.state, buf, off, 0, 0, 0, 0, 0)
-    ek.truth_cdr(plant.state, rec.values, True, buf, off, values, values.view(np.uint8), 0, 0, 0)
-    return time.perf_counter() - t0
+    return CompiledPlant(RigParams(*table2_axes(), 0.001), 1, (0.8, 0.8)).first_call_s
+
+
+if __name__ == '__main__':          # python -m xytable_hw_sim.fast_plant (tools/bootstrap.sh)
+    import sys
+    print(f'[xytable] numba kernels of the emulator compiled or loaded in {warm():.1f} s',
+          file=sys.stderr)

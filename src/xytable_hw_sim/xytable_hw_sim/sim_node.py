@@ -144,7 +144,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
                                        clock=self._wall))
         return (f'{self._mode} emulator at {1.0 / self._dt:g} Hz, seed {self._seed}, ripple '
                 f'{"on" if self._rig.ripple_enabled else "off"}, plant '
-                f'{conversions.engine_of(self.core.plant)}')
+                f'{conversions.engine_said(self.core.plant)}')
 
     def activate_hw(self) -> str:
         """The amplifiers enabled; after a deactivate (a fault's reset) only through the

@@ -31,17 +31,45 @@ def _stepping(plant, w: float):
     return step
 
 
+def _sampling(plant, w: float):
+    """An emulator sample's plant work (sim_node, Emulator._advance): the step, the end-stop
+    check, the encoder's and the truth's CDR, with the packers of the plant's engine."""
+    from xytable_hw_sim import conversions
+    from xytable_hw_sim.plant import WORKING_AREA_M
+    encoder, truth = conversions.packers(plant, 'xytable')
+    k = [0]
+
+    def sample():
+        k[0] += 1
+        rec = plant.step(int(800 * np.sin(w * k[0])), int(300 * np.cos(1.3 * w * k[0])))
+        plant.hit_end_stops(WORKING_AREA_M)
+        encoder.pack(plant, k[0], k[0] * 1_000_000, 1_000_000, 0)
+        truth.pack(plant, rec, k[0], k[0] * 1_000_000)
+    return sample
+
+
 def plant_costs() -> dict:
-    """The Appendix plant's step, and with every rig effect on at 1 kHz and 200 Hz [us]."""
+    """The Appendix plant's step, and with every rig effect on at 1 kHz and 200 Hz [us]; an
+    emulator sample's plant work with each engine [us]."""
     from xytable_bringup.engine.headless import plant_for
     from xytable_hw_sim.plant import XYTablePlant
     from xytable_hw_sim.rig_params import RigParams
     from xytable_hw_sim.table2 import table2_axes
     x, y = table2_axes()
     plant = XYTablePlant(RigParams(x, y, 0.001), 1, (0.8, 0.8))
+    out = {'emulator_sample_us': _per_call_us(_sampling(plant, 0.01), 20000)}
+    try:
+        from xytable_hw_sim.fast_plant import CompiledPlant
+    except ImportError:                  # no numba: the python engine only
+        pass
+    else:
+        fast = CompiledPlant(RigParams(x, y, 0.001), 1, (0.8, 0.8))
+        out.update(plant_step_us_compiled=_per_call_us(_stepping(fast, 0.01), 20000),
+                   emulator_sample_us_compiled=_per_call_us(_sampling(fast, 0.01), 20000),
+                   emulator_compiled_first_call_s=fast.first_call_s)
     rig = plant_for({'plant': 'rig'}, 0.001, True, 1, (0.8, 0.8))        # every effect on
     rig_200 = plant_for({'plant': 'rig'}, 0.005, True, 1, (0.8, 0.8))
-    return {'plant_step_us': _per_call_us(_stepping(plant, 0.01), 20000),
+    return {'plant_step_us': _per_call_us(_stepping(plant, 0.01), 20000), **out,
             'plant_step_rig_us_1khz': _per_call_us(_stepping(rig, 0.01), 5000),
             'plant_step_rig_us_200hz': _per_call_us(_stepping(rig_200, 0.05), 2000),
             'plant_substeps_rig_1khz': rig.substeps, 'plant_substeps_rig_200hz': rig_200.substeps}

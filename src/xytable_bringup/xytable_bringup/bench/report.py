@@ -22,7 +22,13 @@ def markdown(res: dict) -> str:
 def _speed_rows(res: dict, f) -> list[tuple[str, str, str]]:
     """Cores and headless, then the graph's rows."""
     return [
-        ('cores: plant step (both axes)', f('plant_step_us', '{:.1f} µs'), 'the Appendix model, exact'),
+        ('cores: plant step (both axes)', f'{f("plant_step_us", "{:.1f}")} µs python / '
+         f'{f("plant_step_us_compiled", "{:.1f}")} µs compiled', 'the Appendix model, exact'),
+        ('cores: an emulator sample\'s plant work (step, end stops, encoder and truth CDR)',
+         f'{f("emulator_sample_us", "{:.1f}")} µs python / '
+         f'{f("emulator_sample_us_compiled", "{:.1f}")} µs compiled (the default)',
+         f'bit-identical; first call (compile or cache load, at configure) '
+         f'{f("emulator_compiled_first_call_s", "{:.2f}")} s'),
         ('cores: plant step with every rig effect on (--plant rig), 1 kHz / 200 Hz',
          f'{f("plant_step_rig_us_1khz", "{:.1f}")} / {f("plant_step_rig_us_200hz", "{:.1f}")} µs',
          f'{f("plant_substeps_rig_1khz", "{:.0f}")} / {f("plant_substeps_rig_200hz", "{:.0f}")} '
