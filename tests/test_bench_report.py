@@ -86,3 +86,37 @@ def test_results_json_is_strict_and_an_unmeasured_latency_reads_n_a():
     for s in (study, json.loads(text)):
         row = study_markdown(s).splitlines()[-1]
         assert '| n/a |' in row and 'nan' not in row
+
+
+def test_the_composed_ratios_are_the_median_rounds_with_their_own_figures(monkeypatch):
+    """bench/composed.py: each ratio is its rounds' median, and the figures reported beside
+    it come from that round (ratio = figure / figure)."""
+    from xytable_bringup.bench import composed
+    from xytable_bringup.bench.runs import RunLog
+    pingpongs = iter([10000.0, 8000.0, 12000.0])
+    rates = iter([5000.0, 4800.0, 6600.0])          # rounds' ratios 0.50, 0.60, 0.55
+    handling = iter([(18.0, 60.0), (20.0, 50.0), (16.0, 64.0)])   # 0.30, 0.40, 0.25
+
+    def graph_run(env, out, name, rate, cycles, mode, compose, sets=()):
+        assert compose and rate == 1000.0 and mode == 'lockstep'
+        if sets:
+            _c, py = current[0]
+            return dict(_fig, samples_per_s=2000.0, handling_p50_us=py, update_p50_us=19.0)
+        current[0] = next(handling)
+        return dict(_fig, samples_per_s=next(rates), handling_p50_us=current[0][0],
+                    update_p50_us=4.0)
+    current = [None]
+    _fig = {'rtf': 5.0, 'messages_per_s': 1.0, 'lost_encoder_samples': 0, 'cpu_percent': {},
+            'samples': 1000, 'command_s': 1.0}
+    monkeypatch.setattr(composed, 'graph_run', graph_run)
+    monkeypatch.setattr(composed, 'pingpong_inprocess', lambda env, n: {
+        'pingpong_inprocess_steps_per_s': next(pingpongs), 'pingpong_inprocess_way': 'hotpath'})
+    res = {}
+    composed.composed_rounds(res, {}, '/tmp', 2000.0, False, lambda _m: None, RunLog())
+    assert [round(r['ratio'], 2) for r in res['composed_rounds']] == [0.5, 0.6, 0.55]
+    assert res['lockstep_inprocess_ratio_1khz_composed'] == 6600.0 / 12000.0
+    assert res['pingpong_inprocess_steps_per_s'] == 12000.0
+    assert res['lockstep_samples_per_s_1khz_composed'] == 6600.0
+    assert res['controller_handling_ratio'] == 0.3
+    assert (res['controller_handling_p50_us_compiled'],
+            res['controller_handling_p50_us_python']) == (18.0, 60.0)

@@ -121,4 +121,17 @@ def engine_prose(res: dict) -> str:
             f'({g("pingpong_inprocess_steps_per_s", "{:.0f}")} steps/s, '
             f'{target(res, "lockstep_inprocess_ratio_1khz_composed")}): each sample also carries '
             'the emulator\'s step and its three messages, the state, the recorder and the '
-            'reference.')
+            'reference.' + rounds_prose(res))
+
+
+def rounds_prose(res: dict) -> str:
+    """How the two ratios above were taken (bench/composed.py)."""
+    rounds = res.get('composed_rounds') or []
+    if not rounds:
+        return ''
+    ratios = ', '.join(f'{r["ratio"]:.2f}' for r in rounds)
+    handling = ', '.join(f'{r["handling_ratio"]:.2f}' for r in rounds)
+    return (f' Both ratios are medians of {len(rounds)} interleaved rounds (each: the '
+            'in-process ping-pong, then the composed run with each controller engine, back to '
+            'back; this host\'s speed drifts over minutes): the lockstep ratio of each round '
+            f'{ratios}, the handling ratio {handling}.')

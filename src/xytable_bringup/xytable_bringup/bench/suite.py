@@ -11,7 +11,8 @@ Measures (and prints as a BENCHMARKS.md-ready table):
 * lockstep: closed-loop samples per second through the full graph (recorder included) at
   200 Hz and 1 kHz, four processes and composed, the real-time factor, and the ratios to the
   ping-pongs measured in the same run (the figures of merit); the controller's handling of a
-  sample (take -> setpoint publish, measured in the node) with each engine;
+  sample (take -> setpoint publish, measured in the node) with each engine; the composed
+  1 kHz ratios from interleaved rounds (:mod:`composed`);
 * realtime, judged as its user judges it: full-adaptive on the wall clock against the same
   run in lockstep (same seed), at 200 Hz, 1 kHz and 2 kHz: the tracking ratio (y max of the
   last cycle, realtime / lockstep), late and missing setpoints, the latency from the sample
@@ -32,8 +33,8 @@ import tempfile
 import time
 
 from xytable_bringup.bench.cores import core_costs
-from xytable_bringup.bench.machine import (ack_waits, pingpong, pingpong_inprocess, provenance,
-                                           wakeup_latency)
+from xytable_bringup.bench.composed import composed_rounds, lockstep_keys
+from xytable_bringup.bench.machine import ack_waits, pingpong, provenance, wakeup_latency
 from xytable_bringup.bench.runs import graph_run, RunLog, tracking_pair
 from xytable_bringup.bench.study_report import STUDY_TARGETS
 
@@ -114,10 +115,10 @@ def bench(quick: bool = False, log=print) -> dict:
             res[f'wakeup_{q}_{key}'] = w[q]
     res['wakeup_fifo'] = wake['default']['fifo']
     res['wakeup_latency_request_held'] = wake['latency0']['latency_request']
-    log('[xytable] bench: ping-pong in one process ...')
-    res.update(pingpong_inprocess(env, 2000 if quick else 5000))
+    # the ping-pong in one process, the composed rig at 1 kHz and the controller's engines,
+    # in interleaved rounds (bench/composed.py); then the other lockstep runs
+    composed_rounds(res, env, out_dir, pp['steps_per_s'], quick, log, runs)
     _lockstep(res, env, out_dir, pp, quick, log, runs)
-    _engines(res, env, out_dir, quick, log, runs)
     for rate, key in ((200.0, '200hz'), (1000.0, '1khz'), (2000.0, '2khz')):
         log(f'[xytable] bench: realtime {key} against lockstep ...')
         pair = tracking_pair(env, out_dir, rate, 2 if quick else 4, 'full-adaptive', 1, runs)
@@ -131,52 +132,19 @@ def bench(quick: bool = False, log=print) -> dict:
 
 def _lockstep(res: dict, env: dict, out_dir: str, pp: dict, quick: bool, log,
               runs: RunLog) -> None:
-    """Lockstep through the graph, four processes and composed, at 200 Hz and 1 kHz."""
-    for rate, key in ((200.0, '200hz'), (1000.0, '1khz')):
-        for compose, suffix in ((False, ''), (True, '_composed')):
-            log(f'[xytable] bench: lockstep {key}{suffix.replace("_", " ")} ...')
-            name = f'lockstep_{key}{suffix}'
-            g = runs.attempt(name, lambda: graph_run(env, out_dir, name, rate,
-                                                     1 if quick else 3, 'lockstep',
-                                                     compose=compose))
-            if g is None:
-                continue
-            k = f'{key}{suffix}'
-            res[f'lockstep_samples_per_s_{k}'] = g['samples_per_s']
-            res[f'lockstep_rtf_{k}'] = g['rtf']
-            res[f'lockstep_ratio_{k}'] = g['samples_per_s'] / pp['steps_per_s']
-            if compose:        # read against the ceiling of one process
-                res[f'lockstep_inprocess_ratio_{key}{suffix}'] = (
-                    g['samples_per_s'] / res['pingpong_inprocess_steps_per_s'])
-            res[f'lockstep_handling_p50_us_{k}'] = g['handling_p50_us']
-            res[f'lockstep_update_p50_us_{k}'] = g['update_p50_us']
-            res[f'lockstep_messages_per_s_{k}'] = g['messages_per_s']
-            res[f'lockstep_lost_samples_{k}'] = g['lost_encoder_samples']
-            res[f'lockstep_cpu_percent_{k}'] = g['cpu_percent']
-            # the whole command, start-up, end and the printed analysis included
-            res[f'lockstep_command_rtf_{k}'] = g['samples'] / rate / g['command_s']
-
-
-def _engines(res: dict, env: dict, out_dir: str, quick: bool, log, runs: RunLog) -> None:
-    """The controller's per-sample handling (take -> setpoint publish, measured in the node)
-    with each engine, in the composed 1 kHz lockstep run: compiled (the default, the run
-    _lockstep made) against python (the reference)."""
-    if 'lockstep_handling_p50_us_1khz_composed' not in res:
-        return
-    log('[xytable] bench: lockstep 1khz composed, engine python ...')
-    name = 'lockstep_1khz_composed_python'
-    g = runs.attempt(name, lambda: graph_run(env, out_dir, name, 1000.0, 1 if quick else 3,
-                                             'lockstep', compose=True,
-                                             sets=('controller.engine=python',)))
-    if g is None:
-        return
-    compiled = res['lockstep_handling_p50_us_1khz_composed']
-    res['controller_handling_p50_us_compiled'] = compiled
-    res['controller_handling_p50_us_python'] = g['handling_p50_us']
-    res['controller_handling_ratio'] = compiled / g['handling_p50_us']
-    res['controller_update_in_node_p50_us_compiled'] = res['lockstep_update_p50_us_1khz_composed']
-    res['controller_update_in_node_p50_us_python'] = g['update_p50_us']
-    res['lockstep_samples_per_s_1khz_composed_python'] = g['samples_per_s']
+    """Lockstep through the graph at 200 Hz (four processes and composed) and 1 kHz (four
+    processes; composed: bench/composed.py's rounds)."""
+    for rate, key, compose in ((200.0, '200hz', False), (200.0, '200hz', True),
+                               (1000.0, '1khz', False)):
+        suffix = '_composed' if compose else ''
+        log(f'[xytable] bench: lockstep {key}{suffix.replace("_", " ")} ...')
+        name = f'lockstep_{key}{suffix}'
+        g = runs.attempt(name, lambda: graph_run(env, out_dir, name, rate,
+                                                 1 if quick else 3, 'lockstep',
+                                                 compose=compose))
+        if g is not None:
+            lockstep_keys(res, f'{key}{suffix}', g, rate, pp['steps_per_s'],
+                          res.get('pingpong_inprocess_steps_per_s') if compose else None)
 
 
 def _realtime(res: dict, key: str, g: dict) -> None:
