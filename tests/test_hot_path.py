@@ -143,3 +143,31 @@ def test_ticks_run_on_the_loop_at_their_period_absorbed_and_dropped(node):
         assert len(theirs) == before
     finally:
         other.destroy_node()
+
+
+def test_one_takes_the_oldest_a_wake_up_and_the_rest_follow_at_once(node):
+    """subscribe(one=True): a wake-up hands over one message, and the wait set, which is
+    level-triggered, wakes again at once for each one left (what `one` relies on); without
+    it a wake-up hands over every message queued."""
+    from rclpy.qos import QoSProfile
+    qos = QoSProfile(depth=10)
+    path, ex = HotPath(node, housekeeping_s=10.0), _CountingExecutor()
+    got = {'one': [], 'drain': []}
+    path.subscribe(UInt64, 'hot_path_test/one', lambda m, _i: got['one'].append(m.data), qos,
+                   one=True)
+    path.subscribe(UInt64, 'hot_path_test/drain', lambda m, _i: got['drain'].append(m.data),
+                   qos)
+    pubs = [node.create_publisher(UInt64, f'hot_path_test/{t}', qos) for t in ('one', 'drain')]
+    deadline = time.monotonic() + 5.0
+    while min(p.get_subscription_count() for p in pubs) < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    for i in range(3):
+        for p in pubs:
+            p.publish(UInt64(data=i))
+    time.sleep(0.2)                       # delivered (in one process: at once)
+    path.spin_once(ex, timeout_s=1.0)
+    assert got == {'one': [0], 'drain': [0, 1, 2]}
+    t0 = time.monotonic()
+    path.spin_once(ex, timeout_s=1.0)
+    path.spin_once(ex, timeout_s=1.0)
+    assert got['one'] == [0, 1, 2] and time.monotonic() - t0 < 0.5

@@ -10,6 +10,9 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 
+DRAIN, ONE, BATCH = 0, 1, 2      # how a wake-up takes a subscription's messages (subscribe)
+
+
 class _Unserved(CallbackGroup):
     """A callback group that no executor serves: its subscriptions belong to a HotPath."""
 
@@ -34,8 +37,8 @@ class HotPath:
     services, QoS event handlers, timers, subscriptions) in Python for each callback they run:
     measured here, about 0.25 ms a callback, so the emulator spent 88 % of a core at 1 kHz and
     setpoints came late. A HotPath's subscriptions sit in a callback group no executor serves;
-    it waits on them directly (the way rclpy's own ``wait_for_message`` does), takes a ready
-    subscription's message with its MessageInfo and calls ``handler(msg, info)``; an optional
+    it waits on them directly (the way rclpy's own ``wait_for_message`` does), takes the
+    queued messages with their MessageInfo and calls ``handler(msg, info)``; an optional
     deadline (the next sample instant of a real-time clock) wakes it on time. Everything else
     of the node (parameters, services, diagnostics and watchdog timers) is served by the
     executor every ``housekeeping_s``, and never when a deadline is closer than its margin.
@@ -51,7 +54,8 @@ class HotPath:
         self._node = node
         self._context = node.context
         self._group = _Unserved()
-        # (node, handle, msg_type, raw, handler, batch, the handle's pointer: what the wait
+        # (node, handle, msg_type, raw, handler, how (DRAIN | ONE | BATCH), the handle's
+        # pointer: what the wait
         # set says is ready)
         self._entries: list = []
         self._deadlines: list = []      # (node, deadline(), on_deadline(), margin [s])
@@ -72,14 +76,22 @@ class HotPath:
         return path
 
     def subscribe(self, msg_type, topic: str, handler: Callable[..., None], qos,
-                  raw: bool = False, batch: bool = False):
+                  raw: bool = False, batch: bool = False, one: bool = False):
         """A subscription of the sample path: ``handler(msg, message_info)`` per message, or
         with ``batch`` ``handler([(msg, message_info), ...])`` once per wake-up with every
-        message taken in it, oldest first (a burst after a host stall is seen whole)."""
+        message taken in it, oldest first (a burst after a host stall is seen whole).
+
+        Without ``one`` a wake-up takes every message queued, so that what arrived before a
+        deadline is seen before its callback runs; with ``one`` only the oldest (a stream
+        that brings one message a sample, where nothing is timed by arrival: lockstep's). The
+        wait set is level-triggered, a subscription with messages left is ready again at
+        once, and ``one`` spares the take that finds the queue drained: ~3 us here, two on a
+        lockstep sample's path."""
         sub = self._node.create_subscription(msg_type, topic, _never_called, qos,
                                              callback_group=self._group, raw=raw)
         serving = self._serving()     # also after absorb(): a node may subscribe later
-        serving._entries.append((self._node, sub.handle, sub.msg_type, raw, handler, batch,
+        how = BATCH if batch else (ONE if one else DRAIN)
+        serving._entries.append((self._node, sub.handle, sub.msg_type, raw, handler, how,
                                  sub.handle.pointer))
         serving._wait_set = None
         return sub
@@ -160,24 +172,21 @@ class HotPath:
                 raise handler.exception()
 
     @staticmethod
-    def _take(handle, msg_type, raw: bool, handler, batch: bool) -> None:
-        """A ready subscription's message to its handler; with ``batch`` every message queued.
-
-        One message a wake-up: the wait set is level-triggered (a subscription with messages
-        left is ready again at once), and the take that finds the queue empty, which draining
-        it costs, is ~3 us here (a lockstep sample has two on its path)."""
+    def _take(handle, msg_type, raw: bool, handler, how: int) -> None:
+        """A ready subscription's messages to its handler: each queued one (DRAIN), the
+        oldest (ONE) or all of them in one call (BATCH)."""
+        taken_all = []
         with handle:
-            if not batch:
-                taken = handle.take_message(msg_type, raw)
-                if taken is not None:
-                    handler(*taken)
-                return
-            taken_all = []
             while True:
                 taken = handle.take_message(msg_type, raw)
                 if taken is None:
                     break
-                taken_all.append(taken)
+                if how == BATCH:
+                    taken_all.append(taken)
+                    continue
+                handler(*taken)
+                if how == ONE:
+                    return
         if taken_all:
             handler(taken_all)
 
@@ -216,9 +225,9 @@ class HotPath:
         ws.wait(max(0, int((wake - now) * 1e9)))
         ready = ws.get_ready_entities('subscription')
         if ready:
-            for _node, handle, msg_type, raw, handler, batch, pointer in self._entries:
+            for _node, handle, msg_type, raw, handler, how, pointer in self._entries:
                 if pointer in ready:
-                    self._take(handle, msg_type, raw, handler, batch)
+                    self._take(handle, msg_type, raw, handler, how)
         self._after_wait()
 
     def _after_wait(self) -> None:

@@ -179,8 +179,9 @@ class DriverNode(DriverWatch, ManagedHardware):
         self._diag_pub = own(self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                    DIAGNOSTICS_QOS))
         hot = self.hot_path
+        lockstep = self._mode == 'lockstep'      # realtime: every setpoint in by t_k, taken
         own(hot.subscribe(AmplifierSetpoint, SETPOINT_TOPIC, self._on_setpoint,
-                          qos if self._mode == 'lockstep' else REALTIME_SETPOINT_QOS))
+                          qos if lockstep else REALTIME_SETPOINT_QOS, one=lockstep))
         own(hot.subscribe(UInt64, RECORDER_PROGRESS_TOPIC,
                           lambda msg, _info: self._on_progress(msg), qos))
         own(hot.subscribe(UInt64, RUN_END_TOPIC,

@@ -70,14 +70,10 @@ def truth_msg(plant: XYTablePlant, rec: SampleRecord | None, sample: int, t_ns: 
     return msg
 
 
-class TruthPacker:
-    """PlantTruth straight to CDR bytes (xytable_common.cdr), for the per-sample path: the same
-    content as :func:`truth_msg` (tested against rclpy's serialisation)."""
+class _Layout:
+    """A packer's CdrLayout (``_layout``), as the compiled engine's kernels write it."""
 
-    def __init__(self, frame_id: str) -> None:
-        from xytable_common.cdr import CdrLayout
-        self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('d', 10)
-                        .add('i', 2).add('?', 2))
+    _layout = None
 
     @property
     def offsets(self) -> list[int]:
@@ -88,6 +84,16 @@ class TruthPacker:
     def blank(self) -> bytes:
         """The packed message with every field 0 (its frame_id and padding in place)."""
         return self._layout.pack(*[0] * len(self._layout.offsets))
+
+
+class TruthPacker(_Layout):
+    """PlantTruth straight to CDR bytes (xytable_common.cdr), for the per-sample path: the same
+    content as :func:`truth_msg` (tested against rclpy's serialisation)."""
+
+    def __init__(self, frame_id: str) -> None:
+        from xytable_common.cdr import CdrLayout
+        self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('d', 10)
+                        .add('i', 2).add('?', 2))
 
     def pack(self, plant: XYTablePlant, rec: SampleRecord | None, sample: int, t_ns: int) -> bytes:
         """The serialised PlantTruth of sample k."""
@@ -104,7 +110,7 @@ class TruthPacker:
                                  0, 0, vx == 0.0, vy == 0.0)
 
 
-class EncoderPacker:
+class EncoderPacker(_Layout):
     """EncoderSample straight to CDR bytes: the same content as :func:`encoder_msg` (tested),
     for the sample path, where the encoder is the message the controller waits for."""
 
@@ -112,16 +118,6 @@ class EncoderPacker:
         from xytable_common.cdr import CdrLayout
         self._layout = (CdrLayout().add('i').add('I').add_string(frame_id).add('Q').add('I')
                         .add('i', 2).add('B'))
-
-    @property
-    def offsets(self) -> list[int]:
-        """Each field's byte offset in the packed message (fast_plant writes there)."""
-        return self._layout.offsets
-
-    @property
-    def blank(self) -> bytes:
-        """The packed message with every field 0 (its frame_id and padding in place)."""
-        return self._layout.pack(*[0] * len(self._layout.offsets))
 
     def pack(self, plant: XYTablePlant, sample: int, t_ns: int, period_ns: int,
              status: int) -> bytes:

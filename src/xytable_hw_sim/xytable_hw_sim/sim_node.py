@@ -217,8 +217,8 @@ class XYTableSimNode(SimWatch, ManagedHardware):
                                                    DIAGNOSTICS_QOS))
         core = self.core
         hot = self.hot_path
-        own(hot.subscribe(AmplifierSetpoint, SETPOINT_TOPIC, self._on_setpoint,
-                          setpoint_qos, raw=True))
+        own(hot.subscribe(AmplifierSetpoint, SETPOINT_TOPIC, self._on_setpoint, setpoint_qos,
+                          raw=True, one=self._mode == 'lockstep'))  # realtime: all by t_k
         own(hot.subscribe(UInt64, RECORDER_PROGRESS_TOPIC,
                           lambda msg, _info: core.progress(int(msg.data)), qos))
         own(hot.subscribe(UInt64, RUN_END_TOPIC,

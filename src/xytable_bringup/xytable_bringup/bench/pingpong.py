@@ -102,8 +102,8 @@ def _serve(way: str, ping_node, pong_node, on_ping, on_pong):
                                       STREAM_QOS)
         return lambda timeout_s: ex.spin_once(timeout_sec=timeout_s)
     paths = HotPath(ping_node), HotPath(pong_node)
-    paths[1].subscribe(EncoderSample, 'bench/ping', on_ping, STREAM_QOS)
-    paths[0].subscribe(AmplifierSetpoint, 'bench/pong', on_pong, STREAM_QOS)
+    paths[1].subscribe(EncoderSample, 'bench/ping', on_ping, STREAM_QOS, one=True)
+    paths[0].subscribe(AmplifierSetpoint, 'bench/pong', on_pong, STREAM_QOS, one=True)
     paths[0].absorb(paths[1])
     return lambda timeout_s: paths[0].spin_once(ex, timeout_s)
 
