@@ -55,8 +55,7 @@ class HotPath:
         self._context = node.context
         self._group = _Unserved()
         # (node, handle, msg_type, raw, handler, how (DRAIN | ONE | BATCH), the handle's
-        # pointer: what the wait
-        # set says is ready)
+        # pointer: what the wait set says is ready)
         self._entries: list = []
         self._deadlines: list = []      # (node, deadline(), on_deadline(), margin [s])
         self._ticks: list = []          # [node, period [s], fn(), next time.monotonic()]

@@ -87,7 +87,8 @@ class ControllerSamplePath:
         handler = (lambda taken: self._on_taken(taken)) if self._realtime else self._on_one_taken
         self._encoder_sub = self.hot_path.subscribe(EncoderSample, ENCODER_TOPIC,
                                                     handler, self._encoder_qos, raw=True,
-                                                    batch=self._realtime, one=True)
+                                                    batch=self._realtime,
+                                                    one=not self._realtime)
         self.get_logger().info(f'reference in (the first {len(self._refs)} of '
                                f'{self._refs.total} samples): subscribed to '
                                f'{ENCODER_TOPIC}')

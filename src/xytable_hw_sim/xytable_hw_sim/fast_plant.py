@@ -115,7 +115,8 @@ class CompiledPlant(XYTablePlant):
 
 class _Packer:
     """A message's CDR written by a kernel (by its compiled entry point: CompiledPlant
-    compiled it) into a copy of the Python packer's blank message."""
+    compiled it) into a copy of the Python packer's blank message, for a CompiledPlant
+    (conversions.packers pairs them); what the kernel leaves is the Python packer's."""
 
     def __init__(self, python, kernel) -> None:
         self._python = python
@@ -125,24 +126,23 @@ class _Packer:
 
 
 class EncoderCdr(_Packer):
-    """conversions.EncoderPacker's ``pack`` for a CompiledPlant, by the kernel; the Python
-    packer ``python`` for any other plant and for what the kernel leaves to it."""
+    """conversions.EncoderPacker's ``pack`` for a CompiledPlant, by the kernel."""
 
     def __init__(self, python) -> None:
         super().__init__(python, ek.encoder_cdr)
 
-    def pack(self, plant, sample: int, t_ns: int, period_ns: int, status: int) -> bytes:
-        if isinstance(plant, CompiledPlant):
-            sec, nanosec = divmod(t_ns, 1_000_000_000)
-            if self._kernel(plant.rows, plant.state, self._buf, self._off, sec, nanosec,
-                            sample, period_ns, status) == ek.PACKED:
-                return self._buf.tobytes()
+    def pack(self, plant: CompiledPlant, sample: int, t_ns: int, period_ns: int,
+             status: int) -> bytes:
+        sec, nanosec = divmod(t_ns, 1_000_000_000)
+        if self._kernel(plant.rows, plant.state, self._buf, self._off, sec, nanosec, sample,
+                        period_ns, status) == ek.PACKED:
+            return self._buf.tobytes()
         return self._python.pack(plant, sample, t_ns, period_ns, status)
 
 
 class TruthCdr(_Packer):
-    """conversions.TruthPacker's ``pack`` for a CompiledPlant, by the kernel (the Python
-    packer ``python`` otherwise)."""
+    """conversions.TruthPacker's ``pack`` for a CompiledPlant and its KernelRecords, by the
+    kernel."""
 
     def __init__(self, python) -> None:
         super().__init__(python, ek.truth_cdr)
@@ -150,13 +150,13 @@ class TruthCdr(_Packer):
         self._bytes = self._values.view(np.uint8)
         self._none = np.zeros((2, ek.RECORD_COLS))
 
-    def pack(self, plant, rec, sample: int, t_ns: int) -> bytes:
-        if isinstance(plant, CompiledPlant) and (rec is None or isinstance(rec, KernelRecord)):
-            sec, nanosec = divmod(t_ns, 1_000_000_000)
-            record = self._none if rec is None else rec.values
-            if self._kernel(plant.state, record, rec is not None, self._buf, self._off,
-                            self._values, self._bytes, sec, nanosec, sample) == ek.PACKED:
-                return self._buf.tobytes()
+    def pack(self, plant: CompiledPlant, rec: KernelRecord | None, sample: int,
+             t_ns: int) -> bytes:
+        sec, nanosec = divmod(t_ns, 1_000_000_000)
+        record = self._none if rec is None else rec.values
+        if self._kernel(plant.state, record, rec is not None, self._buf, self._off,
+                        self._values, self._bytes, sec, nanosec, sample) == ek.PACKED:
+            return self._buf.tobytes()
         return self._python.pack(plant, rec, sample, t_ns)
 
 

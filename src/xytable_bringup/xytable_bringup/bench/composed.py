@@ -11,8 +11,6 @@ figures beside it are those of the round it comes from, so that ratio = figure /
 """
 from __future__ import annotations
 
-import statistics
-
 from xytable_bringup.bench.machine import pingpong_inprocess
 from xytable_bringup.bench.runs import graph_run, RunLog
 
@@ -89,6 +87,4 @@ def composed_rounds(res: dict, env: dict, out_dir: str, pp_steps: float, quick: 
 
 def _median_round(rounds: list[dict], key: str) -> dict:
     """The round whose ``key`` is the median (the lower middle one of an even number)."""
-    ordered = sorted(rounds, key=lambda r: r[key])
-    value = statistics.median_low([r[key] for r in ordered])
-    return next(r for r in ordered if r[key] == value)
+    return sorted(rounds, key=lambda r: r[key])[(len(rounds) - 1) // 2]

@@ -133,5 +133,6 @@ def rounds_prose(res: dict) -> str:
     handling = ', '.join(f'{r["handling_ratio"]:.2f}' for r in rounds)
     return (f' Both ratios are medians of {len(rounds)} interleaved rounds (each: the '
             'in-process ping-pong, then the composed run with each controller engine, back to '
-            'back; this host\'s speed drifts over minutes): the lockstep ratio of each round '
+            'back, so that a ratio\'s two figures are measured under the same load of the '
+            'host): the lockstep ratio of each round '
             f'{ratios}, the handling ratio {handling}.')
