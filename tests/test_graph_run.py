@@ -123,6 +123,16 @@ def test_cpu_is_kept_for_the_sampling_window_and_the_lifetime(reference_runs):
         assert busy / sampling['wall_s'] > 0.1, (name, cpu)
 
 
+def test_a_composed_rig_never_waits_for_its_recorder(reference_runs):
+    """The recorder's poll is a tick of the composed rig's one loop (HotPath.every), so the
+    rig makes at most a poll period of samples between two takes: far less than the 400 the
+    hardware may run ahead (recorder_lag_limit). As an executor timer it was served only at
+    the executor's turn, every 50 ms, and lockstep waited for it (8000 samples/s at most)."""
+    from xytable_analysis.bag_io import load_run
+    hw = load_run(reference_runs['adaptive_composed']).diagnostics['xytable_hw_sim: amplifiers']
+    assert hw['recorder_holds'] == '0', hw
+
+
 def _hw_resent(run) -> int:
     return int(run.diagnostics['xytable_hw_sim: amplifiers']['resent'])
 

@@ -1,12 +1,15 @@
 """ROS 2 node recording every topic of the rig into one rosbag2 bag (MCAP storage, version 9):
-``ros2 run xytable_bag recorder_node --ros-args -p bag_path:=runs/x``. Messages are taken from raw subscriptions (CDR bytes, never deserialised) and written with
+``ros2 run xytable_bag recorder_node --ros-args -p bag_path:=runs/x``. Messages are taken
+from raw subscriptions (CDR bytes, never deserialised) and written with
 ``rosbags.rosbag2.Writer``: metadata.yaml version 9, ros2msg schemas, cdr encoding, offered
 QoS profiles and RIHS01 type hashes, as ``ros2 bag record`` writes them.
 
 Batched taking: the subscriptions live on a second node that no executor waits on; every
 ``poll_period_s`` the recorder takes everything queued on every topic (the per-sample topics
-keep 10,000 messages) and writes it in arrival order. One executor wake-up per poll instead of
-one per message is what lets a Python recorder keep up with the 1 kHz rig on two cores. Log
+keep 10,000 messages) and writes it in arrival order. One wake-up per poll instead of one per
+message is what lets a Python recorder keep up with the 1 kHz rig on two cores. The poll is a
+HotPath tick: a composed rig's executor turn (HOUSEKEEPING_S) held lockstep to 400 samples a
+turn (``recorder_lag_limit``). Log
 times are the arrival times: the DDS reception time (system clock, which the emulator's
 realtime sample stamps also use), or with ``log_time: clock`` (lockstep) the sample clock of
 the newest /clock message received before the message (what a recorder with ``use_sim_time``
@@ -25,6 +28,7 @@ import json
 import os
 import time
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
@@ -32,6 +36,7 @@ import yaml
 from xytable_common.qos import STREAM_QOS
 from xytable_contract.topics import (absolute, CLOCK_TOPIC, CONTROLLER_STATE_TOPIC,
                                      DIAGNOSTICS_TOPIC, ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC)
+from xytable_common.hot_path import HotPath
 from xytable_common.node_utils import ConfigError, declare_schema, log_info
 from xytable_common.runner import run_node
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
@@ -83,10 +88,10 @@ class RecorderNode(Node):
         self._subs_encoder = self._subs.get(absolute(ENCODER_TOPIC))
         self._subs_state = self._subs.get(absolute(CONTROLLER_STATE_TOPIC))
         self._hw_seen, self._hw_gone_at = False, None
-        from rclpy.clock import Clock as RclClock, ClockType
-        wall = RclClock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(poll, self._take_all, clock=wall)
-        self.create_timer(0.05, self._on_timer, clock=wall)
+        self.hot_path = HotPath(self, housekeeping_s=HOUSEKEEPING_S)
+        self.hot_path.every(poll, self._take_all)
+        self.create_timer(HOUSEKEEPING_S, self._on_timer,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'recording {len(topics)} topics to {self._path}')
 
     def _check_topics(self, topics) -> None:
@@ -275,10 +280,9 @@ class RecorderNode(Node):
         log_info(self, f'bag {self._path} closed: {total} messages')
 
 
+HOUSEKEEPING_S = 0.05   # the executor's turn (timers, parameters; HotPath) [s]
 FINAL_WAIT_S = 10.0     # how long the recorder waits for the hardware's last sample [s]
 PROGRESS_REPEAT_S = 0.1  # an unchanged progress report is sent again this often [s]
-
-
 # An unsupervised graph (ros2 run): a hardware whose table/encoder publisher has been gone
 # this long without a FINISHED sample that reached the recorder has ended (or died); the
 # controller reports a silent hardware after its hardware_timeout_s (1 s), recorded first.
@@ -286,13 +290,9 @@ HARDWARE_GONE_S = 5.0
 
 
 def main(args=None) -> int:
-    """Entry point of ``ros2 run xytable_bag recorder_node``.
-
-    The recorder always runs on the SingleThreadedExecutor, even with XYTABLE_EXECUTOR=events:
-    with the experimental EventsExecutor a reproduction of 30 runs once lost the later
-    messages of the two low-rate topics (reference chunks, diagnostics). The recorder must not
-    lose anything; lockstep's flow control absorbs the slower executor.
-    """
+    """Entry point of ``ros2 run xytable_bag recorder_node``. Always the SingleThreadedExecutor
+    (not XYTABLE_EXECUTOR=events): with the EventsExecutor a reproduction of 30 runs once lost
+    the later messages of the two low-rate topics (reference chunks, diagnostics)."""
     return run_node(RecorderNode, args, executor_kind='single')
 
 

@@ -41,11 +41,17 @@ def test_recorder_pacing_holds_and_a_silent_recorder_is_given_up_on():
     g = _gate(lag_limit=10, recorder_timeout_s=2.0)
     g.progress(5)
     assert not g.recorder_holds(15, 0.0) and not g.holding
-    assert g.recorder_holds(16, 1.0) and g.holding
+    assert g.recorder_holds(16, 1.0) and g.holding and g.holds == 1
     assert not g.recorder_given_up(2.9)               # 1.9 s silent
-    assert g.recorder_holds(16, 3.0)                  # still held, since 1.0
+    assert g.recorder_holds(16, 3.0) and g.holds == 1  # still held, since 1.0: one wait
     assert g.recorder_given_up(3.1) and g.lag_limit == 0 and not g.holding
     assert not g.recorder_holds(10 ** 6, 4.0)         # pacing is off
+    h = _gate(lag_limit=10)
+    h.progress(5)
+    for k, held in ((16, True), (16, True), (15, False), (17, True)):
+        assert h.recorder_holds(k, 0.0) == held
+    h.progress(20)
+    assert not h.recorder_holds(17, 0.0) and h.holds == 2   # each wait counted once
 
 
 def test_exit_after_the_linger_and_once_the_recorder_has_the_last_sample():

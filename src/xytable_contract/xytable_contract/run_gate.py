@@ -33,6 +33,7 @@ class RunGate:
         self.start_timeout_s = float(start_timeout_s)
         self.created_s = created_s
         self.recorded = -1                 # last sample the recorder reported written
+        self.holds = 0                     # times the run waited for the recorder
         self._ready_since: float | None = None
         self._recorder_wait_since: float | None = None
         self._exit_at: float | None = None
@@ -83,6 +84,7 @@ class RunGate:
         if self.lag_limit and k - self.recorded > self.lag_limit:
             if self._recorder_wait_since is None:
                 self._recorder_wait_since = now
+                self.holds += 1
             return True
         self._recorder_wait_since = None
         return False
