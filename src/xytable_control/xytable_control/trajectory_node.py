@@ -11,11 +11,12 @@ does no work per sample. A request of REFERENCE_DONE ends the node.
 for tools that know only the standard types: every n-th sample's position (at most
 ``path_poses_max`` poses), each stamped with its time from sample 0.
 
-Every request callback takes all the requests queued behind it and acts on the newest:
-composed with the other nodes in one process (``rig_container``) the executor serves this
-node only between samples (about 100 times a second), one request per wake-up; they fell
-behind the controller's requests, the published horizon shrank to the controller's sample and
-lockstep ran at the rate of the requests served.
+The requests are served by the node's HotPath (xytable_common.hot_path), every request
+queued at a wake-up at once, acting on the newest. Composed with the other nodes in one
+process (``rig_container``) the executor has its turn only every 50 ms: as an executor
+subscription the requests waited for it, the controller for its reference, and lockstep at
+200 Hz ran at the horizon's 200 samples a turn (4000 samples/s, the rig's loop idle 75 % of
+the time); before that, at one request a turn, the horizon shrank to the controller's sample.
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ from rclpy.node import Node
 from xytable_common.qos import REFERENCE_QOS, RUN_END_QOS, STREAM_QOS
 from xytable_contract.topics import (PATH_TOPIC, REFERENCE_DONE, REFERENCE_REQUEST_TOPIC,
                                      REFERENCE_TOPIC)
+from xytable_common.hot_path import HotPath
 from xytable_common.node_utils import ConfigError, declare_schema
 from xytable_contract.params import sample_period_s
 from xytable_common.runner import run_node
@@ -41,6 +43,7 @@ from xytable_control.settings import trajectory_params_from_params
 from xytable_control.trajectory import reference_at, total_samples
 
 
+HOUSEKEEPING_S = 0.05   # the executor's turn (parameters, services; HotPath) [s]
 ACK_WAIT_S = 3.0        # at the end: how long to wait for the chunks' acknowledgements [s]
 
 
@@ -67,8 +70,9 @@ class TrajectoryNode(Node):
             self._kernel_params = pack_params(self._traj)
         self._pub = self.create_publisher(ReferenceChunk, REFERENCE_TOPIC,
                                           REFERENCE_QOS)
-        self._req_sub = self.create_subscription(UInt64, REFERENCE_REQUEST_TOPIC,
-                                                 self._on_request, STREAM_QOS)
+        self.hot_path = HotPath(self, housekeeping_s=HOUSEKEEPING_S)
+        self._req_sub = self.hot_path.subscribe(UInt64, REFERENCE_REQUEST_TOPIC,
+                                                self._on_requests, STREAM_QOS, batch=True)
         self._publish_until(self._lookahead)
         self._path_pub = self.create_publisher(Path, PATH_TOPIC, RUN_END_QOS)
         self._path_pub.publish(self._path(p['frame_id'], int(p['path_poses_max'])))
@@ -119,21 +123,11 @@ class TrajectoryNode(Node):
         arr['phase'], arr['cycle'] = phase, cycle
         return arr
 
-    def _queued_requests(self, first: int) -> int:
-        """The newest of the requests queued behind ``first`` (taken, so not served again);
-        REFERENCE_DONE wins."""
-        newest = first
-        handle = self._req_sub.handle
-        with handle:
-            while newest != REFERENCE_DONE:
-                taken = handle.take_message(UInt64, False)
-                if taken is None:
-                    break
-                newest = max(newest, int(taken[0].data))
-        return newest
-
-    def _on_request(self, msg: UInt64) -> None:
-        request = self._queued_requests(int(msg.data))
+    def _on_requests(self, taken: list) -> None:
+        """The requests of one wake-up, [(UInt64, info)]: the newest is served; REFERENCE_DONE
+        wins."""
+        requests = [int(msg.data) for msg, _info in taken]
+        request = REFERENCE_DONE if REFERENCE_DONE in requests else max(requests)
         if request == REFERENCE_DONE:
             # A writer that goes away drops what its readers have not acknowledged: a recorder
             # behind on a loaded machine lost the last chunks (750 of 6,251 samples at 1 kHz).
