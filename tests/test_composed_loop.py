@@ -21,6 +21,24 @@ from xytable_contract.topics import REFERENCE_REQUEST_TOPIC
 from xytable_msgs.msg import EncoderSample
 
 
+def _between_turns(node, turn_s: float, pub, messages: list, done) -> None:
+    """``node`` (a HotPath's) matched by ``pub``; right after the executor's turn (the next in
+    ``turn_s``) ``messages`` are published, then the node's HotPath is spun until ``done()``
+    or 0.7 of a turn has passed: only what the loop serves between turns can act on them."""
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    end = time.monotonic() + 5.0
+    while pub.get_subscription_count() < 1 and time.monotonic() < end:
+        time.sleep(0.01)
+    assert pub.get_subscription_count() >= 1, f'{node.get_name()} never matched the publisher'
+    node.hot_path.spin_once(ex, timeout_s=0.005)        # the executor's turn
+    start = time.monotonic()
+    for msg in messages:
+        pub.publish(msg)
+    while time.monotonic() - start < 0.7 * turn_s and not done():
+        node.hot_path.spin_once(ex, timeout_s=0.005)
+
+
 def test_the_recorder_writes_at_its_poll_period_between_the_executors_turns(ros_env, tmp_path):
     topic = absolute(ENCODER_TOPIC)
     rclpy.init(args=['--ros-args', '-p', f'bag_path:={tmp_path / "bag"}',
@@ -29,19 +47,9 @@ def test_the_recorder_writes_at_its_poll_period_between_the_executors_turns(ros_
         rec = RecorderNode()
         peer = rclpy.create_node('recorder_poll_peer')
         pub = peer.create_publisher(EncoderSample, topic, topic_qos(topic))
-        ex = SingleThreadedExecutor()
-        ex.add_node(rec)
-        end = time.monotonic() + 5.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < end:
-            time.sleep(0.01)
-        assert pub.get_subscription_count() >= 1, 'the recorder never matched the publisher'
-        rec.hot_path.spin_once(ex, timeout_s=0.005)     # the executor's turn: next in 50 ms
-        start = time.monotonic()
-        for k in range(20):
-            pub.publish(EncoderSample(sample=k))
-        # well inside the executor's next turn: only the poll's ticks can take them
-        while time.monotonic() - start < 0.7 * HOUSEKEEPING_S:
-            rec.hot_path.spin_once(ex, timeout_s=0.005)
+        # only the poll's ticks can take them before the executor's next turn
+        _between_turns(rec, HOUSEKEEPING_S, pub, [EncoderSample(sample=k) for k in range(20)],
+                       lambda: False)
         assert rec.counts[topic] == 20, rec.counts
         rec.safe_stop()
         rec.destroy_node()
@@ -59,18 +67,9 @@ def test_the_trajectory_serves_a_request_between_the_executors_turns(ros_env):
         first = traj._next                          # the lookahead, published at start
         peer = rclpy.create_node('trajectory_request_peer')
         pub = peer.create_publisher(UInt64, REFERENCE_REQUEST_TOPIC, STREAM_QOS)
-        ex = SingleThreadedExecutor()
-        ex.add_node(traj)
-        end = time.monotonic() + 5.0
-        while pub.get_subscription_count() < 1 and time.monotonic() < end:
-            time.sleep(0.01)
-        assert pub.get_subscription_count() >= 1, 'the trajectory never matched the publisher'
-        traj.hot_path.spin_once(ex, timeout_s=0.005)    # the executor's turn: next in 50 ms
-        start = time.monotonic()
-        for k in (first + 10, first + 50, first + 30):      # queued: the newest is served
-            pub.publish(UInt64(data=k))
-        while time.monotonic() - start < 0.7 * TURN and traj._next == first:
-            traj.hot_path.spin_once(ex, timeout_s=0.005)
+        # queued together: the newest is served
+        _between_turns(traj, TURN, pub, [UInt64(data=first + d) for d in (10, 50, 30)],
+                       lambda: traj._next != first)
         assert traj._next > first + 50, (first, traj._next)
         traj.destroy_node()
         peer.destroy_node()
