@@ -117,7 +117,11 @@ def test_cpu_is_kept_for_the_sampling_window_and_the_lifetime(reference_runs):
         assert samples > 1000 and 0.0 < samples / sampling['wall_s'] < 50_000, (name, cpu)
         assert set(sampling['cpu_s']) == labels, (name, cpu)
         for label in labels:
-            assert 0.0 < sampling['cpu_s'][label] < cpu['lifetime_s'][label], (name, label, cpu)
+            assert 0.0 <= sampling['cpu_s'][label] < cpu['lifetime_s'][label], (name, label, cpu)
+            # every node but the trajectory works each sample; the trajectory only at the
+            # controller's requests, a few in a 200 Hz window of 0.3 s: it may take less than
+            # the one clock tick (10 ms) that /proc counts CPU in
+            assert label == 'trajectory' or sampling['cpu_s'][label] > 0.0, (name, label, cpu)
         # the loop is busy while it samples: the hardware's process is never idle
         busy = sampling['cpu_s']['rig' if name.endswith('composed') else 'hardware']
         assert busy / sampling['wall_s'] > 0.1, (name, cpu)
