@@ -12,12 +12,12 @@ import time
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from xytable_bag.recorder_node import HOUSEKEEPING_S, RecorderNode
-from xytable_bag.rig_io import topic_qos
-from xytable_common.qos import STREAM_QOS
-from xytable_contract.topics import absolute, ENCODER_TOPIC
 from std_msgs.msg import UInt64
-from xytable_contract.topics import REFERENCE_REQUEST_TOPIC
+from xytable_bag.recorder_node import RecorderNode
+from xytable_bag.rig_io import topic_qos
+from xytable_common.hot_path import HOUSEKEEPING_S
+from xytable_common.qos import STREAM_QOS
+from xytable_contract.topics import absolute, ENCODER_TOPIC, REFERENCE_REQUEST_TOPIC
 from xytable_msgs.msg import EncoderSample
 
 
@@ -62,13 +62,13 @@ def test_the_trajectory_serves_a_request_between_the_executors_turns(ros_env):
     rclpy.init(args=['--ros-args', '-p', 'sample_rate_hz:=200.0', '-p', 'lookahead_s:=1.0'],
                domain_id=int(ros_env['ROS_DOMAIN_ID']))
     try:
-        from xytable_control.trajectory_node import HOUSEKEEPING_S as TURN, TrajectoryNode
+        from xytable_control.trajectory_node import TrajectoryNode
         traj = TrajectoryNode()
         first = traj._next                          # the lookahead, published at start
         peer = rclpy.create_node('trajectory_request_peer')
         pub = peer.create_publisher(UInt64, REFERENCE_REQUEST_TOPIC, STREAM_QOS)
         # queued together: the newest is served
-        _between_turns(traj, TURN, pub, [UInt64(data=first + d) for d in (10, 50, 30)],
+        _between_turns(traj, HOUSEKEEPING_S, pub, [UInt64(data=first + d) for d in (10, 50, 30)],
                        lambda: traj._next != first)
         assert traj._next > first + 50, (first, traj._next)
         traj.destroy_node()

@@ -36,7 +36,7 @@ import yaml
 from xytable_common.qos import STREAM_QOS
 from xytable_contract.topics import (absolute, CLOCK_TOPIC, CONTROLLER_STATE_TOPIC,
                                      DIAGNOSTICS_TOPIC, ENCODER_TOPIC, RECORDER_PROGRESS_TOPIC)
-from xytable_common.hot_path import HotPath
+from xytable_common.hot_path import HOUSEKEEPING_S, HotPath
 from xytable_common.node_utils import ConfigError, declare_schema, log_info
 from xytable_common.runner import run_node
 from xytable_bag.params import RECORDER_NODE, RECORDER_PARAMS
@@ -280,7 +280,6 @@ class RecorderNode(Node):
         log_info(self, f'bag {self._path} closed: {total} messages')
 
 
-HOUSEKEEPING_S = 0.05   # the executor's turn (timers, parameters; HotPath) [s]
 FINAL_WAIT_S = 10.0     # how long the recorder waits for the hardware's last sample [s]
 PROGRESS_REPEAT_S = 0.1  # an unchanged progress report is sent again this often [s]
 # An unsupervised graph (ros2 run): a hardware whose table/encoder publisher has been gone

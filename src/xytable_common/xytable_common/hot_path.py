@@ -11,6 +11,10 @@ from rclpy.node import Node
 
 
 DRAIN, ONE, BATCH = 0, 1, 2      # how a wake-up takes a subscription's messages (subscribe)
+# The executor's turn [s] of the nodes whose executor serves only parameters, services and slow
+# timers (the controller, the recorder, the trajectory): each turn rebuilds the executor's wait
+# set from every entity of the node. Composed, the first node's HotPath serves all, at its turn.
+HOUSEKEEPING_S = 0.05
 
 
 class _Unserved(CallbackGroup):

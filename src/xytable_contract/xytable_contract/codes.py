@@ -37,7 +37,7 @@ HARDWARE_STATUS = HARDWARE_NODE + ': amplifiers'
 # its own): where the run is, the counters of what went wrong, and the latched fault.
 HARDWARE_COUNTERS = ('late', 'missing', 'saturated', 'rejected', 'overruns', 'faults')
 HARDWARE_KEYS = ('sample', 'max_samples', 'clock_mode', 'samples', *HARDWARE_COUNTERS, 'fault',
-                 'fault_reason', 'lifecycle', 'segments', 'segment_starts')
+                 'fault_reason', 'lifecycle', 'segments', 'segment_starts', 'recorder_holds')
 
 # The run's description in a bag directory (written at the start, kept through a crash).
 RUN_INFO_FILE = 'xytable_run.yaml'

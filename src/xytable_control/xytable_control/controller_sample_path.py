@@ -15,7 +15,7 @@ from xytable_contract.topics import (CONTROLLER_STATE_TOPIC, DIAGNOSTICS_TOPIC, 
                                      HARDWARE_TRANSITION_TOPIC, PAUSED_TOPIC,
                                      REFERENCE_REQUEST_TOPIC, REFERENCE_TOPIC, RUN_END_TOPIC,
                                      SETPOINT_TOPIC)
-from xytable_common.hot_path import HotPath
+from xytable_common.hot_path import HOUSEKEEPING_S, HotPath
 from xytable_common.node_utils import publish_raw
 from xytable_msgs.msg import AmplifierSetpoint, ControllerState, EncoderSample, ReferenceChunk
 
@@ -24,7 +24,6 @@ from xytable_control import conversions
 from xytable_control.compiled import CompiledController, NOT_NOMINAL, STEPPED
 
 
-HOUSEKEEPING_S = 0.05    # the executor's turn [s] (HotPath)
 WATCH_PERIOD_S = 0.01    # the watch's period [s]
 STATE_BATCH_S = 0.01     # realtime: the record-only state goes out in batches this long [s]
 

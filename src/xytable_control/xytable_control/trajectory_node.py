@@ -27,7 +27,7 @@ from rclpy.node import Node
 from xytable_common.qos import REFERENCE_QOS, RUN_END_QOS, STREAM_QOS
 from xytable_contract.topics import (PATH_TOPIC, REFERENCE_DONE, REFERENCE_REQUEST_TOPIC,
                                      REFERENCE_TOPIC)
-from xytable_common.hot_path import HotPath
+from xytable_common.hot_path import HOUSEKEEPING_S, HotPath
 from xytable_common.node_utils import ConfigError, declare_schema
 from xytable_contract.params import sample_period_s
 from xytable_common.runner import run_node
@@ -43,7 +43,6 @@ from xytable_control.settings import trajectory_params_from_params
 from xytable_control.trajectory import reference_at, total_samples
 
 
-HOUSEKEEPING_S = 0.05   # the executor's turn (parameters, services; HotPath) [s]
 ACK_WAIT_S = 3.0        # at the end: how long to wait for the chunks' acknowledgements [s]
 
 
@@ -125,9 +124,8 @@ class TrajectoryNode(Node):
 
     def _on_requests(self, taken: list) -> None:
         """The requests of one wake-up, [(UInt64, info)]: the newest is served; REFERENCE_DONE
-        wins."""
-        requests = [int(msg.data) for msg, _info in taken]
-        request = REFERENCE_DONE if REFERENCE_DONE in requests else max(requests)
+        (the largest UInt64) wins."""
+        request = max(int(msg.data) for msg, _info in taken)
         if request == REFERENCE_DONE:
             # A writer that goes away drops what its readers have not acknowledged: a recorder
             # behind on a loaded machine lost the last chunks (750 of 6,251 samples at 1 kHz).

@@ -153,7 +153,8 @@ class BoardSession:
                       fault_reason=self.fault or self.board_fault, max_samples=self.gate.end,
                       lifecycle='active' if self.active else 'inactive',
                       segments=len(self.segment_starts),
-                      segment_starts=' '.join(map(str, self.segment_starts)))
+                      segment_starts=' '.join(map(str, self.segment_starts)),
+                      recorder_holds=self.gate.holds)
         values.update({f'board_{k}': v for k, v in self.board.items()})
         for key in HARDWARE_COUNTERS:     # the board's (it has no overruns: it keeps time)
             values[key] = self.board.get(key, 0)

@@ -110,7 +110,7 @@ class Emulator(EmulatorControl):
         values.update(timing_stats(self.tick_times, self.clock, self.latencies, self.dt,
                                    None if self.finished else window))
         values['resent'] = self.resent
-        values['recorder_holds'] = self.gate.holds     # lockstep: waits for the recorder
+        values['recorder_holds'] = self.gate.holds     # lockstep's waits for the recorder
         values['lifecycle'] = 'active' if self.active else 'inactive'
         values['segments'] = self.segments
         values['segment_starts'] = ' '.join(map(str, self.segment_starts))
