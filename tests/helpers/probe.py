@@ -1,6 +1,8 @@
 """A test's own rclpy node beside a run: the run's services, and the controller's state."""
 import time
 
+GONE_S = 2.0        # a server not in the graph this long while a call waits: it has gone [s]
+
 
 class Probe:
     """An rclpy node of the test's own: the services of the run, and the controller's state."""
@@ -16,6 +18,7 @@ class Probe:
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self.newest = -1
+        self._clients = {}               # one client per service: one reply reader each
         self._state = self.node.create_subscription(
             ControllerState, CONTROLLER_STATE_TOPIC, self._on_state, STREAM_QOS)
 
@@ -32,14 +35,29 @@ class Probe:
         self.newest = max(self.newest, int(msg.sample))
 
     def call(self, srv_type, name, request, timeout=60.0):
-        client = self.node.create_client(srv_type, name)
+        """One request, once the service is there; its answer, or a failure that says why:
+        the server left the graph (GONE_S without it), or no answer within ``timeout``. The
+        servers hold an answer until this client's reply reader is theirs to send to
+        (xytable_common.reply_gate), so a request is never repeated."""
+        client = self._clients.get(name)
+        if client is None:
+            client = self._clients[name] = self.node.create_client(srv_type, name)
         deadline = time.monotonic() + timeout
         while not client.wait_for_service(timeout_sec=0.1):
             self.executor.spin_once(timeout_sec=0.05)
             assert time.monotonic() < deadline, f'no service {name}'
         future = client.call_async(request)
-        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
-        assert future.done(), f'{name}: no answer within {timeout} s'
+        gone_since = None
+        while not future.done():
+            self.executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            assert now < deadline, f'{name}: no answer within {timeout} s'
+            if client.service_is_ready():
+                gone_since = None
+            elif gone_since is None:
+                gone_since = now
+            assert gone_since is None or now - gone_since < GONE_S, (
+                f'{name}: the server left the graph before it answered')
         return future.result()
 
     def spin_for(self, seconds: float) -> None:

@@ -16,6 +16,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from xytable_common.node_utils import (ConfigError, EXIT_CONFIG_ERROR, make_executor)
+from xytable_common.reply_gate import ReplyGate
 from xytable_common.scheduling import apply_realtime_scheduling
 from xytable_common.transport import use_transport_profile
 
@@ -129,6 +130,9 @@ class _Process:
         self.executor = (SingleThreadedExecutor() if self.hot is not None or len(self.nodes) > 1
                          else make_executor(executor_kind))
         for n in self.nodes:
+            # every service answer held until its client can take it: never a wait for a
+            # new client's discovery on the sample path (xytable_common.reply_gate)
+            n.reply_gate = ReplyGate(n).install()
             self.executor.add_node(n)
         self.profiler = _profiler(self.nodes[0])
 
