@@ -17,12 +17,17 @@ def _start_run(args, env):
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _kill_child(run: subprocess.Popen, exe: str, bag: str, min_samples=170, timeout=60):
-    """SIGKILL the run's node process `exe` once the recorder has written min_samples encoder
-    samples."""
+HOLD_AT = 170          # the emulator holds its sample clock there: the kill lands at that sample
+HOLD = ['--set', f'hw_sim.pause_at_sample={HOLD_AT}']
+
+
+def _kill_child(run: subprocess.Popen, exe: str, bag: str, timeout=60):
+    """SIGKILL the run's node process `exe` while the emulator holds at sample HOLD_AT (the
+    run was started with HOLD): once the recorder has written samples 0..HOLD_AT. Never a
+    race against the run's end, however fast the host."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and run.poll() is None:
-        if encoder_samples_written(bag) >= min_samples:
+        if encoder_samples_written(bag) >= HOLD_AT + 1:
             children = subprocess.run(['pgrep', '-P', str(run.pid)], capture_output=True,
                                       text=True).stdout.split()
             for pid in children:
@@ -36,9 +41,15 @@ def _kill_child(run: subprocess.Popen, exe: str, bag: str, min_samples=170, time
 
 def test_controller_killed_emulator_zeroes_current_and_latches(ros_env, tmp_path):
     from xytable_analysis.bag_io import load_run
+    from helpers.probe import Probe
     bag = str(tmp_path / 'ctl_killed')
-    run = _start_run(['--cycles', '3', '--bag', bag], ros_env)
+    run = _start_run(['--cycles', '3', '--bag', bag, *HOLD], ros_env)
     assert _kill_child(run, 'controller_node', bag)
+    probe = Probe(ros_env)
+    try:
+        probe.trigger('resume')         # the clock goes on: the controller's silence counts
+    finally:
+        probe.close()
     out, _ = run.communicate(timeout=60)
     assert run.returncode == 3, out
     assert 'controller node died (killed by SIGKILL)' in out
@@ -54,6 +65,7 @@ def test_controller_killed_emulator_zeroes_current_and_latches(ros_env, tmp_path
         applied = {reader.deserialize(raw, c.msgtype).sample: tuple(reader.deserialize(raw, c.msgtype).da_applied)
                    for c, _, raw in reader.messages(connections=conns)}
     first_fault = int(faulted.min())
+    assert first_fault > HOLD_AT                 # tripped after the held sample, not before
     assert all(applied[k] == (0, 0) for k in applied if k > first_fault + 1)
 
 
@@ -61,7 +73,7 @@ def test_emulator_killed_run_fails_clearly_and_nothing_hangs(ros_env, tmp_path):
     from xytable_analysis.bag_io import load_run
     bag = str(tmp_path / 'emu_killed')
     t0 = time.monotonic()
-    run = _start_run(['--cycles', '3', '--bag', bag], ros_env)
+    run = _start_run(['--cycles', '3', '--bag', bag, *HOLD], ros_env)
     assert _kill_child(run, 'sim_node', bag)
     out, _ = run.communicate(timeout=60)
     assert time.monotonic() - t0 < 60

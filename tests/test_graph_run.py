@@ -226,7 +226,9 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
     kill_at = 2000
     bag = str(tmp_path / 'killed')
     proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '10',
-                             '--bag', bag, '--seed', '2'], cwd=ROOT, env=ros_env,
+                             '--bag', bag, '--seed', '2',
+                             '--set', f'hw_sim.pause_at_sample={kill_at}'],   # held there
+                            cwd=ROOT, env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     killed = False
     head = []
@@ -239,6 +241,13 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
                 os.kill(pid, signal.SIGKILL)
             killed = bool(pids)
             break
+    if killed:
+        from helpers.probe import Probe
+        probe = Probe(ros_env)             # the held hardware goes on without its recorder
+        try:
+            probe.trigger('resume')
+        finally:
+            probe.close()
     out, _ = proc.communicate(timeout=120)
     out = ''.join(head) + out
     assert killed, out
@@ -282,10 +291,11 @@ def test_adapted_parameters_seed_the_next_run(ros_env, tmp_path):
 def test_ctrl_c_stops_everything_and_closes_the_bag(ros_env, tmp_path):
     bag = str(tmp_path / 'interrupted')
     proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--cycles', '20',
-                             '--bag', bag], cwd=ROOT, env=ros_env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and encoder_samples_written(bag) < 200:
+                             '--bag', bag, '--set', 'hw_sim.pause_at_sample=200'], cwd=ROOT,
+                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    deadline = time.monotonic() + 60          # held at sample 200: Ctrl-C lands mid-run
+    while time.monotonic() < deadline and encoder_samples_written(bag) < 201:
         time.sleep(0.05)
     children = subprocess.run(['pgrep', '-P', str(proc.pid)], capture_output=True,
                               text=True).stdout.split()

@@ -71,15 +71,29 @@ def test_node_killed_before_the_recorder_is_up_still_leaves_a_closed_bag(ros_env
 def test_any_node_killed_in_any_phase_leaves_a_closed_complete_bag(label, exe, extra, phase,
                                                                     ros_env, tmp_path):
     from xytable_analysis.bag_io import load_run
-    if phase == 'coast' and label == 'driver':
-        extra = extra + ['--board-args', '--travel-limits 0.3 0.9 0.3 1.3']
-    elif phase == 'coast':
-        extra = extra + COAST
+    # 'run' and 'coast': the hardware holds its sample clock at that sample (the emulator's
+    # pause_at_sample, the board's --hold-at-sample) and the kill lands there, however fast
+    # the host; 'coast' is well after the end stop's trip (~sample 370)
+    hold = {'start': None, 'run': 170, 'coast': 1350}[phase]
+    board = (['--travel-limits 0.3 0.9 0.3 1.3'] if phase == 'coast' else []) + (
+        [f'--hold-at-sample {hold}'] if hold is not None else [])
+    if label == 'driver':
+        extra = extra + (['--board-args', ' '.join(board)] if board else [])
+    else:
+        extra = extra + (COAST if phase == 'coast' else []) + (
+            ['--set', f'hw_sim.pause_at_sample={hold}'] if hold is not None else [])
     bag = str(tmp_path / f'{label}_{phase}')
     run = _start_run(['--cycles', '3', '--bag', bag, *extra], ros_env)
-    ready = {'start': _started(run, exe), 'run': _written(bag, 170),
-             'coast': _written(bag, 1350)}[phase]   # well after the trip (~sample 370)
+    ready = _started(run, exe) if hold is None else _written(bag, hold + 1)
     assert _kill_when(run, exe, ready), f'{exe} not seen in phase {phase}'
+    if phase == 'run' and label not in ('emulator', 'driver'):
+        # (in 'coast' the end stop's fault is latched already: the run ends at the death)
+        from helpers.probe import Probe
+        probe = Probe(ros_env)         # the held emulator goes on: the death shows as it would
+        try:
+            probe.trigger('resume')
+        finally:
+            probe.close()
     out, _ = run.communicate(timeout=120)
     assert run.returncode == 3, out
     assert os.path.exists(os.path.join(bag, 'metadata.yaml')), out   # closed, no repair needed

@@ -21,6 +21,9 @@ from xytable_control.param_files import save_parameter_vector
 
 JOIN_WARN_S = 5.0        # without a reference: how often to say why it is not sampling [s]
 HW_LOST_REPORT_S = 0.5   # with the hardware silent: how often to report it [s]
+# A held hardware says so again every 0.25 s (xytable_hw_sim.sim_watch.HELD_REPEAT_S); a hold
+# not said again for this long is no longer believed: the hardware may have died mid-pause [s]
+PAUSE_FRESH_S = 1.0
 
 
 class ControllerWatch:
@@ -83,6 +86,8 @@ class ControllerWatch:
                                    'current until it is active again')
 
     def _on_paused(self, msg: Bool) -> None:
+        if msg.data:
+            self._paused_seen = time.monotonic()
         if bool(msg.data) != self._hw_paused:
             self._hw_paused = bool(msg.data)
             self.get_logger().info('the hardware holds the sample clock (paused or inactive)'
@@ -92,8 +97,9 @@ class ControllerWatch:
         now = time.monotonic()
         if self._states and now - self._states_since >= STATE_BATCH_S:
             self.flush_states()            # a batch that a stall or the end left short
-        if self._hw_paused and self._last_rx is not None:
-            self._last_rx = now            # the pause is nobody's silence
+        if (self._hw_paused and self._last_rx is not None
+                and now - self._paused_seen < PAUSE_FRESH_S):
+            self._last_rx = now            # the pause is nobody's silence, while it is said
         if self._encoder_sub is None:
             if now > self._join_warn_at:
                 self._join_warn_at = now + JOIN_WARN_S

@@ -241,6 +241,31 @@ def test_pause_holds_the_clock_step_lets_n_through_and_nothing_times_out():
     assert ('info', 'paused at sample 10') in logs
 
 
+def test_pause_at_sample_holds_once_that_sample_is_out_and_the_run_is_the_run_never_paused():
+    """pause_at_sample N: the clock holds once sample N is published (the node is told, to
+    say table/paused), whatever the host's speed; resume goes on and the plant's path equals
+    an unpaused run's."""
+    emu, clock, out, logs, _ = _emulator(lockstep_timeout_s=1.0)
+    held = []
+    emu.pause_at, emu._held = 12, lambda: held.append(emu.k)
+    ref, rclock, _rout, _rl, _ = _emulator(lockstep_timeout_s=1.0)
+    _started(emu, clock)
+    _started(ref, rclock)
+    _answer(emu, clock, 30)
+    assert emu.k == 12 and emu.paused and held == [12]
+    assert out[-1][0] == 12                           # sample 12 is out, 13 is not
+    for _ in range(30):                               # 3 s: beyond the 1 s watchdog
+        clock.t += 0.1
+        emu.poll(True)
+    assert emu.k == 12 and not emu.amp.fault and emu.resent == 0
+    assert emu.resume() == (True, 'resumed at sample 12')
+    _answer(emu, clock, 30)
+    _answer(ref, rclock, 30)
+    assert emu.k == ref.k == 30 and held == [12]      # once: not again after the resume
+    assert emu.plant.position_m == ref.plant.position_m
+    assert ('info', 'paused at sample 12 (pause_at_sample)') in logs
+
+
 def test_pause_is_refused_in_realtime_and_after_a_watchdog_trip():
     emu, clock, *_ = _emulator(mode='realtime')
     done, why = emu.pause()

@@ -105,7 +105,8 @@ class Board:
                         lockstep_timeout_s=self.args.lockstep_timeout_s, linger_s=0.0,
                         now=self._now, wall_ns=time.time_ns, publish=self._on_sample,
                         diagnostics=self._on_fault, log=self._log, resend=self.sample_frame,
-                        resend_s=WIRE_RESEND_S, handshake_s=WIRE_RESEND_S)
+                        resend_s=WIRE_RESEND_S, handshake_s=WIRE_RESEND_S,
+                        pause_at=self.args.hold_at_sample)
 
     # ------------------------------------------------------------------------- the wire
     def send(self, ftype: int, *fields) -> None:
@@ -245,6 +246,9 @@ def arg_parser() -> argparse.ArgumentParser:
     ap.add_argument('--drop-rate', type=float, default=0.0)
     ap.add_argument('--reset-at-sample', type=int)
     ap.add_argument('--mute-at-sample', type=int)
+    ap.add_argument('--hold-at-sample', type=int, help='lockstep: hold the sample clock once '
+                    'sample N is sent, for good (the wire has no resume): a run held at a '
+                    'sample number, e.g. for a test that kills a process there')
     ap.add_argument('--fault-seed', type=int, default=0)
     ap.add_argument('--params-file', help='the emulator\'s ROS 2 parameter file: the plant '
                     '(Table 2 overrides, rig.* effects) comes from it')

@@ -49,7 +49,8 @@ class Emulator(EmulatorControl):
                  now: Callable[[], float], wall_ns: Callable[[], int], publish: Callable[[], None],
                  diagnostics: Callable[[], None], log: Callable[[str, str], None],
                  resend: Callable[[], None] | None = None, resend_s: float = RESEND_S,
-                 handshake_s: float = HANDSHAKE_REPEAT_S) -> None:
+                 handshake_s: float = HANDSHAKE_REPEAT_S, pause_at: int | None = None,
+                 held: Callable[[], None] | None = None) -> None:
         self.plant, self.travel, self.amp, self.mode, self.dt = plant, travel, amp, mode, dt
         self.period_ns = int(round(1e9 * dt))
         self.gate = gate
@@ -58,6 +59,8 @@ class Emulator(EmulatorControl):
         self._now, self._wall_ns = now, wall_ns
         self._publish, self._diagnostics, self._log = publish, diagnostics, log
         self._resend = resend or publish      # the encoder sample alone, again
+        self.pause_at = pause_at              # lockstep: hold once this sample is out
+        self._held = held or (lambda: None)   # the clock now holds (the node says so)
         self.resend_s, self.handshake_s = resend_s, handshake_s
         self.clock = SampleClock(dt)          # realtime sampling and the coast-down
         self.tick_times = array('d')          # time of each real-time sampling callback [s]
@@ -147,6 +150,10 @@ class Emulator(EmulatorControl):
             return
         self._emit()
         self._wait_since = self._now()
+        if self.k == self.pause_at and not self.paused:
+            self.paused, self._steps = True, 0
+            self._log('info', f'paused at sample {self.k} (pause_at_sample)')
+            self._held()
 
     def set_obstacle(self, axis: int, at_m: float, from_s: float) -> None:
         """Fault injection: from ``from_s`` of the sample clock on, the carriage cannot pass

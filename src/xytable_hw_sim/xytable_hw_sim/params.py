@@ -62,6 +62,9 @@ EMULATOR_PARAMS: list[Param] = [
     Param('table2_file', '', 'Table 2 YAML in paper units ("" = packaged)'),
     Param('start_paused', False, 'lockstep: hold the sample clock at sample 0 until ~/step or '
           '~/resume'),
+    Param('pause_at_sample', -1, 'lockstep: hold the sample clock once sample N is out, as '
+          '~/pause would then, until ~/step or ~/resume (-1: never): a run stopped, inspected '
+          'or faulted at a sample number, whatever the host\'s speed', -1, 2**31 - 1),
     Param('engine', 'compiled' if numba_available() else 'python', "the plant's sample step "
           'and its encoder and truth messages: compiled (numba kernels, bit-identical to '
           "python; the default where numba is present; the Appendix plant: with a rig effect "

@@ -86,6 +86,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
     def __init__(self) -> None:
         super().__init__(HARDWARE_NODE)
         self._failed = False                 # it could not start
+        self._held_said_at = 0.0             # table/paused last said (sim_watch: HELD_REPEAT_S)
         self.core: Emulator | None = None    # built by configure
         self.guard = CommanderGuard(SETPOINT_TOPIC)
         self._wall_offset_s = time.time() - time.monotonic()   # DDS stamps are system time
@@ -196,7 +197,9 @@ class XYTableSimNode(SimWatch, ManagedHardware):
             mode=self._mode, dt=self._dt, gate=gate, lockstep_timeout_s=p['lockstep_timeout_s'],
             linger_s=p['finish_linger_s'], now=time.monotonic, wall_ns=time.time_ns,
             publish=self._publish_sample, diagnostics=self._publish_diagnostics, log=self._log,
-            resend=self._resend_sample)
+            resend=self._resend_sample,
+            pause_at=p['pause_at_sample'] if p['pause_at_sample'] >= 0 else None,
+            held=self._on_held)
         if obstacle(p) is not None:
             self.core.set_obstacle(*obstacle(p))
         if p['start_paused']:

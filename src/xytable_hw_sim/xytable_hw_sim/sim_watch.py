@@ -7,7 +7,10 @@ Pause and step (lockstep): services ``~/pause`` and ``~/resume`` (std_srvs/Trigg
 ``~/step`` (xytable_msgs/Step, N samples) hold and release the sample clock (emulator.py);
 ``start_paused`` holds it from sample 0. The state is on ``table/paused`` (std_msgs/Bool,
 transient local), so the controller and ``./xytable run`` do not take the pause for a lost
-hardware, and in the /diagnostics key ``paused``.
+hardware, and in the /diagnostics key ``paused``. While the clock is held the state is said
+again every ``HELD_REPEAT_S``: a hold is a sign of life only while it is repeated, so a
+controller learns of a held hardware that died (its process killed mid-pause) as it learns of
+a silent one, not after DDS's participant lease.
 """
 from __future__ import annotations
 
@@ -27,6 +30,7 @@ from xytable_hw_sim import conversions
 # over 5000 samples, 0.15 ms over 1000, and run between two samples. The final report at the
 # end of the run covers all of them.
 STATS_WINDOW = 1000
+HELD_REPEAT_S = 0.25     # while the clock is held, table/paused is said again this often [s]
 
 
 class SimWatch:
@@ -40,6 +44,10 @@ class SimWatch:
         if core.started or core.finished:
             if core.started and not core.finished:
                 self._check_commander()
+                if core.paused or not core.active:
+                    now = time.monotonic()
+                    if now >= self._held_said_at + HELD_REPEAT_S:
+                        self._publish_held()
             core.poll(False)
             return
         subs = self._enc_pub.get_subscription_count()
@@ -94,7 +102,13 @@ class SimWatch:
     def _publish_held(self) -> None:
         """table/paused: the sample clock is held (~/pause, ~/step, or the node inactive), so
         the controller and ./xytable run take the silence for no lost hardware."""
+        self._held_said_at = time.monotonic()
         self._paused_pub.publish(Bool(data=self.core.paused or not self.core.active))
+
+    def _on_held(self) -> None:
+        """The clock holds by itself (pause_at_sample): said as a pause's answer says it."""
+        self._publish_held()
+        self._publish_diagnostics()
 
     def _clock_service(self, res, success: bool, message: str):
         """A pause/resume/step answered: the new state out at once (table/paused, a report)."""
