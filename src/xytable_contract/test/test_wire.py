@@ -5,8 +5,27 @@ import pytest
 from xytable_contract import wire as P
 
 
+def _crc_bitwise(data: bytes, crc: int = 0xFFFF) -> int:
+    """CRC-16/CCITT-FALSE by its definition, bit by bit (the independent computation)."""
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
 def test_crc_check_value():
     assert P.crc16_ccitt(b'123456789') == 0x29B1      # CRC-16/CCITT-FALSE reference value
+    assert _crc_bitwise(b'123456789') == 0x29B1
+
+
+def test_crc_equals_the_bitwise_definition_on_every_length_and_seed():
+    import random
+    rng = random.Random(7)
+    for n in range(0, 80):
+        data = bytes(rng.randrange(256) for _ in range(n))
+        for seed in (0xFFFF, 0x0000, rng.randrange(0x10000)):
+            assert P.crc16_ccitt(data, seed) == _crc_bitwise(data, seed), (n, seed)
 
 
 @pytest.mark.parametrize('ftype,fields', [(P.SETPOINT, (17, -2048, 2047)), (P.ARM, (5000, 1, 10)),
