@@ -59,8 +59,10 @@ def test_the_recorder_writes_at_its_poll_period_between_the_executors_turns(ros_
 
 
 def test_the_trajectory_serves_a_request_between_the_executors_turns(ros_env):
-    rclpy.init(args=['--ros-args', '-p', 'sample_rate_hz:=200.0', '-p', 'lookahead_s:=1.0'],
-               domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    # one-sample chunks: the horizon served is the request served, + 1 (with chunks of 100
+    # any of the three requests would have passed the check below)
+    rclpy.init(args=['--ros-args', '-p', 'sample_rate_hz:=200.0', '-p', 'lookahead_s:=1.0',
+                     '-p', 'chunk_samples:=1'], domain_id=int(ros_env['ROS_DOMAIN_ID']))
     try:
         from xytable_control.trajectory_node import TrajectoryNode
         traj = TrajectoryNode()
@@ -69,8 +71,8 @@ def test_the_trajectory_serves_a_request_between_the_executors_turns(ros_env):
         pub = peer.create_publisher(UInt64, REFERENCE_REQUEST_TOPIC, STREAM_QOS)
         # queued together: the newest is served
         _between_turns(traj, HOUSEKEEPING_S, pub, [UInt64(data=first + d) for d in (10, 50, 30)],
-                       lambda: traj._next != first)
-        assert traj._next > first + 50, (first, traj._next)
+                       lambda: traj._next >= first + 51)
+        assert traj._next == first + 51, (first, traj._next)    # request first + 50, no more
         traj.destroy_node()
         peer.destroy_node()
     finally:
