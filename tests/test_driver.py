@@ -92,3 +92,58 @@ def test_pulled_cable_and_board_reset_go_to_a_safe_state(ros_env, tmp_path, faul
     after = run.state_sample >= 300
     assert np.all(run.da_command[after & (run.status != 0)] == 0)
     assert int(hw['setpoints_sent']) <= 305, hw['setpoints_sent']
+
+
+def test_after_a_board_reset_deactivate_activate_goes_on_with_the_sample_numbers(ros_env,
+                                                                                tmp_path):
+    """The board reboots at its sample 300 (a new boot id, its count from 0 again): the
+    hardware faults; deactivate -> activate re-arms it and the run goes on from sample 301 (the
+    driver offsets the board's numbers), the controller commanding again. Without the offset
+    the controller took every sample of the new boot for one going backwards."""
+    import os
+    import signal
+    import sys
+    from helpers.cli import ROOT
+    from helpers.probe import Probe
+    from helpers.runs import encoder_samples_written
+    bag = str(tmp_path / 'reset')
+    proc = subprocess.Popen([sys.executable, '-m', 'xytable_bringup.cli', 'run', '--hardware',
+                             'driver', '--cycles', '2', '--bag', bag, '--board-args',
+                             '--reset-at-sample 300', '--stall-timeout', '60'], cwd=ROOT,
+                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    probe = Probe(ros_env)
+    try:
+        deadline = time.monotonic() + 120
+        while encoder_samples_written(bag) < 300:          # the board resets at its 300
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stdout.read()
+            time.sleep(0.05)
+        written, still = encoder_samples_written(bag), time.monotonic()
+        while time.monotonic() - still < 1.0:               # lockstep halted at the reset
+            now = encoder_samples_written(bag)
+            if now != written:
+                written, still = now, time.monotonic()
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        assert probe.lifecycle('deactivate') and probe.lifecycle('activate')
+        out, _ = proc.communicate(timeout=180)
+    finally:
+        probe.close()
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)
+            proc.communicate(timeout=60)
+    assert proc.returncode == 3 and 'tripped during the run' in out, out
+    run = _load(bag)
+    hw = run.diagnostics['xytable_hw_sim: amplifiers']
+    ctl = run.diagnostics['xytable_controller']
+    assert hw['board_resets'] == '1' and hw['segments'] == '2', hw
+    second = int(hw['segment_starts'].split()[1])
+    s = run.encoder_sample
+    assert s.max() > second + 500, (second, s.max())        # the second segment ran
+    np.testing.assert_array_equal(np.unique(s), np.arange(s.max() + 1))  # one numbering
+    assert ctl['backwards'] == '0', ctl
+    # the controller re-enters and commands again (it then trips its soft travel limit,
+    # y 1.0519 > 1.05 m at sample 344: the re-entry from a table stopped mid-motion, which the
+    # emulator's STOP holds with its velocity; noted in issue 42's closing note, not this fix)
+    after = (run.state_sample > second) & (run.status == 0)
+    assert after.sum() >= 20 and np.all(np.any(run.da_command[after] != 0, axis=1))

@@ -45,6 +45,28 @@ def test_a_board_reset_while_armed_is_a_fault_until_rearmed():
     assert s.accepts_setpoint(0, 0) and not s.fault
 
 
+def test_after_a_board_reset_the_hosts_sample_numbers_go_on():
+    """The rebooted board counts from 0 again; the host's samples continue from the one after
+    the last it published, its setpoints go to the board under the board's numbers, and a
+    fault the board reports names the host's sample."""
+    s = _session()
+    s.on_frame(_frame(P.HELLO, 1, 1, P.STATE_IDLE), 0.0)
+    s.armed_now(0.1)
+    for k in range(301):
+        s.on_frame(_frame(P.SAMPLE, k, k, -k, 0), 0.2)
+    assert s.last_k == 300 and s.board_sample(301) == 301
+    assert s.on_frame(_frame(P.HELLO, 2, 1, P.STATE_IDLE), 0.3)[0] == 'reset'
+    s.armed_now(0.4)                                  # deactivate -> activate re-arms it
+    assert s.on_frame(_frame(P.SAMPLE, 0, 7, -7, 0), 0.5) == ('sample', ENCODER_OK)
+    assert (s.last_k, s.last_counts) == (301, (7, -7))
+    s.on_frame(_frame(P.SAMPLE, 1, 8, -8, 0), 0.5)
+    assert s.last_k == 302 and s.board_sample(303) == 2
+    s.on_frame(_frame(P.FAULT, 5, 1, 1, 9, -9), 0.6)
+    assert 'at sample 306' in s.board_fault
+    s.on_frame(_frame(P.HELLO, 2, 1, P.STATE_IDLE), 0.7)   # the same boot says hello again
+    assert s.offset == 301
+
+
 def test_host_safety_checks():
     s = _session()
     s.on_frame(_frame(P.HELLO, 1, 1, P.STATE_IDLE), 0.0)

@@ -36,6 +36,10 @@ class BoardSession:
         self.active = False                # managed: activated (the board may sample)
         self.started = False               # the board was armed once (the run has begun)
         self.segment_starts: list[int] = []   # the sample each segment started at
+        # host sample = board sample + offset: a board that reboots counts from 0 again, and
+        # the host's numbering goes on from the sample after the last one it published (the
+        # controller would take every sample of the new boot for one going backwards)
+        self.offset = 0
 
     # ------------------------------------------------------------------- board -> host
     def on_frame(self, f: P.Frame, now: float) -> tuple[str, ...] | None:
@@ -49,12 +53,15 @@ class BoardSession:
             old, self.boot_id = self.boot_id, boot_id
             if reset:
                 self.counts['board_resets'] += 1
+                if self.last_k >= 0:
+                    self.offset = self.last_k + 1
                 self.fault = (f'board reset (boot id {old:#x} -> {boot_id:#x}); reset the '
                               'hardware: deactivate, then activate')
                 self.armed = False
                 return ('reset', self.fault)
         elif f.type == P.SAMPLE:
             k, cx, cy, status = f.fields
+            k += self.offset
             if self.finished:
                 return None
             self.last_counts, self.last_k = (cx, cy), k
@@ -66,6 +73,7 @@ class BoardSession:
             self.board = dict(zip(BOARD_COUNTERS, f.fields))
         elif f.type == P.FAULT and not self.board_fault:
             k, cause, axes, cx, cy = f.fields
+            k += self.offset
             where = ', '.join(f'{a} = {c} counts' for i, (a, c) in enumerate((('x', cx), ('y', cy)))
                               if axes & (1 << i)) or f'x = {cx}, y = {cy} counts'
             self.board_fault = f'{P.FAULT_CAUSES.get(cause, f"cause {cause}")} at sample {k}: {where}'
@@ -73,6 +81,10 @@ class BoardSession:
         return None
 
     # ------------------------------------------------------------------- host -> board
+    def board_sample(self, k: int) -> int:
+        """The board's number of the host's sample ``k`` (after a reset they differ)."""
+        return k - self.offset
+
     def accepts_setpoint(self, x_da: int, y_da: int) -> bool:
         """A setpoint may go to the board (armed, no fault, in the wire's int16 range)."""
         if not self.armed or self.fault or self.finished:

@@ -275,7 +275,8 @@ class DriverNode(DriverWatch, ManagedHardware):
 
     def _forward(self, msg: AmplifierSetpoint) -> None:
         self.session.held = None
-        self._send(P.SETPOINT, int(msg.sample) & 0xFFFFFFFF, int(msg.x_da), int(msg.y_da))
+        self._send(P.SETPOINT, self.session.board_sample(int(msg.sample)) & 0xFFFFFFFF,
+                   int(msg.x_da), int(msg.y_da))
         self.session.counts['setpoints_sent'] += 1
 
 
