@@ -120,6 +120,17 @@ def test_a_realtime_fault_is_reset_by_deactivate_activate_and_a_second_segment_r
     assert np.max(np.abs(err)) * 1e3 < AFTER_MM, np.max(np.abs(err), axis=0)
     moving = run.state_sample >= settled
     assert np.any(run.da_command[moving] != 0)
+    # ./xytable analyze evaluates the second segment: a path cycle wholly in it has its row
+    from xytable_analysis.metrics import cycles_from_encoder, faulted_cycles
+    from xytable_contract.codes import REFERENCE_PATH
+    path = run.ref_phase == REFERENCE_PATH
+    inside = [c for c in set(run.ref_cycle[path].tolist())
+              if run.ref_sample[path & (run.ref_cycle == c)].min() >= settled
+              and run.ref_sample[path & (run.ref_cycle == c)].max() <= run.encoder_sample.max()]
+    assert inside, 'no whole path cycle in the second segment'
+    rows = {r['cycle']: r for r in cycles_from_encoder(run)}
+    assert all(c in rows and not rows[c].get('faulted') for c in inside), (
+        inside, faulted_cycles(run), rows)
     # the stop before it was real: the fault's zero current left the table off the reference
     ctl_log = open(os.path.join(bag, 'xytable', 'controller.log'), encoding='utf-8').read()
     assert 'rejoining the reference' in ctl_log, ctl_log[-3000:]
