@@ -57,3 +57,14 @@ def test_rearm_needs_the_commander_node_alone_whoever_asks():
     assert 'not the commander /xytable_controller' in g.handshake([ROGUE], rearm=True)
     assert g.handshake([CTRL_RESTARTED], rearm=True) is None and g.commander == CTRL_RESTARTED
     assert g.check_message(1, list) is None                 # a new writer: a new baseline
+
+
+def test_it_arms_only_when_the_commander_itself_subscribes_to_the_samples():
+    """A count of encoder subscribers can be met by anyone's (a ros2 topic echo, the recorder):
+    the start waits for the commander's own subscription."""
+    g = CommanderGuard('table/setpoint')
+    why = g.handshake([CTRL], listeners=['/xytable_recorder', '/_ros2cli_echo'])
+    assert why.startswith('the commander /xytable_controller does not subscribe to the samples')
+    assert '/_ros2cli_echo, /xytable_recorder' in why and not g.armed
+    assert g.handshake([CTRL], listeners=['/xytable_recorder', '/xytable_controller']) is None
+    assert g.commander == CTRL

@@ -71,11 +71,15 @@ class CommanderGuard:
     def armed(self) -> bool:
         return self.commander is not None
 
-    def handshake(self, publishers: list[Endpoint], rearm: bool = False) -> str | None:
+    def handshake(self, publishers: list[Endpoint], rearm: bool = False,
+                  listeners: list[str] | None = None) -> str | None:
         """Arm with the one publisher there is. Returns None when armed, else why not.
 
         Re-arming (``rearm``, after a fault): the publisher must be the first commander's
-        node. A publisher whose node's name the graph does not know yet waits for it."""
+        node. A publisher whose node's name the graph does not know yet waits for it.
+        ``listeners``, the nodes that subscribe to the hardware's samples (the start): the
+        commander's node must be one of them, so that another subscriber (a ``ros2 topic
+        echo``, a recorder) cannot stand in for the controller the hardware waits for."""
         if len(publishers) != 1:
             return (f'{len(publishers)} publishers on {self.topic}' +
                     (f' ({", ".join(map(str, publishers))})' if publishers else '') +
@@ -86,6 +90,9 @@ class CommanderGuard:
         if rearm and self.commander_node and pub.node != self.commander_node:
             return (f'the only publisher on {self.topic} is {pub}, not the commander '
                     f'{self.commander_node} the hardware was armed for')
+        if listeners is not None and pub.node not in listeners:
+            return (f'the commander {pub.node} does not subscribe to the samples yet (their '
+                    f'subscribers: {", ".join(sorted(set(listeners))) or "none"})')
         self._last_seq = None             # the baseline is the next setpoint's
         self._tripped = False
         self.commander, self.commander_node = pub, pub.node

@@ -149,6 +149,10 @@ HARDWARE_PARAMS: list[Param] = [
     Param('lockstep_timeout_s', 2.0, 'lockstep: controller silence before a fault (wall) [s]',
           0.05, 600.0),
     Param('required_subscribers', 1, 'subscribers on table/encoder needed to start', 0, 64),
+    Param('commander_listens', True, 'the start also waits for the commander (the one '
+          'setpoint publisher) to subscribe to table/encoder itself, so that another '
+          'subscriber cannot stand in for it; false when a relay publishes the commander\'s '
+          'setpoints (the fault injector)'),
     Param('wait_for_subscribers', [''], 'extra start condition: "topic=count" entries, e.g. '
           '"controller/state=1"'),
     Param('start_timeout_s', 30.0, 'give up waiting for subscribers after [s]', 0.1, 3600.0),

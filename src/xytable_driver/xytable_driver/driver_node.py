@@ -149,6 +149,7 @@ class DriverNode(DriverWatch, ManagedHardware):
         self._port, self._baud, self._mode = p['port'], p['baud'], p['clock_mode']
         rate = p['sample_rate_hz']
         self._required = p['required_subscribers']
+        self._commander_listens = p['commander_listens']
         self._frame_id = p['frame_id']
         self._diag_period = p['diagnostics_period_s']
         if not self._port:

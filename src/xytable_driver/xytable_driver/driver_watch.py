@@ -9,7 +9,7 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import UInt64
-from xytable_common.commander_watch import setpoint_publishers
+from xytable_common.commander_watch import sample_listeners, setpoint_publishers
 from xytable_common.node_utils import ConfigError, diagnostic_status, log_info
 from xytable_contract import wire as P
 from xytable_contract.codes import HARDWARE_STATUS
@@ -75,7 +75,9 @@ class DriverWatch:
                  and all(self.count_subscribers(t) >= c for t, c in self._extra_waits))
         self._unarmed = ''
         if ready and self._required:     # the commander handshake (xytable_contract.commander)
-            self._unarmed = self.guard.handshake(setpoint_publishers(self)) or ''
+            self._unarmed = self.guard.handshake(setpoint_publishers(self),
+                                                 listeners=sample_listeners(self)
+                                                 if self._commander_listens else None) or ''
             ready = not self._unarmed
         verdict = s.gate.start_check(now, ready)
         if verdict == 'start':

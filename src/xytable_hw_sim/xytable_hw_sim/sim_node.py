@@ -184,6 +184,7 @@ class XYTableSimNode(SimWatch, ManagedHardware):
         self._mode = p['clock_mode']
         self._seed = p['seed']
         self._required = p['required_subscribers']
+        self._commander_listens = p['commander_listens']
         self._extra_waits = parse_subscriber_waits(p['wait_for_subscribers'])
         self._diag_period = p['diagnostics_period_s']
         self._frame = p['frame_id']

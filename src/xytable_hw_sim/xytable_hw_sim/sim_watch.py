@@ -19,7 +19,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Bool
 from xytable_contract.topics import ENCODER_TOPIC, SETPOINT_TOPIC
-from xytable_common.commander_watch import setpoint_publishers
+from xytable_common.commander_watch import sample_listeners, setpoint_publishers
 from xytable_common.node_utils import diagnostic_status
 from xytable_contract.codes import HARDWARE_STATUS
 
@@ -78,7 +78,8 @@ class SimWatch:
 
     def _graph_ready(self, subs: int) -> bool:
         """Both modes: the commander's setpoint publisher is matched, alone (a realtime run
-        must not lose its first setpoints to discovery; xytable_contract.commander), and every
+        must not lose its first setpoints to discovery; xytable_contract.commander), its node
+        subscribes to the samples (a count of subscribers can be met by anyone's), and every
         wait_for_subscribers entry is; the gate adds the recorder's readiness."""
         self._unarmed = ''
         if subs < self._required or not all(
@@ -86,7 +87,9 @@ class SimWatch:
             return False
         if self._required == 0:
             return True
-        self._unarmed = self.guard.handshake(setpoint_publishers(self)) or ''
+        self._unarmed = self.guard.handshake(setpoint_publishers(self),
+                                             listeners=sample_listeners(self)
+                                             if self._commander_listens else None) or ''
         return not self._unarmed
 
     def _log_waiting(self, subs: int) -> None:

@@ -232,6 +232,7 @@ def hardware_params(spec: RunSpec, ready: dict[str, int]) -> dict:
         raise RunError(str(exc), EXIT_CONFIG) from None
     sim.update(clock_mode=spec.clock_mode, sample_rate_hz=spec.sample_rate_hz, seed=spec.seed,
                ripple_enabled=spec.ripple, required_subscribers=2,
+               commander_listens=not spec.inject,   # the injector relays the setpoints
                wait_for_subscribers=[f'{t}={n - (t == T.DIAGNOSTICS_TOPIC and not spec.supervised)}'
                                      for t, n in ready.items()],
                recorder_lag_limit=400)      # realtime: only the recorder's readiness
