@@ -12,6 +12,7 @@ import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
+from helpers.procs import stop
 from xytable_bringup.graph.nodes import executable
 
 
@@ -55,12 +56,7 @@ def _running(ros_env, tmp_path, package, exe, config):
         node.destroy_node()
     finally:
         rclpy.shutdown()
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)
         log.close()
 
 

@@ -88,6 +88,7 @@ def test_a_node_process_has_no_shared_memory_and_a_localhost_client_reaches_it(r
     import os
     import subprocess
     import rclpy
+    from helpers.procs import stop
     from rcl_interfaces.srv import ListParameters
     from xytable_bringup.graph.nodes import executable
     proc = subprocess.Popen([executable('xytable_hw_sim', 'sim_node')], env=ros_env,
@@ -111,9 +112,4 @@ def test_a_node_process_has_no_shared_memory_and_a_localhost_client_reaches_it(r
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)

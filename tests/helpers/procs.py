@@ -13,3 +13,13 @@ def children(run) -> dict:
         except OSError:
             pass
     return out
+
+
+def stop(proc, timeout=20) -> None:
+    """SIGTERM a test's node process, then SIGKILL it if it has not ended within ``timeout``."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

@@ -80,6 +80,7 @@ class ReplyGate:
         self._clock = clock
         self._held: list = []          # [send, response, header, topic, gid, since]
         self._timer = None
+        self._guarded: set[int] = set()   # id() of every service gated here
         self.held = 0                  # answers that had to wait for their reader
         self.dropped = 0               # answers whose reader never appeared
 
@@ -97,15 +98,15 @@ class ReplyGate:
         return self
 
     def _guard(self, srv) -> None:
-        if getattr(srv, '_xytable_reply_gate', None) is self:
+        if id(srv) in self._guarded:
             return
+        self._guarded.add(id(srv))
         send = srv.send_response
         topic = reply_topic(srv.service_name)     # expanded: srv_name may be '~/poke'
 
         def gated(response, header):
             self._send(send, response, header, topic)
         srv.send_response = gated
-        srv._xytable_reply_gate = self
 
     def _reader_known(self, topic: str, gid: bytes) -> bool:
         infos = self._node.get_subscriptions_info_by_topic(topic, no_mangle=True)

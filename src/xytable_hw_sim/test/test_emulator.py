@@ -24,7 +24,8 @@ class Clock:
         return self.t
 
 
-def _emulator(mode='lockstep', max_samples=0, lag_limit=0, lockstep_timeout_s=1.0, active=True):
+def _emulator(mode='lockstep', max_samples=0, lag_limit=0, lockstep_timeout_s=1.0, active=True,
+              **extra):
     x, y = table2_axes()
     clock, out, logs, diags = Clock(), [], [], []
     gate = RunGate(max_samples=max_samples, lag_limit=lag_limit, recorder_timeout_s=2.0,
@@ -35,7 +36,7 @@ def _emulator(mode='lockstep', max_samples=0, lag_limit=0, lockstep_timeout_s=1.
                    wall_ns=lambda: 1_000_000_000,
                    publish=lambda: out.append((emu.k, emu.status(), emu.t_ns(emu.k))),
                    diagnostics=lambda: diags.append(emu.diagnostic_values(None)),
-                   log=lambda level, text: logs.append((level, text)))
+                   log=lambda level, text: logs.append((level, text)), **extra)
     if active:
         emu.activate()
     return emu, clock, out, logs, diags
@@ -245,9 +246,9 @@ def test_pause_at_sample_holds_once_that_sample_is_out_and_the_run_is_the_run_ne
     """pause_at_sample N: the clock holds once sample N is published (the node is told, to
     say table/paused), whatever the host's speed; resume goes on and the plant's path equals
     an unpaused run's."""
-    emu, clock, out, logs, _ = _emulator(lockstep_timeout_s=1.0)
     held = []
-    emu.pause_at, emu._held = 12, lambda: held.append(emu.k)
+    emu, clock, out, logs, _ = _emulator(lockstep_timeout_s=1.0, pause_at=12,
+                                         held=lambda: held.append(emu.k))
     ref, rclock, _rout, _rl, _ = _emulator(lockstep_timeout_s=1.0)
     _started(emu, clock)
     _started(ref, rclock)

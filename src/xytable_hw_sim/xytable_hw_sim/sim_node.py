@@ -86,7 +86,6 @@ class XYTableSimNode(SimWatch, ManagedHardware):
     def __init__(self) -> None:
         super().__init__(HARDWARE_NODE)
         self._failed = False                 # it could not start
-        self._held_said_at = 0.0             # table/paused last said (sim_watch: HELD_REPEAT_S)
         self.core: Emulator | None = None    # built by configure
         self.guard = CommanderGuard(SETPOINT_TOPIC)
         self._wall_offset_s = time.time() - time.monotonic()   # DDS stamps are system time
@@ -181,10 +180,8 @@ class XYTableSimNode(SimWatch, ManagedHardware):
             plant = self.make_plant(self._rig, int(p['seed']), init, p)
         except ValueError as exc:
             raise ConfigError(f'{self.get_name()}: {exc}') from None
-        self._mode = p['clock_mode']
-        self._seed = p['seed']
-        self._required = p['required_subscribers']
-        self._commander_listens = p['commander_listens']
+        self._mode, self._seed = p['clock_mode'], p['seed']
+        self._required, self._commander_listens = p['required_subscribers'], p['commander_listens']
         self._extra_waits = parse_subscriber_waits(p['wait_for_subscribers'])
         self._diag_period = p['diagnostics_period_s']
         self._frame = p['frame_id']
@@ -198,9 +195,8 @@ class XYTableSimNode(SimWatch, ManagedHardware):
             mode=self._mode, dt=self._dt, gate=gate, lockstep_timeout_s=p['lockstep_timeout_s'],
             linger_s=p['finish_linger_s'], now=time.monotonic, wall_ns=time.time_ns,
             publish=self._publish_sample, diagnostics=self._publish_diagnostics, log=self._log,
-            resend=self._resend_sample,
-            pause_at=p['pause_at_sample'] if p['pause_at_sample'] >= 0 else None,
-            held=self._on_held)
+            resend=self._resend_sample, held=self._on_held,
+            pause_at=p['pause_at_sample'] if p['pause_at_sample'] >= 0 else None)
         if obstacle(p) is not None:
             self.core.set_obstacle(*obstacle(p))
         if p['start_paused']:

@@ -36,6 +36,8 @@ HELD_REPEAT_S = 0.25     # while the clock is held, table/paused is said again t
 class SimWatch:
     """Start, commander guard, pause services, /diagnostics and the log."""
 
+    _held_said_at = 0.0       # when table/paused was last said (time.monotonic) [s]
+
     def _on_poll(self) -> None:
         core = self.core
         if not core.active and not core.started:
