@@ -44,9 +44,10 @@ def test_controller_killed_emulator_zeroes_current_and_latches(ros_env, tmp_path
     from helpers.probe import Probe
     bag = str(tmp_path / 'ctl_killed')
     run = _start_run(['--cycles', '3', '--bag', bag, *HOLD], ros_env)
-    assert _kill_child(run, 'controller_node', bag)
     probe = Probe(ros_env)
     try:
+        assert probe.lifecycle_state() == 'active'   # the hardware found before the kill
+        assert _kill_child(run, 'controller_node', bag)
         probe.trigger('resume')         # the clock goes on: the controller's silence counts
     finally:
         probe.close()

@@ -230,24 +230,25 @@ def test_killed_recorder_bag_is_repaired_with_bounded_loss(ros_env, tmp_path):
                              '--set', f'hw_sim.pause_at_sample={kill_at}'],   # held there
                             cwd=ROOT, env=ros_env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    from helpers.probe import Probe
     killed = False
     head = []
-    for line in proc.stdout:
-        head.append(line)
-        m = re.search(r'\] sample (\d+)/', line)
-        if m and int(m.group(1)) >= kill_at:
-            pids = [pid for pid, cmd in children(proc).items() if b'recorder_node' in cmd]
-            for pid in pids:
-                os.kill(pid, signal.SIGKILL)
-            killed = bool(pids)
-            break
-    if killed:
-        from helpers.probe import Probe
-        probe = Probe(ros_env)             # the held hardware goes on without its recorder
-        try:
+    probe = Probe(ros_env)                 # the held hardware goes on without its recorder
+    try:
+        for line in proc.stdout:
+            head.append(line)
+            m = re.search(r'\] sample (\d+)/', line)
+            if m and int(m.group(1)) >= kill_at:
+                assert probe.lifecycle_state() == 'active'   # found before the kill
+                pids = [pid for pid, cmd in children(proc).items() if b'recorder_node' in cmd]
+                for pid in pids:
+                    os.kill(pid, signal.SIGKILL)
+                killed = bool(pids)
+                break
+        if killed:
             probe.trigger('resume')
-        finally:
-            probe.close()
+    finally:
+        probe.close()
     out, _ = proc.communicate(timeout=120)
     out = ''.join(head) + out
     assert killed, out

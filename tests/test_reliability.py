@@ -85,15 +85,19 @@ def test_any_node_killed_in_any_phase_leaves_a_closed_complete_bag(label, exe, e
     bag = str(tmp_path / f'{label}_{phase}')
     run = _start_run(['--cycles', '3', '--bag', bag, *extra], ros_env)
     ready = _started(run, exe) if hold is None else _written(bag, hold + 1)
-    assert _kill_when(run, exe, ready), f'{exe} not seen in phase {phase}'
     if phase == 'run' and label not in ('emulator', 'driver'):
-        # (in 'coast' the end stop's fault is latched already: the run ends at the death)
+        # the held emulator goes on after the death, which then shows as it would (in 'coast'
+        # the end stop's fault is latched already: the run ends at the death)
         from helpers.probe import Probe
-        probe = Probe(ros_env)         # the held emulator goes on: the death shows as it would
+        probe = Probe(ros_env)
         try:
+            assert probe.lifecycle_state() == 'active'   # the hardware found before the kill
+            assert _kill_when(run, exe, ready), f'{exe} not seen in phase {phase}'
             probe.trigger('resume')
         finally:
             probe.close()
+    else:
+        assert _kill_when(run, exe, ready), f'{exe} not seen in phase {phase}'
     out, _ = run.communicate(timeout=120)
     assert run.returncode == 3, out
     assert os.path.exists(os.path.join(bag, 'metadata.yaml')), out   # closed, no repair needed

@@ -78,7 +78,7 @@ class ReplyGate:
         self._node = node
         self._hold_s = hold_s
         self._clock = clock
-        self._held: list = []          # [send, response, header, topic, gid, since]
+        self._waiting: list = []       # [send, response, header, topic, gid, since]
         self._timer = None
         self._guarded: set[int] = set()   # id() of every service gated here
         self.held = 0                  # answers that had to wait for their reader
@@ -118,7 +118,7 @@ class ReplyGate:
             send(response, header)
             return
         self.held += 1
-        self._held.append([send, response, header, topic, gid, self._clock()])
+        self._waiting.append([send, response, header, topic, gid, self._clock()])
         if self._timer is None:
             self._timer = self._node.create_timer(POLL_S, self.poll)
 
@@ -126,7 +126,7 @@ class ReplyGate:
         """Send the held answers whose reader has appeared; drop the ones too old."""
         now = self._clock()
         keep = []
-        for item in self._held:
+        for item in self._waiting:
             send, response, header, topic, gid, since = item
             if self._reader_known(topic, gid):
                 send(response, header)
@@ -137,7 +137,7 @@ class ReplyGate:
                     f'appear within {self._hold_s:g} s (the client has gone)')
             else:
                 keep.append(item)
-        self._held = keep
+        self._waiting = keep
         if not keep and self._timer is not None:
             self._node.destroy_timer(self._timer)
             self._timer = None
@@ -145,4 +145,4 @@ class ReplyGate:
     @property
     def pending(self) -> int:
         """Answers held now."""
-        return len(self._held)
+        return len(self._waiting)

@@ -67,7 +67,6 @@ class ControllerSamplePath:
         self._states_since = 0.0
         # a lockstep hardware paused (~/pause, ~/step) is silent, not lost
         self._hw_paused = False
-        self._paused_seen = 0.0            # table/paused last said True (controller_watch)
         self.create_subscription(Bool, PAUSED_TOPIC, self._on_paused,
                                  RUN_END_QOS)
         # the managed hardware's transitions: one that leaves 'active' held zero current

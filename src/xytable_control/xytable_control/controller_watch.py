@@ -29,6 +29,8 @@ PAUSE_FRESH_S = 1.0
 class ControllerWatch:
     """Safety trip, rejoin, the hardware's state and silence, diagnostics, safe stop."""
 
+    _paused_seen = 0.0       # when table/paused last said True (time.monotonic) [s]
+
     def _start_watch(self, params: dict) -> None:
         """The supervision's state and timers (on the wall clock)."""
         from rclpy.clock import Clock, ClockType
